@@ -1,0 +1,21 @@
+"""cms-ancf-fmu: planar ANCF beam elements with clamped-clamped CMS modes (Iwai & Kobayashi,
+DETC2003/VIB-48353), multibody systems of them, time integration, and the paper's mechanisms.
+
+Only relative imports are used inside the package, so that an FMU can bundle it under another name.
+"""
+from .body import FlexibleBeam, Hub
+from .element import BeamElement, paper_order
+from .forces import FORMULATIONS
+from .integrators import METHODS, GeneralizedAlpha, ScipyIVP, make_integrator
+from .joints import Clamp, HubClamp, Pin, PrescribedRotation, Revolute, Slider
+from .loads import Gravity, HubTorque, NodalTorque, PointForce
+from .mass import element_matrices
+from .modes import mode_shapes, roots
+from .results import read_csv, write_csv
+from .simulation import Simulation
+from .system import System
+
+__all__ = ["BeamElement", "paper_order", "mode_shapes", "roots", "element_matrices", "FORMULATIONS",
+           "FlexibleBeam", "Hub", "Pin", "Clamp", "Revolute", "Slider", "HubClamp", "PrescribedRotation",
+           "PointForce", "NodalTorque", "Gravity", "HubTorque", "System", "Simulation", "METHODS",
+           "GeneralizedAlpha", "ScipyIVP", "make_integrator", "read_csv", "write_csv"]
