@@ -34,12 +34,15 @@ class FlexibleBeam(Body):
 
     def __init__(self, name, length, n_elements, n_modes, youngs_modulus, area, second_moment, density,
                  formulation="cma_average_strain", origin=(0.0, 0.0), angle=0.0):
-        _check_positive("length", length)
-        for pname, value in (("youngs_modulus", youngs_modulus), ("area", area),
-                             ("second_moment", second_moment), ("density", density)):
-            _check_positive(pname, value)
-        if not isinstance(n_elements, (int, np.integer)) or n_elements < 1:
-            raise ValueError(f"n_elements must be an integer >= 1, got {n_elements!r}")
+        try:
+            for pname, value in (("length", length), ("youngs_modulus", youngs_modulus), ("area", area),
+                                 ("second_moment", second_moment), ("density", density)):
+                _check_positive(pname, value)
+            if not isinstance(n_elements, (int, np.integer)) or n_elements < 1:
+                raise ValueError(f"n_elements must be an integer >= 1, got {n_elements!r}")
+            BeamElement(float(length) / int(n_elements), n_modes)
+        except ValueError as exc:
+            raise ValueError(f"body {name!r}: {exc}") from None
         self.name = name
         self.length = float(length)
         self.n_elements = int(n_elements)

@@ -78,8 +78,9 @@ class Simulation:
         self.system.inputs.update(inputs)
         self._last = dict(last)
 
-    def serialize_state(self) -> bytes:
-        return pickle.dumps(self.get_state(), protocol=pickle.HIGHEST_PROTOCOL)
+    def serialize_state(self, state=None) -> bytes:
+        """Bytes of ``state`` (a ``get_state()`` result; default: the current state)."""
+        return pickle.dumps(self.get_state() if state is None else state, protocol=pickle.HIGHEST_PROTOCOL)
 
     def deserialize_state(self, data: bytes):
         self.set_state(pickle.loads(data))
