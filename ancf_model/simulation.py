@@ -11,7 +11,6 @@ held over each interval. ``get_state``/``set_state`` copy the whole state (inclu
 held inputs and the integrator's reusable factorization), so a restored simulation continues
 bit-identically; ``serialize_state``/``deserialize_state`` do the same through bytes.
 """
-import copy
 import pickle
 import time
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .body import FlexibleBeam, Hub
+from .body import FlexibleBeam
 
 
 @dataclass(frozen=True)
@@ -155,18 +155,18 @@ class System:
         for j in self.constraint_joints:
             self._lam_slices[id(j)] = slice(k, k + j.n_constraints)
             k += j.n_constraints
-        # element -> reduced maps for assembly
+        # element -> reduced maps for assembly by bincount; eliminated coordinates go to a dummy last bin
         self._beams = []
-        qi, ki, kmask = [], [], []
+        qi, ki = [], []
         for b in self.bodies:
             if not isinstance(b, FlexibleBeam):
                 continue
             zmap = z_index[self.index(b, b.element_dofs)]           # (n_el, ndof)
             valid = zmap >= 0
             pair = valid[:, :, None] & valid[:, None, :]
-            self._beams.append((b, self.index(b, b.element_dofs), valid, pair))
-            qi.append(zmap[valid])
-            ki.append((zmap[:, :, None] * nz + zmap[:, None, :])[pair])
+            self._beams.append((b, self.index(b, b.element_dofs)))
+            qi.append(np.where(valid, zmap, nz).ravel())
+            ki.append(np.where(pair, zmap[:, :, None] * nz + zmap[:, None, :], nz * nz).ravel())
         self._q_assembly = np.concatenate(qi) if qi else np.zeros(0, int)
         self._k_assembly = np.concatenate(ki) if ki else np.zeros(0, int)
         self._bind_loads()
@@ -211,18 +211,15 @@ class System:
         """Q_z = T^T (Q_applied - Q_elastic) and, if ``tangent``, K_z = -dQ_z/dz (reduced, dense)."""
         q = self.full(z)
         nz = self.n_reduced
-        if len(self._beams) == 1:
-            b, idx, valid, pair = self._beams[0]
-            Qe, Ke = b.force_model.force_and_tangent(q[idx], tangent)
-            Q = -np.bincount(self._q_assembly, weights=Qe[valid], minlength=nz)
-            K = np.bincount(self._k_assembly, weights=Ke[pair], minlength=nz * nz).reshape(nz, nz) if tangent else None
+        parts = [b.force_model.force_and_tangent(q[idx], tangent) for b, idx in self._beams]
+        if len(parts) == 1:
+            Qw = parts[0][0].ravel()
+            Kw = parts[0][1].ravel() if tangent else None
         else:
-            parts = [b.force_model.force_and_tangent(q[idx], tangent) for b, idx, _, _ in self._beams]
-            Q = -np.bincount(self._q_assembly, minlength=nz,
-                             weights=np.concatenate([p[0][bm[2]] for p, bm in zip(parts, self._beams)]))
-            K = (np.bincount(self._k_assembly, minlength=nz * nz,
-                             weights=np.concatenate([p[1][bm[3]] for p, bm in zip(parts, self._beams)])
-                             ).reshape(nz, nz) if tangent else None)
+            Qw = np.concatenate([p[0].ravel() for p in parts])
+            Kw = np.concatenate([p[1].ravel() for p in parts]) if tangent else None
+        Q = -np.bincount(self._q_assembly, weights=Qw, minlength=nz + 1)[:nz]
+        K = np.bincount(self._k_assembly, weights=Kw, minlength=nz * nz + 1)[:nz * nz].reshape(nz, nz) if tangent else None
         for load, zi, ok, unique in self._load_maps:
             f = load.force(q, t, self.inputs)[1]
             if unique:

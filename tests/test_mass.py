@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from ancf_model.element import BeamElement
-from ancf_model.mass import ElementMatrices, element_matrices
+from ancf_model.mass import element_matrices
 from ancf_model.quadrature import gauss_legendre
 
 

@@ -4,7 +4,7 @@ import pytest
 
 from ancf_model.body import FlexibleBeam, Hub
 from ancf_model.drives import SpinUpProfile
-from ancf_model.joints import Clamp, HubClamp, Pin, PrescribedRotation, Revolute, Slider
+from ancf_model.joints import HubClamp, Pin, PrescribedRotation, Revolute, Slider
 from ancf_model.loads import Gravity, HubTorque, NodalTorque, PointForce
 from ancf_model.simulation import Simulation
 from ancf_model.system import System

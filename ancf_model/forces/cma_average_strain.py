@@ -24,6 +24,7 @@ class CmaAverageStrain(ElasticForce):
         self.Ka = self.matrices.axial_scalar
         self.Kt = (self.EI / self.l**3) * kron_i2(self.matrices.bending_scalar)
         self.Ka_full = kron_i2(self.Ka)
+        self._stacked = np.hstack([self.Ka_full, self.Kt])  # one mat-mul gives (Ka (x) I) e and K_t e
 
     def strain_energy(self, e):
         E = self._vectors(e)
@@ -33,12 +34,14 @@ class CmaAverageStrain(ElasticForce):
         return 0.5 * self.EA * self.l * eps**2 + 0.5 * np.einsum("ni,ij,nj->n", e, self.Kt, e)
 
     def force_and_tangent(self, e, tangent=True):
+        nd = self.ndof
         p = e[:, 4:6] - e[:, 0:2]
-        d = np.sqrt(p[:, 0] ** 2 + p[:, 1] ** 2)
+        d = np.hypot(p[:, 0], p[:, 1])
         eps = (d - self.l) / self.l
         a = self.EA / self.l
-        KaE = e @ self.Ka_full               # (n, ndof) = (Ka (x) I) e (symmetric)
-        Q = (a * eps)[:, None] * KaE + e @ self.Kt
+        both = e @ self._stacked             # [(Ka (x) I) e, K_t e] (both matrices symmetric)
+        KaE = both[:, :nd]
+        Q = (a * eps)[:, None] * KaE + both[:, nd:]
         if not tangent:
             return Q, None
         K = a * eps[:, None, None] * self.Ka_full[None] + self.Kt[None]

@@ -52,22 +52,30 @@ class PinnedFrame(ElasticForce):
         E = self._vectors(e)
         n = E.shape[0]
         a, b, nv = self.a, self.b, self.nv
-        d, i, j, KaE, KbE, Ga, Gb = self._parts(E)
-        KaEi = np.einsum("nak,nk->na", KaE, i)
-        KbEj = np.einsum("nak,nk->na", KbE, j)
-        # direct part (frame held fixed)
+        p = E[:, 2] - E[:, 0]
+        d = np.hypot(p[:, 0], p[:, 1])
+        i = p / d[:, None]
+        j = np.stack([-i[:, 1], i[:, 0]], axis=1)
+        KaEi = (E @ i[:, :, None])[:, :, 0] @ self.Ka            # Ka E i  (Ka symmetric)
+        KbEj = (E @ j[:, :, None])[:, :, 0] @ self.Kb
+        Et = E.transpose(0, 2, 1)
+        # direct part (frame held fixed), then the gradient with respect to i (j = ROT i) and the chord p
         FE = a * KaEi[:, :, None] * i[:, None, :] + b * KbEj[:, :, None] * j[:, None, :]
-        # gradient with respect to i (j = ROT i) and then the chord p
-        Fi = a * np.einsum("nkl,nl->nk", Ga, i) + b * np.einsum("nkl,nl->nk", Gb, j) @ ROT
-        eye = np.eye(2)
-        P = eye - i[:, :, None] * i[:, None, :]
-        gp = np.einsum("nkl,nl->nk", P, Fi) / d[:, None] - self.EA * i
+        Fi = a * (Et @ KaEi[:, :, None])[:, :, 0] + b * (Et @ KbEj[:, :, None])[:, :, 0] @ ROT
+        gi = np.einsum("nk,nk->n", Fi, i)
+        gp = (Fi - gi[:, None] * i) / d[:, None] - self.EA * i
         Q = FE.copy()
         Q[:, 2] += gp
         Q[:, 0] -= gp
         Q = Q.reshape(n, 2 * nv)
         if not tangent:
             return Q, None
+        KaE = np.einsum("ab,nbk->nak", self.Ka, E)
+        KbE = np.einsum("ab,nbk->nak", self.Kb, E)
+        Ga = Et @ KaE
+        Gb = Et @ KbE
+        eye = np.eye(2)
+        P = eye - i[:, :, None] * i[:, None, :]
         ii = i[:, :, None] * i[:, None, :]
         jj = j[:, :, None] * j[:, None, :]
         # F_ee = a Ka (x) ii + b Kb (x) jj
@@ -84,7 +92,6 @@ class PinnedFrame(ElasticForce):
         K[:, 0:2, :] -= np.swapaxes(W, 1, 2)
         Fii = a * Ga + b * np.einsum("dk,ndl,lm->nkm", ROT, Gb, ROT)
         Pd = P / d[:, None, None]
-        gi = np.einsum("nk,nk->n", Fi, i)
         second = -(Fi[:, :, None] * i[:, None, :] + i[:, :, None] * Fi[:, None, :]
                    + gi[:, None, None] * (eye[None] - 3.0 * ii)) / (d**2)[:, None, None]
         Hp = np.einsum("nkl,nlm,nmo->nko", Pd, Fii, Pd) + second - self.EA * Pd

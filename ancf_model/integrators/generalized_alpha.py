@@ -23,7 +23,7 @@ Fixed step: ``advance`` uses steps of h_max. Adaptive (``adaptive=True``): the l
 err = h^2 |beta - 1/6| |a1 - a0| (Zienkiewicz & Xie), weighted by atol + rtol |z|, controls the step.
 """
 import numpy as np
-from scipy.linalg import lu_factor, lu_solve
+from scipy.linalg.lapack import dgetrf, dgetri
 
 from .base import Integrator, IntegratorState, StepResult
 
@@ -69,11 +69,14 @@ class GeneralizedAlpha(Integrator):
             S = S + s * sys.constraint_hessian(z, lam, t)
             G = sys.constraint_jacobian(z, t)
             S = np.block([[S, G.T], [G, np.zeros((m, m))]])
-        # an explicit inverse: the matrix is small and reused for many solves, each then a mat-vec
-        lu = lu_factor(S, check_finite=False)
-        if np.any(np.diag(lu[0]) == 0.0):
-            raise np.linalg.LinAlgError("singular iteration matrix")
-        return lu_solve(lu, np.eye(S.shape[0]), check_finite=False), Q
+        # an explicit inverse (LAPACK getrf + getri): the matrix is small and reused for many solves,
+        # each then one mat-vec
+        lu, piv, info = dgetrf(S)
+        if info == 0:
+            inverse, info = dgetri(lu, piv)[:2]
+        if info != 0 or not np.all(np.isfinite(S)):
+            raise np.linalg.LinAlgError("singular or non-finite iteration matrix")
+        return inverse, Q
 
     def step(self, state, h):
         sys = self.system
@@ -83,8 +86,11 @@ class GeneralizedAlpha(Integrator):
         nz, m = sys.n_reduced, sys.n_constraints
         s = b * h * h
         mass = sys.mass
-        # predictor a1 = a0; then a1 = c_abar abar1 + a_const along the iteration
-        abar = (state.a - am * abar0) / (1 - am)
+        # predictor: a1 extrapolated linearly from the last two steps (a1 = a0 on the first step);
+        # then a1 = c_abar abar1 + a_const along the iteration
+        a_prev = state.extra.get("a_prev")
+        a_pred = state.a if a_prev is None else state.a + (h / state.extra["h_prev"]) * (state.a - a_prev)
+        abar = (a_pred - am * abar0) / (1 - am)
         z = state.z + h * state.v + h * h * (0.5 - b) * abar0 + s * abar
         v = state.v + h * (1 - g) * abar0 + h * g * abar
         a_const = (am * abar0 - af * state.a) / (1 - af)
@@ -93,6 +99,7 @@ class GeneralizedAlpha(Integrator):
         cache = state.extra.get("lu")
         if cache is not None and abs(cache[1] - h) > 0.05 * h:
             cache = None  # the iteration matrix was built for another step size
+        inv_s, dv_dz = 1.0 / s, g / (b * h)
         fresh = growing = False
         previous = None
         # Newton tolerance relative to the step's own displacement (velocity errors are 2/h times larger),
@@ -115,19 +122,18 @@ class GeneralizedAlpha(Integrator):
             r1 = mass @ (c_abar * abar + a_const) - Q
             if m:
                 r1 += sys.constraint_jacobian(z, t1).T @ lam
-                rhs = np.concatenate([-s * r1, -sys.constraints(z, t1)])
-                dx = cache[0] @ rhs
+                dx = cache[0] @ np.concatenate([-s * r1, -sys.constraints(z, t1)])
                 dz = dx[:nz]
-                lam += dx[nz:] * (1.0 / s)
+                lam += dx[nz:] * inv_s
             else:
                 dz = cache[0] @ (-s * r1)
             self.counters["newton_iterations"] += 1
-            size = np.max(np.abs(dz))
+            size = np.abs(dz).max()
             if not size < np.inf:
                 return self._fail(state, f"non-finite residual at t={t1:.6g}")
             z += dz
-            abar += dz * (1.0 / s)
-            v += dz * (g / (b * h))
+            abar += dz * inv_s
+            v += dz * dv_dz
             if size <= tol:
                 break
             if previous is not None:
@@ -145,7 +151,8 @@ class GeneralizedAlpha(Integrator):
             return self._fail(state, f"Newton iteration did not converge in {self.max_iterations} iterations "
                                      f"at t={t1:.6g} (h={h:.3g})")
         a = c_abar * abar + a_const
-        new = IntegratorState(t1, z, v, a, lam, {"abar": abar, "lu": cache, "h_next": state.extra.get("h_next", h)})
+        new = IntegratorState(t1, z, v, a, lam, {"abar": abar, "lu": cache, "h_next": state.extra.get("h_next", h),
+                                                 "a_prev": state.a, "h_prev": h})
         if not (np.isfinite(size) and np.all(np.isfinite(v))):
             return self._fail(state, f"non-finite state at t={t1:.6g}")
         err = 0.0
