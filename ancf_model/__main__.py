@@ -1,0 +1,234 @@
+"""Command line: run a mechanism, regenerate the paper's figures, or run the accuracy/speed study.
+
+    python -m ancf_model run slider-crank --model B --t-end 1.6 --out results/
+    python -m ancf_model figures --out docs/figures/
+    python -m ancf_model study --out docs/figures/
+
+Bad input (unknown mechanism, model or method, a negative time span, ...) ends with a one-line error
+listing the valid choices and exit code 2.
+"""
+import argparse
+import os
+import sys
+import time
+
+# the systems are small: one BLAS thread is faster and leaves the other cores alone
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+METHODS = ("generalized_alpha", "RK45", "DOP853", "Radau", "BDF", "LSODA")
+MODELS = ("A", "B", "C", "D", "E")
+
+
+def _positive(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def _count(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
+    return value
+
+
+def _rho(text):
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
+    if not 0.0 <= value <= 1.0:
+        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}")
+    return value
+
+
+class ProgressBar:
+    """A plain stderr bar, shown only when the run takes longer than ``delay`` seconds."""
+
+    def __init__(self, label, delay=1.0, width=40, stream=None):
+        self.label, self.delay, self.width = label, delay, width
+        self.stream = stream or sys.stderr
+        self.start = time.time()
+        self.shown = False
+
+    def __call__(self, fraction):
+        elapsed = time.time() - self.start
+        if elapsed < self.delay and fraction < 1.0:
+            return
+        if not self.shown and fraction >= 1.0:
+            return
+        self.shown = True
+        n = int(self.width * fraction)
+        eta = elapsed / fraction * (1 - fraction) if fraction > 0 else 0.0
+        self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {100 * fraction:5.1f} % "
+                          f"{elapsed:6.1f} s, {eta:5.1f} s left")
+        if fraction >= 1.0:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+class _Parser(argparse.ArgumentParser):
+    """Errors as one line (prog: error: message, with the valid choices), exit code 2, no usage dump."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def parser():
+    from .mechanisms import MECHANISMS
+    p = _Parser(prog="python -m ancf_model",
+                                description="CMS-ANCF flexible beams (Iwai & Kobayashi, DETC2003/VIB-48353)")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,figures,study}")
+    r = sub.add_parser("run", help="simulate one mechanism and write CSV + PNG")
+    r.add_argument("mechanism", choices=sorted(MECHANISMS))
+    r.add_argument("--model", choices=MODELS, default=None, help="model A-E (default: the paper's CMS model)")
+    r.add_argument("--t-end", type=_positive, default=None, help="time span [s] (default: the paper's)")
+    r.add_argument("--dt-out", type=_positive, default=None, help="output interval [s]")
+    r.add_argument("--method", choices=METHODS, default="generalized_alpha")
+    r.add_argument("--h-max", type=_positive, default=None, help="(maximum) step [s]")
+    r.add_argument("--rho-inf", type=_rho, default=0.9, help="generalized-alpha spectral radius at infinity")
+    r.add_argument("--tol", type=_positive, default=1e-6, help="tolerance of the adaptive scipy methods")
+    r.add_argument("--elements", type=_count, default=None, help="elements of the flexible body")
+    r.add_argument("--modes", type=_count, default=None, help="CMS modes per element of the flexible body")
+    r.add_argument("--out", default="results", help="output directory (default: results/)")
+    r.add_argument("--no-plot", action="store_true", help="write the CSV only")
+    f = sub.add_parser("figures", help="regenerate the paper's Figs. 4-11 and the table")
+    f.add_argument("--out", default=os.path.join("docs", "figures"))
+    f.add_argument("--only", choices=sorted(MECHANISMS), action="append", default=None,
+                   help="restrict to a mechanism (repeatable)")
+    s = sub.add_parser("study", help="accuracy against CPU time of every model and integrator (slider-crank)")
+    s.add_argument("--out", default=os.path.join("docs", "figures"))
+    s.add_argument("--t-end", type=_positive, default=None, help="time span [s] (default 1.6)")
+    s.add_argument("--models", default="ABCDE", help="models to include, e.g. ABE")
+    s.add_argument("--cpu-budget", type=_positive, default=20.0, help="CPU seconds before a run is aborted")
+    s.add_argument("--no-stability", action="store_true", help="skip the step-size stability panel")
+    return p
+
+
+def plot_run(path, result, system, mech):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    names = [n for n in result.dtype.names if n != "t"]
+    show = list(mech.plot) + [n for n in names if n not in mech.plot][:2]
+    fig, axes = plt.subplots(len(show), 1, figsize=(8, 2.2 * len(show)), sharex=True)
+    for ax, name in zip(axes, show):
+        sig = system.output_signals[name]
+        ax.plot(result["t"], result[name], lw=1.3)
+        ax.set_ylabel(f"{name}\n[{sig.unit}]", fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("time t [s]")
+    d = system.model_description
+    axes[0].set_title(f"{mech.name}: Model {d['model']} ({d['formulation']}), {system.n_coordinates} coordinates",
+                      fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def cmd_run(args):
+    from .mechanisms import MECHANISMS
+    from .results import write_csv
+    from .simulation import Simulation
+    mech = MECHANISMS[args.mechanism]
+    model = args.model or mech.paper_models[0]
+    system = mech(model=model, **mech.mesh_overrides(args.elements, args.modes))
+    t_end = mech.t_end if args.t_end is None else args.t_end
+    dt_out = min(mech.dt_out if args.dt_out is None else args.dt_out, t_end)
+    h_max = args.h_max or (mech.h_max if args.method == "generalized_alpha" else max(mech.h_max, dt_out))
+    sim = Simulation(system, method=args.method, rho_inf=args.rho_inf, h_max=h_max, tol=args.tol)
+    d = system.model_description
+    print(f"{mech.name}: Model {model} ({d['formulation']}, {d['counts']}), {system.n_coordinates} coordinates "
+          f"({system.n_reduced} after eliminating joints), {args.method}, h_max = {h_max:g} s, t_end = {t_end:g} s")
+    bar = ProgressBar(f"{mech.name} {model}")
+    try:
+        result = sim.run(t_end, dt_out=dt_out, progress=bar)
+    except RuntimeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    os.makedirs(args.out, exist_ok=True)
+    stem = os.path.join(args.out, f"{mech.name.replace('-', '_')}_{model}")
+    write_csv(stem + ".csv", result)
+    print(f"CPU time: {sim.cpu_time:.3f} s")
+    print(f"wrote {stem}.csv ({len(result)} rows, columns: {', '.join(result.dtype.names)})")
+    if not args.no_plot:
+        plot_run(stem + ".png", result, system, mech)
+        print(f"wrote {stem}.png")
+    return 0
+
+
+def cmd_figures(args):
+    from .figures import generate
+    start = time.time()
+    files = generate(args.out, log=lambda m: print(m, flush=True), only=args.only)
+    for f in files:
+        print(f"wrote {f}")
+    print(f"figures done in {time.time() - start:.0f} s wall")
+    return 0
+
+
+def cmd_study(args):
+    import numpy as np
+
+    from . import studies
+    from .figures import study_figure
+    from .results import structured, write_csv
+    models = tuple(dict.fromkeys(args.models.upper()))
+    bad = [m for m in models if m not in MODELS]
+    if bad or not models:
+        print(f"error: --models must be letters from {''.join(MODELS)}, got {args.models!r}", file=sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    log = lambda m: print(m, flush=True)
+    ref = studies.reference("slider-crank", "fine", args.t_end, 0.01)[0]
+    records = studies.accuracy_speed_study("slider-crank", models, t_end=args.t_end, cpu_budget=args.cpu_budget,
+                                           ref=ref, log=log)
+    stability = None if args.no_stability else studies.stability_study(t_end=args.t_end, log=log)
+    path = os.path.join(args.out, "study_slider_crank_accuracy_speed.png")
+    study_figure(path, records, stability)
+    rows = []
+    with open(os.path.join(args.out, "study_slider_crank.md"), "w") as f:
+        f.write("# Slider-crank: error against CPU time for every model and integrator\n\n")
+        f.write("Error: max |y - y_ref| / max |y_ref| of the rod midpoint deflection over 0..t_end against "
+                "the fine reference (studies.REFERENCES). Failed or aborted runs have no error.\n\n")
+        f.write("| Model | Coordinates | Method | Setting | Steps | CPU time [s] | Error [%] | Status |\n")
+        f.write("|---|---|---|---|---|---|---|---|\n")
+        for r in records:
+            f.write(f"| {r['model']} | {r['coordinates']} | {r['method']} | {r['setting']} | {r['steps']} | "
+                    f"{r['cpu_time']:.2f} | {100 * r['error']:.3g} | {r['status'][:90]} |\n")
+            rows.append([ord(r["model"]) - 64, r["coordinates"], r["cpu_time"], r["error"]])
+        if stability:
+            f.write("\n## Stability of generalized-alpha (Model B)\n\nError against the smallest step of the "
+                    "same scenario and rho_inf.\n\n| Scenario | rho_inf | h [s] | CPU time [s] | Error [%] | Status |\n"
+                    "|---|---|---|---|---|---|\n")
+            for r in stability:
+                f.write(f"| {r['scenario']} | {r['rho_inf']} | {r['h_max']:g} | {r['cpu_time']:.2f} | "
+                        f"{100 * r['error']:.3g} | {r['status'][:90]} |\n")
+    write_csv(os.path.join(args.out, "study_slider_crank.csv"),
+              structured(("model_index", "coordinates", "cpu_time", "error"), rows or [[np.nan] * 4]))
+    print(f"wrote {path}")
+    return 0
+
+
+def main(argv=None):
+    p = parser()
+    args = p.parse_args(argv)
+    if args.command == "run" and args.t_end is not None and args.dt_out is not None and args.dt_out > args.t_end:
+        args.dt_out = args.t_end
+    try:
+        return {"run": cmd_run, "figures": cmd_figures, "study": cmd_study}[args.command](args)
+    except ValueError as exc:  # a parameter the builders reject: one line, exit 2
+        print(f"{p.prog}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

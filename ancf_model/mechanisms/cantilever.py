@@ -1,0 +1,87 @@
+"""Flexible cantilever under a tip force (the paper's Fig. 6, 7; after Shabana, Hussien & Escalona 1998, ref. [4]).
+
+Parameters as printed in the paper: L = 2.4 m, A = 0.0018 m^2, I = 1.215e-8 m^4, rho = 2770 kg/m^3,
+E = 1.0e6 Pa. The root (x = 0) is clamped with the beam along +x; a vertical tip force follows Eq. 57,
+F(t) = F0/2 (1 - cos(pi t)) for t < 1 s and F0 after, with F0 = 0.09 N.
+
+Assumptions (the paper is silent):
+  * the force points DOWN (global -y, ``direction=-1``), the usual reading of "vertical" for a
+    horizontal cantilever; the response is mirror-symmetric, so only the sign of y changes;
+  * the force keeps its global direction (dead load, not a follower force);
+  * no gravity unless ``gravity=True`` (then g = 9.81 m/s^2 downward on the beam).
+
+Models (coordinates = absolute ANCF + mode coordinates, as the paper counts them):
+  A 10 el, 1 mode (pinned frame + CMS)     64
+  B  5 el, 2 modes (CMA average strain)    44
+  C  5 el, 1 mode (CMA after ref. [5])     34   (the paper's 34)
+  D 30 el, conventional (CMA, Green-Lagrange) 124   (our choice: the paper has no D here)
+  E 30 el, conventional (pinned frame)     124   (the paper's 124)
+"""
+import numpy as np
+
+from ..drives import cantilever_tip_force
+from ..joints import Clamp
+from ..loads import Gravity, PointForce
+from ..system import System
+from .models import beam, bind_slices, resolve, slope_angle
+
+CANTILEVER_MODELS = {
+    "A": {"beam": (10, 1)},
+    "B": {"beam": (5, 2)},
+    "C": {"beam": (5, 1)},
+    "D": {"beam": (30, 0)},
+    "E": {"beam": (30, 0)},
+}
+
+
+def cantilever(model="B", *, formulation=None, elements=None, modes=None, length=2.4, area=0.0018,
+               second_moment=1.215e-8, density=2770.0, E=1.0e6, F0=0.09, direction=-1.0, gravity=False,
+               g=9.81):
+    """The flexible cantilever as a ``System``.
+
+    ``direction`` = -1 (default) pushes the tip down (global -y), +1 up. Outputs: tip_x, tip_y (global
+    tip position), tip_deflection (vertical tip displacement), tip_axial_displacement, tip_slope_angle,
+    tip_force.
+    """
+    if direction not in (-1, 1, -1.0, 1.0):
+        raise ValueError(f"direction must be -1 (down) or +1 (up), got {direction!r}")
+    formulation, counts = resolve(model, formulation, CANTILEVER_MODELS, {"beam": (elements, modes)})
+    s = System("cantilever")
+    b = beam(s, "beam", length, counts["beam"], formulation, E, area, second_moment, density)
+    s.add_joint(Clamp(b, 0))
+    law = cantilever_tip_force(F0)
+    force = lambda t: direction * law(t)
+    s.add_load(PointForce(b, length, 0.0, force))
+    if gravity:
+        s.add_load(Gravity((0.0, -g)))
+    bind_slices(s)
+    i_tip = int(s.index(b, b.node(-1)))
+    s.add_output("tip_x", lambda sy, q, qd, t, lam: q[i_tip], "m", "Global x of the tip")
+    s.add_output("tip_y", lambda sy, q, qd, t, lam: q[i_tip + 1], "m", "Global y of the tip")
+    s.add_output("tip_deflection", lambda sy, q, qd, t, lam: q[i_tip + 1], "m",
+                 "Vertical tip displacement (the beam starts along y = 0)")
+    s.add_output("tip_axial_displacement", lambda sy, q, qd, t, lam: q[i_tip] - length, "m",
+                 "Horizontal tip displacement")
+    s.add_output("tip_slope_angle", lambda sy, q, qd, t, lam: slope_angle(q, i_tip + 2), "rad",
+                 "Direction of dr/dx at the tip", unwrap=True)
+    s.add_output("tip_force", lambda sy, q, qd, t, lam: force(t), "N", "Vertical tip force (Eq. 57)")
+    s.model_description = {"model": model, "formulation": formulation, "counts": counts,
+                           "direction": direction, "gravity": bool(gravity)}
+    return s
+
+
+def beam_shape(system, q, n_points=121):
+    """(x, y) of the centre line of the system's body "beam" for absolute coordinates q (Fig. 6)."""
+    b = system.body("beam")
+    xs = np.linspace(0.0, b.length, n_points)
+    r = np.array([b.position(q[b.system_slice], x) for x in xs])
+    return r[:, 0], r[:, 1]
+
+
+def beam_gradient(system, q, n_points=241, body="beam"):
+    """(x, dr/dx of shape (n, 2)) along the undeformed arc length; node positions are included (Fig. 7)."""
+    b = system.body(body)
+    xs = np.unique(np.concatenate([np.linspace(0.0, b.length, n_points),
+                                   np.arange(b.n_nodes) * b.element.length]))
+    xs = np.clip(xs, 0.0, b.length)
+    return xs, b.gradient(q[b.system_slice], xs)

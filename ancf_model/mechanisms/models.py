@@ -1,0 +1,68 @@
+"""The paper's five models (NUMERICAL EXAMPLES): which formulation each uses, and how a mechanism
+function resolves a model letter or an explicit formulation into element and mode counts per body.
+
+    A: pinned frame + CMS          (Eq. 16-27)
+    B: CMA, average strain + CMS   (Eq. 42-51; Berzeri-Shabana Model I)
+    C: CMA after ref. [5] + CMS    (approximate, see forces/cma_takahashi_shimizu.py)
+    D: CMA, Green-Lagrange strain  (Eq. 39-41; Berzeri-Shabana Model III), conventional elements
+    E: pinned frame                (Eq. 16-27), conventional elements
+"""
+import numpy as np
+
+from ..body import FlexibleBeam
+from ..forces import FORMULATIONS
+
+MODEL_FORMULATION = {"A": "pinned_frame", "B": "cma_average_strain", "C": "cma_takahashi_shimizu",
+                     "D": "cma_nonlinear_strain", "E": "pinned_frame"}
+MODELS = tuple(MODEL_FORMULATION)
+
+
+def resolve(model, formulation, table, overrides):
+    """(formulation, {body: (n_elements, n_modes)}) for ``model`` in ``table`` with explicit overrides.
+
+    ``table[model] = {body: (n_elements, n_modes)}``; ``overrides = {body: (n_elements or None,
+    n_modes or None)}``. An explicit ``formulation`` replaces the model's one.
+    """
+    if model not in table:
+        raise ValueError(f"model must be one of {sorted(table)}, got {model!r}")
+    if formulation is None:
+        formulation = MODEL_FORMULATION[model]
+    elif formulation not in FORMULATIONS:
+        raise ValueError(f"formulation must be one of {sorted(FORMULATIONS)}, got {formulation!r}")
+    counts = {}
+    for body, (n_el, n_modes) in table[model].items():
+        o_el, o_modes = overrides.get(body, (None, None))
+        counts[body] = (n_el if o_el is None else o_el, n_modes if o_modes is None else o_modes)
+    return formulation, counts
+
+
+def transverse_deflection(beam, q, x):
+    """Deflection of the point at arc length x from the chord through the beam's end nodes (Fig. 8, 9)."""
+    ra, rb = q[beam.system_slice][0:2], q[beam.system_slice][beam.node(-1):beam.node(-1) + 2]
+    d = rb - ra
+    n = np.array([-d[1], d[0]]) / np.hypot(d[0], d[1])
+    return (beam.position(q[beam.system_slice], x) - ra) @ n
+
+
+def slope_angle(q, i):
+    return np.arctan2(q[i + 1], q[i])
+
+
+def slope_rate(q, qd, i):
+    xp, yp = q[i], q[i + 1]
+    return (xp * qd[i + 1] - yp * qd[i]) / (xp * xp + yp * yp)
+
+
+def beam(system, name, length, counts, formulation, E, area, second_moment, density, origin=(0.0, 0.0), angle=0.0):
+    n_el, n_modes = counts
+    b = system.add_body(FlexibleBeam(name, length, n_el, n_modes, E, area, second_moment, density, formulation,
+                                     origin, angle))
+    return b
+
+
+def bind_slices(system):
+    """Give every beam its slice of the absolute coordinates (for output functions)."""
+    system.finalize()
+    for b in system.bodies:
+        start = int(system.index(b, 0))
+        b.system_slice = slice(start, start + b.n_coordinates)

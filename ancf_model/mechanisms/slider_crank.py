@@ -1,0 +1,101 @@
+"""Flexible slider-crank (the paper's Fig. 8, 10; the case of Escalona, Hussien & Shabana 1998, ref. [3]).
+
+Defaults come from a public reimplementation of ref. [3]: crank 0.1524 m (E = 1e9 Pa) and connecting
+rod 0.304 m (E = 5e7 Pa), both A = 7.854e-5 m^2, I = 4.909e-10 m^4, rho = 2770 kg/m^3; a massless
+slider on the x axis; no gravity; at rest with both links along +x; crank torque
+M(t) = 0.01 (1 - exp(-t/0.167)) N m for t <= 0.7 s and 0 after.
+"""
+import numpy as np
+
+from ..drives import crank_torque_law
+from ..joints import Pin, Revolute, Slider
+from ..loads import NodalTorque
+from ..system import System
+from .models import beam, bind_slices, resolve, slope_angle, slope_rate, transverse_deflection
+
+#: coordinates: A 36, B 32, C 36, E 52 (the paper's counts); D is our choice (same mesh as E)
+SLIDER_CRANK_MODELS = {
+    "A": {"crank": (1, 0), "rod": (4, 1)},
+    "B": {"crank": (1, 0), "rod": (2, 3)},
+    "C": {"crank": (1, 0), "rod": (4, 1)},
+    "D": {"crank": (3, 0), "rod": (8, 0)},
+    "E": {"crank": (3, 0), "rod": (8, 0)},
+}
+
+
+def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_modes=None, rod_elements=None,
+                 rod_modes=None, crank_length=0.1524, rod_length=0.304, area=7.854e-5, second_moment=4.909e-10,
+                 density=2770.0, E_crank=1e9, E_rod=5e7, crank_torque=None):
+    """The flexible slider-crank as a ``System``.
+
+    ``crank_torque``: None for the paper's torque law, a number or a function of t, or "input" for an
+    input called ``crank_torque`` [N m] (the FMU). Outputs: rod_midpoint_deflection, crank_angle,
+    crank_speed, slider_position, slider_velocity.
+    """
+    formulation, counts = resolve(model, formulation, SLIDER_CRANK_MODELS,
+                                  {"crank": (crank_elements, crank_modes), "rod": (rod_elements, rod_modes)})
+    s = System("slider_crank")
+    crank = beam(s, "crank", crank_length, counts["crank"], formulation, E_crank, area, second_moment, density)
+    rod = beam(s, "rod", rod_length, counts["rod"], formulation, E_rod, area, second_moment, density,
+               origin=(crank_length, 0.0))
+    s.add_joint(Pin(crank, 0))
+    s.add_joint(Revolute(crank, -1, rod, 0))
+    s.add_joint(Slider(rod, -1, "x"))
+    if isinstance(crank_torque, str):
+        if crank_torque != "input":
+            raise ValueError(f"crank_torque must be None, a number, a function of t or 'input', got {crank_torque!r}")
+        s.add_input("crank_torque", "N.m", "Torque applied to the crank at the ground pin")
+        source = "crank_torque"
+    else:
+        source = crank_torque_law() if crank_torque is None else crank_torque
+    s.add_load(NodalTorque(crank, 0, source))
+    bind_slices(s)
+    ic = int(s.index(crank, 2))             # slope of the crank at the ground pin
+    islider = int(s.index(rod, rod.node(-1)))
+    s.add_output("rod_midpoint_deflection", lambda sy, q, qd, t, lam: transverse_deflection(rod, q, 0.5 * rod.length),
+                 "m", "Transverse deflection of the rod midpoint from the rod's chord (Fig. 8)")
+    s.add_output("crank_angle", lambda sy, q, qd, t, lam: slope_angle(q, ic), "rad",
+                 "Crank angle: direction of the crank slope at the ground pin", unwrap=True)
+    s.add_output("crank_speed", lambda sy, q, qd, t, lam: slope_rate(q, qd, ic), "rad/s", "Crank angular speed")
+    s.add_output("slider_position", lambda sy, q, qd, t, lam: q[islider], "m", "Slider x position")
+    s.add_output("slider_velocity", lambda sy, q, qd, t, lam: qd[islider], "m/s", "Slider x velocity")
+    s.model_description = {"model": model, "formulation": formulation, "counts": counts}
+    return s
+
+
+def rigid_slider_crank(crank_length=0.1524, rod_length=0.304, crank_inertia=None, rod_mass=None, rod_inertia=None,
+                       torque=None, t_end=1.6, n_out=161, density=2770.0, area=7.854e-5):
+    """Reference rigid-body slider-crank (massless slider) driven by the crank torque: crank angle vs time.
+
+    One degree of freedom (crank angle phi) from Lagrange's equation with the rod as a uniform rigid bar;
+    integrated by scipy's DOP853 at tight tolerance. Returns (t, phi, phi_dot).
+    """
+    from scipy.integrate import solve_ivp
+    r, L = crank_length, rod_length
+    m1, m2 = density * area * r, density * area * L
+    J1 = m1 * r * r / 3 if crank_inertia is None else crank_inertia
+    m2 = m2 if rod_mass is None else rod_mass
+    J2c = m2 * L * L / 12 if rod_inertia is None else rod_inertia
+    torque = crank_torque_law() if torque is None else torque
+
+    def kinematics(phi):
+        # rod angle psi with sin(psi) = -r sin(phi)/L (slider on the x axis, rod from crank pin to slider)
+        sp = -r * np.sin(phi) / L
+        psi = np.arcsin(sp)
+        dpsi = -r * np.cos(phi) / (L * np.cos(psi))
+        # rod centre velocity = d/dphi of (r cos phi + L/2 cos psi, r sin phi + L/2 sin psi)
+        dxc = -r * np.sin(phi) - 0.5 * L * np.sin(psi) * dpsi
+        dyc = r * np.cos(phi) + 0.5 * L * np.cos(psi) * dpsi
+        return J1 + m2 * (dxc**2 + dyc**2) + J2c * dpsi**2
+
+    def rhs(t, y):
+        phi, w = y
+        h = 1e-6
+        I0 = kinematics(phi)
+        dI = (kinematics(phi + h) - kinematics(phi - h)) / (2 * h)
+        # d/dt (I w) - 1/2 dI/dphi w^2 = tau  ->  I w' = tau - 1/2 dI/dphi w^2
+        return [w, (torque(t) - 0.5 * dI * w * w) / I0]
+
+    t = np.linspace(0, t_end, n_out)
+    sol = solve_ivp(rhs, (0, t_end), [0.0, 0.0], method="DOP853", t_eval=t, rtol=1e-11, atol=1e-13)
+    return sol.t, sol.y[0], sol.y[1]

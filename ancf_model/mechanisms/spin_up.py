@@ -1,0 +1,90 @@
+"""Spin-up of a rotating beam clamped to a hub (the paper's Fig. 4, 5).
+
+Cases:
+  "simo": Simo & Vu-Quoc 1986 (ref. [15]): L = 10 m, rho A = 1.2 kg/m, EA = 2.8e7 N, EI = 1.4e4 N m^2,
+          omega_s = 6 rad/s, T_s = 15 s. Only the products matter; we use E = 7e10 Pa, A = 4e-4 m^2,
+          I = 2e-7 m^4, rho = 3000 kg/m^3, which give exactly these products.
+  "wu":   Wu & Haug 1988 (ref. [14]): L = 8 m, rho = 2767 kg/m^3, A = 7.299e-5 m^2, EI = 566.4 N m^2,
+          omega_s = 4 rad/s, T_s = 15 s. The paper gives no axial stiffness: ASSUMED E = 6.895e10 Pa
+          (aluminium), so EA = 5.033e6 N and I = EI/E.
+The hub angle follows Eq. 56 ("profile"), integrates a held speed input ("speed"), or results from an
+input torque on a hub of inertia ``hub_inertia`` ("torque").
+"""
+import numpy as np
+
+from ..body import Hub
+from ..drives import HeldSpeedDrive, SpinUpProfile
+from ..joints import HubClamp, PrescribedRotation
+from ..loads import HubTorque
+from ..system import System
+from .models import beam, bind_slices, resolve
+
+SPIN_UP_CASES = {
+    "simo": dict(length=10.0, density=3000.0, area=4e-4, E=7e10, second_moment=2e-7, omega_s=6.0, T_s=15.0),
+    "wu": dict(length=8.0, density=2767.0, area=7.299e-5, E=6.895e10, second_moment=566.4 / 6.895e10,
+               omega_s=4.0, T_s=15.0),
+}
+#: Fig. 4 (wu): B = 1 element 1 mode, D = 2 elements; Fig. 5 (simo): B = 2 elements 2 modes, D = 5 elements.
+#: A and C use B's mesh, E uses D's (our choice).
+SPIN_UP_MODELS = {
+    "simo": {"A": {"beam": (2, 2)}, "B": {"beam": (2, 2)}, "C": {"beam": (2, 2)}, "D": {"beam": (5, 0)},
+             "E": {"beam": (5, 0)}},
+    "wu": {"A": {"beam": (1, 1)}, "B": {"beam": (1, 1)}, "C": {"beam": (1, 1)}, "D": {"beam": (2, 0)},
+           "E": {"beam": (2, 0)}},
+}
+DRIVES = ("profile", "speed", "torque")
+
+
+def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elements=None, modes=None, length=None,
+            density=None, area=None, E=None, second_moment=None, omega_s=None, T_s=None, hub_inertia=1.0):
+    """The spin-up beam as a ``System``. Outputs: tip_transverse_deflection, tip_longitudinal_deflection,
+    midpoint_transverse_deflection (hub frame), hub_angle, hub_speed, hub_drive_torque."""
+    if case not in SPIN_UP_CASES:
+        raise ValueError(f"case must be one of {sorted(SPIN_UP_CASES)}, got {case!r}")
+    if drive not in DRIVES:
+        raise ValueError(f"drive must be one of {list(DRIVES)}, got {drive!r}")
+    p = dict(SPIN_UP_CASES[case])
+    for key, value in dict(length=length, density=density, area=area, E=E, second_moment=second_moment,
+                           omega_s=omega_s, T_s=T_s).items():
+        if value is not None:
+            p[key] = value
+    formulation, counts = resolve(model, formulation, SPIN_UP_MODELS[case], {"beam": (elements, modes)})
+    if drive == "torque" and not (np.isfinite(hub_inertia) and hub_inertia > 0):
+        raise ValueError(f"hub_inertia must be > 0 with drive='torque', got {hub_inertia!r}")
+    s = System(f"spin_up_{case}")
+    hub = s.add_body(Hub("hub", hub_inertia))
+    b = beam(s, "beam", p["length"], counts["beam"], formulation, p["E"], p["area"], p["second_moment"], p["density"])
+    s.add_joint(HubClamp(hub, b, 0))
+    if drive == "profile":
+        driver = s.add_joint(PrescribedRotation(hub, SpinUpProfile(p["omega_s"], p["T_s"])))
+    elif drive == "speed":
+        s.add_input("hub_speed", "rad/s", "Prescribed hub angular speed, held over each step")
+        driver = s.add_joint(PrescribedRotation(hub, HeldSpeedDrive("hub_speed")))
+    else:
+        s.add_input("hub_torque", "N.m", "Torque applied to the hub")
+        s.add_load(HubTorque(hub, "hub_torque"))
+        driver = None
+    bind_slices(s)
+    ih = int(s.index(hub, 0))
+    L = b.length
+
+    def hub_frame(q, x):
+        c, sn = np.cos(q[ih]), np.sin(q[ih])
+        r = b.position(q[b.system_slice], x)
+        return r[0] * c + r[1] * sn, -r[0] * sn + r[1] * c
+
+    s.add_output("tip_transverse_deflection", lambda sy, q, qd, t, lam: hub_frame(q, L)[1], "m",
+                 "Tip deflection normal to the hub axis, in the hub frame (Fig. 4)")
+    s.add_output("tip_longitudinal_deflection", lambda sy, q, qd, t, lam: hub_frame(q, L)[0] - L, "m",
+                 "Tip displacement along the hub axis, in the hub frame (Fig. 5)")
+    s.add_output("midpoint_transverse_deflection", lambda sy, q, qd, t, lam: hub_frame(q, 0.5 * L)[1], "m",
+                 "Midpoint deflection normal to the hub axis, in the hub frame")
+    s.add_output("hub_angle", lambda sy, q, qd, t, lam: q[ih], "rad", "Hub angle")
+    s.add_output("hub_speed", lambda sy, q, qd, t, lam: qd[ih], "rad/s", "Hub angular speed")
+    if driver is not None:
+        torque = lambda sy, q, qd, t, lam: -sy.multipliers(driver, lam)[0]
+    else:
+        torque = lambda sy, q, qd, t, lam: sy.inputs["hub_torque"]
+    s.add_output("hub_drive_torque", torque, "N.m", "Torque the hub drive applies (motor torque)")
+    s.model_description = {"model": model, "formulation": formulation, "counts": counts, "case": case, **p}
+    return s
