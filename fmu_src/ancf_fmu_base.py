@@ -109,16 +109,18 @@ def real_output(name, unit, description, lib_name=None):
     return Var(name, "output", float, 0.0, unit, description, lib_name=lib_name)
 
 
-INTEGRATOR_VARIABLES: Tuple[Var, ...] = (
-    str_param("method", "generalized_alpha",
-              "Integrator: generalized_alpha (default), or a scipy solve_ivp method "
-              "RK45, DOP853, Radau, BDF, LSODA", kwarg=""),
-    real_param("rho_inf", 0.9, "1", "Spectral radius at infinity of the generalized-alpha method (0..1)",
-               kwarg=""),
-    real_param("h_max", 1e-3, "s", "Largest internal integrator step; each doStep sub-steps with "
-               "steps <= h_max and lands exactly on the communication point", kwarg=""),
-    real_param("tol", 1e-6, "1", "Tolerance of the integrator (Newton / error control)", kwarg=""),
-)
+def integrator_variables(h_max: float) -> Tuple[Var, ...]:
+    """The integrator settings of a slave, with its own default largest internal step ``h_max``."""
+    return (
+        str_param("method", "generalized_alpha",
+                  "Integrator: generalized_alpha (default), or a scipy solve_ivp method "
+                  "RK45, DOP853, Radau, BDF, LSODA", kwarg=""),
+        real_param("rho_inf", 0.9, "1", "Spectral radius at infinity of the generalized-alpha method (0..1)",
+                   kwarg=""),
+        real_param("h_max", h_max, "s", "Largest internal integrator step; each doStep sub-steps with "
+                   "steps <= h_max and lands exactly on the communication point", kwarg=""),
+        real_param("tol", 1e-6, "1", "Tolerance of the integrator (Newton / error control)", kwarg=""),
+    )
 
 
 class _FmuState:

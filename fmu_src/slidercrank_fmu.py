@@ -5,7 +5,7 @@ script with the imports below rewritten to per-FMU module names.
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import (INTEGRATOR_VARIABLES, AncfSlaveBase, int_param, real_input,
+from ancf_fmu_base import (AncfSlaveBase, integrator_variables, int_param, real_input,
                            real_output, real_param, str_param)
 from ancf_model.mechanisms import slider_crank
 from ancf_model.simulation import Simulation
@@ -23,12 +23,13 @@ class SliderCrank(AncfSlaveBase):
     author = "ancf_model"
     description = ("Flexible slider-crank mechanism with ANCF/CMA beam links, driven by a crank "
                    "torque input. Needs a Python host with numpy and scipy.")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.6, step_size=1e-3)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.6, step_size=1e-2)
 
     make_system = staticmethod(_make_system)
     Simulation = Simulation
 
     VARIABLES = (
+        # B at h_max = 1 ms: the cheapest model within 3 % of the converged rod deflection (README)
         str_param("model", "B", "Model of the paper, A..E (used when formulation is empty)"),
         str_param("formulation", "", "Elastic force formulation: pinned_frame, cma_average_strain, "
                   "cma_takahashi_shimizu or cma_nonlinear_strain; empty = given by model",
@@ -45,7 +46,7 @@ class SliderCrank(AncfSlaveBase):
         real_param("density", 2770.0, "kg/m3", "Mass density of both links"),
         real_param("E_crank", 1e9, "Pa", "Young's modulus of the crank"),
         real_param("E_rod", 5e7, "Pa", "Young's modulus of the connecting rod"),
-        *INTEGRATOR_VARIABLES,
+        *integrator_variables(h_max=1e-3),
         real_input("crank_torque", "N.m", "Torque applied to the crank at the ground pivot"),
         real_output("rod_midpoint_deflection", "m",
                     "Transverse deflection of the rod midpoint from the rod's chord (paper Fig. 8)"),

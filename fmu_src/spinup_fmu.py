@@ -5,7 +5,7 @@ script with the imports below rewritten to per-FMU module names.
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import (INTEGRATOR_VARIABLES, AncfSlaveBase, int_param, real_input,
+from ancf_fmu_base import (AncfSlaveBase, integrator_variables, int_param, real_input,
                            real_output, real_param, str_param)
 from ancf_model.mechanisms import spin_up
 from ancf_model.simulation import Simulation
@@ -29,7 +29,8 @@ class SpinUp(AncfSlaveBase):
 
     VARIABLES = (
         str_param("case", "simo", "Data set: simo (Simo & Vu-Quoc) or wu (Wu & Haug)"),
-        str_param("model", "B", "Model of the paper, A..E (used when formulation is empty)"),
+        # D at h_max = 5 ms: the cheapest model within 3 % of the converged outputs; B is 3.7 % off (README)
+        str_param("model", "D", "Model of the paper, A..E (used when formulation is empty)"),
         str_param("formulation", "", "Elastic force formulation: pinned_frame, cma_average_strain, "
                   "cma_takahashi_shimizu or cma_nonlinear_strain; empty = given by model",
                   none_value=""),
@@ -45,7 +46,7 @@ class SpinUp(AncfSlaveBase):
         real_param("omega_s", 0.0, "rad/s", "Final hub speed of the Eq. 56 profile" + _CASE, none_value=0.0),
         real_param("T_s", 0.0, "s", "Spin-up time of the Eq. 56 profile" + _CASE, none_value=0.0),
         real_param("hub_inertia", 1.0, "kg.m2", "Hub moment of inertia (drive = torque)"),
-        *INTEGRATOR_VARIABLES,
+        *integrator_variables(h_max=5e-3),
         real_input("hub_speed_command", "rad/s", "Prescribed hub angular speed (used when drive = speed; "
                    "library input hub_speed, renamed because hub_speed is an output)", lib_name="hub_speed"),
         real_input("hub_torque", "N.m", "Torque on the hub (used when drive = torque)"),

@@ -104,8 +104,15 @@ def torque(t):
     return build_fmu.slider_crank_torque(t)
 
 
+def fmu_default(name, variable):
+    """The start value the FMU declares for ``variable`` (its defaults can differ from the library's)."""
+    return next(v.start for v in build_fmu.slave_class(name).VARIABLES if v.name == variable)
+
+
 def lib_sim(name, mech=None, **integ):
-    mech = mech or {}
+    """A library Simulation with the FMU's default model and internal step unless given."""
+    mech = {"model": fmu_default(name, "model"), **(mech or {})}
+    integ = {"h_max": fmu_default(name, "h_max"), **integ}
     system = slider_crank(crank_torque="input", **mech) if name == "SliderCrank" else spin_up(**mech)
     return Simulation(system, **integ)
 
