@@ -121,6 +121,9 @@ def history_figure(path, mech, output, data, title, analytic=None):
         ins.grid(alpha=0.3)
     ax.set_ylabel(f"{output.replace('_', ' ')} [{'mm' if unit == 'm' else unit}]")
     ax.set_title(title, fontsize=10)
+    if analytic is not None:
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo - 0.45 * (hi - lo), hi)  # room for the legend under the curve
     ax.legend(fontsize=7.5, loc="lower left" if analytic is not None else "best")
     ax.grid(alpha=0.3)
     ax2.set_xlabel("time t [s]")
@@ -330,6 +333,21 @@ def generate(out_dir="docs/figures", log=print, only=None):
     return files
 
 
+def _failure_box(ax, failures):
+    """One text box listing the failed runs, grouped by setting and reason (instead of labels on points)."""
+    if not failures:
+        return
+    groups = {}
+    for setting, who, status in failures:
+        reason = "CPU budget exceeded" if status.startswith("aborted") else (
+            "Newton failure" if "Newton" in status else status.split(":")[0])
+        groups.setdefault((setting, reason), []).append(str(who))
+    lines = ["failed / aborted (red crosses):"] + [f"{setting}: {reason} [{', '.join(who)}]"
+                                                    for (setting, reason), who in sorted(groups.items())]
+    ax.text(0.99, 0.985, "\n".join(lines), transform=ax.transAxes, ha="right", va="top", fontsize=5.5,
+            color="darkred", bbox=dict(boxstyle="round", fc="white", ec="darkred", alpha=0.9))
+
+
 def study_figure(path, records, stability=None, title="slider-crank: accuracy against CPU time"):
     """Error vs CPU time, one marker per method, one colour per model; failed/aborted runs as red crosses
     at the top edge. With ``stability`` records, a second panel: error vs step size per scenario."""
@@ -350,15 +368,14 @@ def study_figure(path, records, stability=None, title="slider-crank: accuracy ag
         ax.loglog(r["cpu_time"], 100 * y, marker="X" if failed else mk[r["method"]], ls="none",
                   color="red" if failed else colors[r["model"]], ms=10 if failed else 7,
                   mfc="none" if failed else colors[r["model"]], mew=1.5)
-        if failed:
-            ax.annotate(f"{r['model']} {r['method']} {r['setting']}", (r["cpu_time"], 100 * y), fontsize=6,
-                        rotation=60, xytext=(2, 4), textcoords="offset points", color="red")
     for m in models:
         ax.plot([], [], "s", color=colors[m], label=f"Model {m}")
     for me in methods:
         ax.plot([], [], mk[me], color="gray", label=me)
     ax.plot([], [], "X", color="red", mfc="none", label="failed / aborted (plotted at the top edge)")
     ax.axhline(100 * top, color="red", lw=0.5, ls=":")
+    _failure_box(ax, [(f"{r['method']} {r['setting']}", r["model"], r["status"]) for r in records
+                      if not np.isfinite(r["error"])])
     ax.set_xlabel("CPU time [s]")
     ax.set_ylabel("max error of the rod midpoint deflection vs reference [% of max]")
     ax.set_title(title, fontsize=10)
@@ -377,12 +394,12 @@ def study_figure(path, records, stability=None, title="slider-crank: accuracy ag
                 good = np.isfinite(es)
                 ax.loglog(hs[good], 100 * np.maximum(es[good], 1e-8), ls=ls, marker="o", color=STYLES[k]["color"],
                           label=f"{s}, rho_inf = {rho}")
-                bad = [r for r in rs if r["status"] != "ok"]
-                for r in bad:
-                    ax.loglog(r["h_max"], 100 * top, "X", color="red", ms=10, mfc="none", mew=1.5)
-                    ax.annotate(f"{s.split(' (')[0]}, rho {rho}", (r["h_max"], 100 * top), fontsize=6, rotation=60,
-                                xytext=(2, 4), textcoords="offset points", color="red")
+                for r in rs:
+                    if r["status"] != "ok":
+                        ax.loglog(r["h_max"], 100 * top, "X", color="red", ms=10, mfc="none", mew=1.5)
         ax.axhline(100 * top, color="red", lw=0.5, ls=":")
+        _failure_box(ax, [(f"h = {r['h_max']:g} s", f"{r['scenario'].split(' (')[0]}, rho {r['rho_inf']}",
+                           r["status"]) for r in stability if r["status"] != "ok"])
         ax.plot([], [], "X", color="red", mfc="none", label="failed (Newton divergence / aborted)")
         ax.set_xlabel("generalized-alpha step h [s]")
         ax.set_ylabel("error vs smallest step of the same scenario [% of max]")

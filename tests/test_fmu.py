@@ -104,6 +104,22 @@ def torque(t):
     return build_fmu.slider_crank_torque(t)
 
 
+def lockstep(inst, sim, outputs, h, n, fmu_input, lib_input, law):
+    """Step the FMU and a library Simulation side by side with the same held input ``law(t)``; after
+    every step the outputs agree to 1e-9 (relative, absolute below 1)."""
+    t = 0.0
+    for _ in range(n):
+        value = law(t)
+        inst.set(**{fmu_input: value})
+        inst.step(h)
+        sim.set_input(lib_input, value)
+        assert sim.advance_to(t + h).success
+        t = t + h
+        ref = [sim.outputs()[o] for o in outputs]
+        got = inst.get(outputs)
+        assert np.all(np.abs(np.subtract(got, ref)) <= 1e-9 * np.maximum(1.0, np.abs(ref))), (t, got, ref)
+
+
 def fmu_default(name, variable):
     """The start value the FMU declares for ``variable`` (its defaults can differ from the library's)."""
     return next(v.start for v in build_fmu.slave_class(name).VARIABLES if v.name == variable)
@@ -204,18 +220,9 @@ def test_fmpy_api_equals_library_slider_crank(fmus):
     params = {"E_rod": 1e8, "h_max": 5e-4}
     inst = Instance(paths["SliderCrank"], params=params)
     sim = lib_sim("SliderCrank", {"E_rod": 1e8}, h_max=5e-4)
-    h, t = 2e-3, 0.0
     try:
         assert np.allclose(inst.get(SC_OUT), [sim.outputs()[n] for n in SC_OUT], rtol=0, atol=1e-12)
-        for _ in range(50):
-            inst.set(crank_torque=torque(t))
-            inst.step(h)
-            sim.set_input("crank_torque", torque(t))
-            assert sim.advance_to(t + h).success
-            t = t + h
-            ref = [sim.outputs()[n] for n in SC_OUT]
-            got = inst.get(SC_OUT)
-            assert np.all(np.abs(np.subtract(got, ref)) <= 1e-9 * np.maximum(1.0, np.abs(ref))), (t, got, ref)
+        lockstep(inst, sim, SC_OUT, 2e-3, 50, "crank_torque", "crank_torque", torque)
     finally:
         inst.close()
 
@@ -224,18 +231,8 @@ def test_fmpy_api_equals_library_spin_up_speed_drive(fmus):
     _, paths = fmus
     inst = Instance(paths["SpinUp"], params={"drive": "speed", "elements": 1, "modes": 1})
     sim = lib_sim("SpinUp", {"drive": "speed", "elements": 1, "modes": 1})
-    h, t = 1e-2, 0.0
     try:
-        for k in range(30):
-            w = 0.2 * k * h
-            inst.set(hub_speed_command=w)
-            inst.step(h)
-            sim.set_input("hub_speed", w)
-            assert sim.advance_to(t + h).success
-            t = t + h
-            ref = [sim.outputs()[n] for n in SU_OUT]
-            got = inst.get(SU_OUT)
-            assert np.all(np.abs(np.subtract(got, ref)) <= 1e-9 * np.maximum(1.0, np.abs(ref))), (t, got, ref)
+        lockstep(inst, sim, SU_OUT, 1e-2, 30, "hub_speed_command", "hub_speed", lambda t: 0.2 * t)
     finally:
         inst.close()
 

@@ -178,3 +178,13 @@ def test_cms_agrees_with_reference(name, model, t_end, h, ref_el, ref_h, dt, tol
     assert rr["status"] == "ok" and rec["status"] == "ok"
     err = studies.relative_error(res, ref, mech.plot[0])
     assert err < tol, f"{name} Model {model}: error {err:.3g} >= measured tolerance {tol}"
+
+
+@pytest.mark.parametrize("build,kwargs,name", [
+    ("slider-crank", dict(E_rod=0.0), "E_rod"), ("slider-crank", dict(rod_length=-0.3), "rod_length"),
+    ("slider-crank", dict(rod_elements=0), "n_elements"), ("slider-crank", dict(rod_modes=11), "n_modes"),
+    ("spin-up-simo", dict(E=float("nan")), "E"), ("spin-up-simo", dict(T_s=0.0), "T_s"),
+    ("cantilever", dict(density=-1.0), "density"), ("four-bar", dict(E_coupler=-5e7), "E_coupler")])
+def test_bad_mechanism_parameters_name_the_parameter(build, kwargs, name):
+    with pytest.raises(ValueError, match=name):
+        MECHANISMS[build](**kwargs)

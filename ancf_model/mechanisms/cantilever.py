@@ -23,7 +23,7 @@ from ..drives import cantilever_tip_force
 from ..joints import Clamp
 from ..loads import Gravity, PointForce
 from ..system import System
-from .models import beam, bind_slices, resolve, slope_angle
+from .models import beam, bind_slices, check_positive, resolve, slope_angle
 
 CANTILEVER_MODELS = {
     "A": {"beam": (10, 1)},
@@ -45,6 +45,7 @@ def cantilever(model="B", *, formulation=None, elements=None, modes=None, length
     """
     if direction not in (-1, 1, -1.0, 1.0):
         raise ValueError(f"direction must be -1 (down) or +1 (up), got {direction!r}")
+    check_positive(length=length, area=area, second_moment=second_moment, density=density, E=E)
     formulation, counts = resolve(model, formulation, CANTILEVER_MODELS, {"beam": (elements, modes)})
     s = System("cantilever")
     b = beam(s, "beam", length, counts["beam"], formulation, E, area, second_moment, density)

@@ -25,7 +25,7 @@ from ..drives import crank_torque_law
 from ..joints import Pin, Revolute
 from ..loads import NodalTorque
 from ..system import System
-from .models import beam, bind_slices, resolve, slope_angle, slope_rate, transverse_deflection
+from .models import beam, bind_slices, check_positive, resolve, slope_angle, slope_rate, transverse_deflection
 
 FOUR_BAR_MODELS = {
     "A": {"crank": (1, 0), "coupler": (10, 2), "follower": (4, 0)},
@@ -72,6 +72,9 @@ def four_bar(model="A", *, formulation=None, crank_elements=None, crank_modes=No
     pin, as the slider-crank), crank_speed, crank_chord_angle (pin -> crank tip), follower_angle
     (chord of the follower, D -> C), coupler_angle (chord), joint_C_x, joint_C_y.
     """
+    check_positive(crank_length=crank_length, coupler_length=coupler_length, follower_length=follower_length,
+                   ground_length=ground_length, area=area, second_moment=second_moment, density=density,
+                   E_crank=E_crank, E_coupler=E_coupler, E_follower=E_follower)
     if not grashof_crank_rocker(crank_length, coupler_length, follower_length, ground_length):
         raise ValueError("the link lengths are not a Grashof crank-rocker (crank shortest, s + l <= p + q): "
                          f"crank {crank_length}, coupler {coupler_length}, follower {follower_length}, "

@@ -36,6 +36,14 @@ def resolve(model, formulation, table, overrides):
     return formulation, counts
 
 
+def check_positive(**params):
+    """ValueError naming the first parameter that is not a finite number > 0 (user-facing names)."""
+    for name, value in params.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                or not np.isfinite(value) or value <= 0:
+            raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+
+
 def transverse_deflection(beam, q, x):
     """Deflection of the point at arc length x from the chord through the beam's end nodes (Fig. 8, 9)."""
     ra, rb = q[beam.system_slice][0:2], q[beam.system_slice][beam.node(-1):beam.node(-1) + 2]

@@ -11,7 +11,7 @@ from ..drives import crank_torque_law
 from ..joints import Pin, Revolute, Slider
 from ..loads import NodalTorque
 from ..system import System
-from .models import beam, bind_slices, resolve, slope_angle, slope_rate, transverse_deflection
+from .models import beam, bind_slices, check_positive, resolve, slope_angle, slope_rate, transverse_deflection
 
 #: coordinates: A 36, B 32, C 36, E 52 (the paper's counts); D is our choice (same mesh as E)
 SLIDER_CRANK_MODELS = {
@@ -32,6 +32,8 @@ def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_mode
     input called ``crank_torque`` [N m] (the FMU). Outputs: rod_midpoint_deflection, crank_angle,
     crank_speed, slider_position, slider_velocity.
     """
+    check_positive(crank_length=crank_length, rod_length=rod_length, area=area, second_moment=second_moment,
+                   density=density, E_crank=E_crank, E_rod=E_rod)
     formulation, counts = resolve(model, formulation, SLIDER_CRANK_MODELS,
                                   {"crank": (crank_elements, crank_modes), "rod": (rod_elements, rod_modes)})
     s = System("slider_crank")

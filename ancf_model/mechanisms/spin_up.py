@@ -17,7 +17,7 @@ from ..drives import HeldSpeedDrive, SpinUpProfile
 from ..joints import HubClamp, PrescribedRotation
 from ..loads import HubTorque
 from ..system import System
-from .models import beam, bind_slices, resolve
+from .models import beam, bind_slices, check_positive, resolve
 
 SPIN_UP_CASES = {
     "simo": dict(length=10.0, density=3000.0, area=4e-4, E=7e10, second_moment=2e-7, omega_s=6.0, T_s=15.0),
@@ -48,6 +48,11 @@ def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elemen
                            omega_s=omega_s, T_s=T_s).items():
         if value is not None:
             p[key] = value
+    check_positive(**{k: p[k] for k in ("length", "density", "area", "E", "second_moment", "T_s")})
+    if not np.isfinite(p["omega_s"]):
+        raise ValueError(f"omega_s must be finite, got {p['omega_s']!r}")
+    if not (np.isfinite(hub_inertia) and hub_inertia >= 0):
+        raise ValueError(f"hub_inertia must be a finite number >= 0, got {hub_inertia!r}")
     formulation, counts = resolve(model, formulation, SPIN_UP_MODELS[case], {"beam": (elements, modes)})
     if drive == "torque" and not (np.isfinite(hub_inertia) and hub_inertia > 0):
         raise ValueError(f"hub_inertia must be > 0 with drive='torque', got {hub_inertia!r}")
