@@ -333,18 +333,19 @@ def generate(out_dir="docs/figures", log=print, only=None):
     return files
 
 
-def _failure_box(ax, failures):
-    """One text box listing the failed runs, grouped by setting and reason (instead of labels on points)."""
+def _failure_box(ax, failures, y=0.985):
+    """One text box listing the failed runs, grouped by label and reason (instead of labels on points).
+    ``failures``: (label, value, status) with the values of a group listed after its label."""
     if not failures:
         return
     groups = {}
-    for setting, who, status in failures:
+    for label, value, status in failures:
         reason = "CPU budget exceeded" if status.startswith("aborted") else (
             "Newton failure" if "Newton" in status else status.split(":")[0])
-        groups.setdefault((setting, reason), []).append(str(who))
-    lines = ["failed / aborted (red crosses):"] + [f"{setting}: {reason} [{', '.join(who)}]"
-                                                    for (setting, reason), who in sorted(groups.items())]
-    ax.text(0.99, 0.985, "\n".join(lines), transform=ax.transAxes, ha="right", va="top", fontsize=5.5,
+        groups.setdefault((label, reason), []).append(str(value))
+    lines = ["failed / aborted (red crosses):"] + [f"{label}: {reason} [{', '.join(values)}]"
+                                                    for (label, reason), values in groups.items()]
+    ax.text(0.99, y, "\n".join(lines), transform=ax.transAxes, ha="right", va="top", fontsize=6,
             color="darkred", bbox=dict(boxstyle="round", fc="white", ec="darkred", alpha=0.9))
 
 
@@ -374,7 +375,7 @@ def study_figure(path, records, stability=None, title="slider-crank: accuracy ag
         ax.plot([], [], mk[me], color="gray", label=me)
     ax.plot([], [], "X", color="red", mfc="none", label="failed / aborted (plotted at the top edge)")
     ax.axhline(100 * top, color="red", lw=0.5, ls=":")
-    _failure_box(ax, [(f"{r['method']} {r['setting']}", r["model"], r["status"]) for r in records
+    _failure_box(ax, [(f"{r['method']} {r['setting']}, models", r["model"], r["status"]) for r in records
                       if not np.isfinite(r["error"])])
     ax.set_xlabel("CPU time [s]")
     ax.set_ylabel("max error of the rod midpoint deflection vs reference [% of max]")
@@ -398,8 +399,8 @@ def study_figure(path, records, stability=None, title="slider-crank: accuracy ag
                     if r["status"] != "ok":
                         ax.loglog(r["h_max"], 100 * top, "X", color="red", ms=10, mfc="none", mew=1.5)
         ax.axhline(100 * top, color="red", lw=0.5, ls=":")
-        _failure_box(ax, [(f"h = {r['h_max']:g} s", f"{r['scenario'].split(' (')[0]}, rho {r['rho_inf']}",
-                           r["status"]) for r in stability if r["status"] != "ok"])
+        _failure_box(ax, [(f"{r['scenario'].split(' (')[0]}, rho_inf {r['rho_inf']}, h [s]", f"{r['h_max']:g}",
+                           r["status"]) for r in stability if r["status"] != "ok"], y=0.62)
         ax.plot([], [], "X", color="red", mfc="none", label="failed (Newton divergence / aborted)")
         ax.set_xlabel("generalized-alpha step h [s]")
         ax.set_ylabel("error vs smallest step of the same scenario [% of max]")

@@ -4,7 +4,7 @@ import pytest
 
 from ancf_model.body import FlexibleBeam, Hub
 from ancf_model.drives import SpinUpProfile
-from ancf_model.joints import HubClamp, Pin, PrescribedRotation, Revolute, Slider
+from ancf_model.joints import Clamp, HubClamp, Pin, PrescribedRotation, Revolute, Slider
 from ancf_model.loads import Gravity, HubTorque, NodalTorque, PointForce
 from ancf_model.simulation import Simulation
 from ancf_model.system import System
@@ -233,3 +233,21 @@ def test_simulation_rollback_and_bit_identical_restore():
     with pytest.raises(ValueError, match="unknown input"):
         sim.set_input("nope", 1.0)
     assert not sim.advance_to(0.0).success  # going back in time is refused with a status
+
+
+def test_oblique_clamp_uses_a_multiplier_and_matches_the_aligned_one():
+    """A cantilever clamped at 0.5 rad (a constraint with a multiplier) bends like the horizontal one
+    (eliminated clamp) under the same load turned by 0.5 rad."""
+    tips = []
+    for angle in (0.0, 0.5):
+        s = System()
+        bm = s.add_body(beam("beam", 1.0, 2, 2, formulation="cma_nonlinear_strain", angle=angle))
+        s.add_joint(Clamp(bm, 0))
+        c, sn = np.cos(angle), np.sin(angle)
+        s.add_load(PointForce(bm, 1.0, fx=0.5 * sn, fy=-0.5 * c))   # 0.5 N normal to the beam
+        s.finalize()
+        assert s.n_constraints == (0 if angle == 0.0 else 1)
+        tip = bm.position(s.full(s.solve_static()), 1.0)
+        tips.append(np.array([c * tip[0] + sn * tip[1], -sn * tip[0] + c * tip[1]]))  # in the beam frame
+    assert abs(tips[0][1]) > 1e-3
+    assert np.allclose(tips[0], tips[1], rtol=1e-8, atol=1e-12)
