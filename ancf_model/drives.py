@@ -2,7 +2,8 @@
 a held-speed drive whose angle integrates an input exactly over each communication interval.
 
 A drive gives angle(t), speed(t), accel(t). Drives with internal state expose ``get_state``/``set_state``
-and ``begin_interval(t, inputs)``, which ``System.begin_interval`` calls before each interval.
+and ``begin_interval(t, inputs)``, which ``System.begin_interval`` calls before each interval; it returns
+True when the prescribed velocity jumps there (an impulsive change the integrator must restart from).
 """
 import numpy as np
 
@@ -46,9 +47,11 @@ class HeldSpeedDrive:
         self._t0, self._theta0, self._omega = 0.0, float(angle0), 0.0
 
     def begin_interval(self, t, inputs):
+        """Carry the angle over and take the new speed; True if the speed (a velocity) jumps."""
         self._theta0 = self.angle(t)
         self._t0 = float(t)
-        self._omega = float(inputs[self.input_name])
+        omega, self._omega = self._omega, float(inputs[self.input_name])
+        return omega != self._omega
 
     def angle(self, t):
         return self._theta0 + self._omega * (t - self._t0)

@@ -50,7 +50,10 @@ class Simulation:
             from .integrators import StepResult
             return StepResult(False, f"t_target must be finite and >= t={self.state.t}, got {t_target!r}", self.state)
         saved = self.get_state()
-        self.system.begin_interval(self.state.t)
+        if self.system.begin_interval(self.state.t):
+            # a prescribed velocity jumps (held-speed drive): restart from the impulse-momentum balance
+            s = self.state
+            self.state = self.integrator.restart(s, self.system.project_velocity(s.z, s.v, s.t))
         result = self.integrator.advance(self.state, float(t_target))
         if result.success:
             self.state = result.state

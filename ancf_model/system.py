@@ -229,7 +229,7 @@ class System:
             if tangent and load.state_dependent:
                 stiffness = load.stiffness(q, t, self.inputs)
                 if stiffness is not None:
-                    K[np.ix_(zi, zi)] -= stiffness[1][np.ix_(ok, ok)]
+                    np.add.at(K, np.ix_(zi, zi), -stiffness[1][np.ix_(ok, ok)])  # zi may repeat
         return Q, K
 
     def strain_energy(self, z):
@@ -291,8 +291,18 @@ class System:
 
     # ---------------------------------------------------------------- drives, outputs
     def begin_interval(self, t):
-        for d in self.drives:
-            d.begin_interval(t, self.inputs)
+        """Start an interval at t (drives take their held inputs). True if a prescribed velocity jumps."""
+        jumps = [d.begin_interval(t, self.inputs) for d in self.drives]
+        return any(jumps)
+
+    def project_velocity(self, z, v, t):
+        """The velocity after an impulsive change of the velocity constraints at t: the impulse-momentum
+        balance [M G^T; G 0] [v+; p] = [M v; -dC/dt] (what a prescribed speed step does to the system)."""
+        m, nz = self.n_constraints, self.n_reduced
+        G = self.constraint_jacobian(z, t)
+        A = np.block([[self.mass, G.T], [G, np.zeros((m, m))]])
+        rhs = np.concatenate([self.mass @ v, -self.constraint_time_derivative(z, t)])
+        return np.linalg.solve(A, rhs)[:nz]
 
     def aux_state(self):
         return tuple(d.get_state() for d in self.drives)

@@ -251,3 +251,34 @@ def test_oblique_clamp_uses_a_multiplier_and_matches_the_aligned_one():
         tips.append(np.array([c * tip[0] + sn * tip[1], -sn * tip[0] + c * tip[1]]))  # in the beam frame
     assert abs(tips[0][1]) > 1e-3
     assert np.allclose(tips[0], tips[1], rtol=1e-8, atol=1e-12)
+
+
+def test_held_speed_drive_steps_the_hub_speed_and_restores_its_state():
+    """A step of the speed command is an impulsive change: the hub speed takes the new value at once (the
+    velocity is projected by the impulse-momentum balance), the angle integrates the held speed exactly,
+    and a saved state, drive included, continues bit-identically."""
+    from ancf_model.drives import HeldSpeedDrive
+    s = System()
+    hub = s.add_body(Hub("hub", 0.5))
+    bm = s.add_body(beam("beam", 1.0, 2, 1, formulation="cma_nonlinear_strain"))
+    s.add_joint(HubClamp(hub, bm, 0))
+    s.add_input("hub_speed", "rad/s")
+    s.add_joint(PrescribedRotation(hub, HeldSpeedDrive("hub_speed")))
+    s.finalize()
+    ih = int(s.index(hub, 0))
+    sim = Simulation(s, h_max=1e-3)
+    angle = 0.0
+    for t_next, w in ((0.01, 2.0), (0.05, 2.0), (0.06, -1.0), (0.1, 0.5)):
+        angle += w * (t_next - sim.t)
+        sim.set_input("hub_speed", w)
+        assert sim.advance_to(t_next).success
+        assert abs(s.full_velocity(sim.state.v)[ih] - w) < 1e-9
+        assert abs(s.full(sim.state.z)[ih] - angle) < 1e-9
+        if t_next == 0.05:
+            saved = sim.get_state()
+    after = sim.state.z.copy()
+    sim.set_state(saved)
+    for t_next, w in ((0.06, -1.0), (0.1, 0.5)):
+        sim.set_input("hub_speed", w)
+        assert sim.advance_to(t_next).success
+    assert np.array_equal(sim.state.z, after)

@@ -64,6 +64,13 @@ class Integrator:
         a, lam = self.system.accelerations(z, v, t0)
         return IntegratorState(float(t0), z, v, a, lam)
 
+    def restart(self, state, v=None):
+        """A state at the same t and z with velocity ``v`` (default: unchanged) and consistent
+        accelerations and multipliers: the start after an impulsive change (a prescribed speed step)."""
+        v = state.v if v is None else np.asarray(v, dtype=float)
+        a, lam = self.system.accelerations(state.z, v, state.t)
+        return IntegratorState(state.t, state.z.copy(), v.copy(), a, lam)
+
     def step(self, state, h):  # pragma: no cover - contract
         raise NotImplementedError
 

@@ -56,6 +56,11 @@ class GeneralizedAlpha(Integrator):
         s.extra["h_next"] = self.h_max
         return s
 
+    def restart(self, state, v=None):
+        new = super().restart(state, v)
+        new.extra.update(abar=new.a.copy(), h_next=state.extra.get("h_next", self.h_max), lu=state.extra.get("lu"))
+        return new  # no a_prev: the predictor must not extrapolate across the jump
+
     def _factor(self, z, v, lam, t, h):
         """Q and the inverse of the scaled iteration matrix at (z, v, lambda, t) for step size h."""
         sys = self.system
