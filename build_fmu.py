@@ -40,6 +40,8 @@ from typing import Callable, Dict, Iterable, List, Optional, Sequence
 from xml.dom.minidom import parseString
 import xml.etree.ElementTree as ET
 
+from ancf_model.drives import crank_torque_law
+
 HERE = Path(__file__).resolve().parent
 FMU_SRC = HERE / "fmu_src"
 BASE_MODULE = "ancf_fmu_base"
@@ -303,7 +305,7 @@ def _check_against_library(cls, overrides):
     for var in cls.VARIABLES:
         if var.kind == "parameter" and var.kwarg:
             value = var.type((overrides or {}).get(var.name, var.start))
-            kwargs[var.kwarg] = None if (var.none_value is not None and value == var.none_value) else value
+            kwargs[var.kwarg] = var.library_value(value)
     system = cls.make_system(**kwargs)
     signals = {**getattr(system, "input_signals", {}), **getattr(system, "output_signals", {})}
     problems = []
@@ -318,9 +320,8 @@ def _check_against_library(cls, overrides):
 
 
 # ------------------------------------------------------------- cross-check files
-def slider_crank_torque(t: float) -> float:
-    """The paper's crank torque law M(t) = 0.01 (1 - exp(-t/0.167)) N m for t <= 0.7 s, 0 after."""
-    return 0.01 * (1.0 - math.exp(-t / 0.167)) if t <= 0.7 else 0.0
+#: The paper's crank torque law M(t) = 0.01 (1 - exp(-t/0.167)) N m for t <= 0.7 s, 0 after.
+slider_crank_torque = crank_torque_law()
 
 
 def _grid(stop: float, step: float) -> List[float]:
@@ -415,7 +416,7 @@ def fmu_parameters(name: str, overrides: Optional[Dict[str, object]] = None,
             continue
         value = var.type(overrides.get(var.name, var.start))
         if var.kwarg:
-            mech[var.kwarg] = None if (var.none_value is not None and value == var.none_value) else value
+            mech[var.kwarg] = var.library_value(value)
         else:
             integ[var.name] = value
     return mech, integ

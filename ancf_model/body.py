@@ -40,13 +40,12 @@ class FlexibleBeam(Body):
                 _check_positive(pname, value)
             if not isinstance(n_elements, (int, np.integer)) or n_elements < 1:
                 raise ValueError(f"n_elements must be an integer >= 1, got {n_elements!r}")
-            BeamElement(float(length) / int(n_elements), n_modes)
+            self.element = BeamElement(float(length) / int(n_elements), n_modes)
         except ValueError as exc:
             raise ValueError(f"body {name!r}: {exc}") from None
         self.name = name
         self.length = float(length)
         self.n_elements = int(n_elements)
-        self.element = BeamElement(self.length / self.n_elements, n_modes)
         self.n_modes = self.element.n_modes
         self.youngs_modulus, self.area, self.second_moment, self.density = youngs_modulus, area, second_moment, density
         self.origin = np.asarray(origin, dtype=float)
@@ -57,7 +56,7 @@ class FlexibleBeam(Body):
         k2 = 2 * self.n_modes
         self.n_coordinates = 4 * self.n_nodes + k2 * self.n_elements
         j = np.arange(self.n_elements)[:, None]
-        nodal = np.hstack([4 * j + np.arange(8)[None, :]])
+        nodal = 4 * j + np.arange(8)[None, :]
         modal = 4 * self.n_nodes + k2 * j + np.arange(k2)[None, :]
         self.element_dofs = np.hstack([nodal, modal]).astype(int)
 
@@ -107,7 +106,7 @@ class FlexibleBeam(Body):
 
     def distributed_load_vector(self, force_per_length) -> np.ndarray:
         """Generalised force of a constant force per unit length f: sum_j l_j int S^T f d xi (gravity)."""
-        s = element_matrices(self.element.length, self.n_modes).slope_integral
+        s = element_matrices(self.element.length, self.n_modes).shape_integral
         Qe = self.element.length * np.kron(s, np.asarray(force_per_length, dtype=float))
         Q = np.zeros(self.n_coordinates)
         for dofs in self.element_dofs:

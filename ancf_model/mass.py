@@ -26,7 +26,7 @@ class ElementMatrices:
     mass_scalar: np.ndarray = field(init=False, repr=False)
     axial_scalar: np.ndarray = field(init=False, repr=False)
     bending_scalar: np.ndarray = field(init=False, repr=False)
-    slope_integral: np.ndarray = field(init=False, repr=False)
+    shape_integral: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self):
         xi, w = gauss_legendre(EXACT_POINTS)
@@ -38,7 +38,7 @@ class ElementMatrices:
             object.__setattr__(self, name, m)
         s = w @ n0  # int_0^1 n d xi, used for distributed loads
         s.setflags(write=False)
-        object.__setattr__(self, "slope_integral", s)
+        object.__setattr__(self, "shape_integral", s)
 
     def mass_matrix(self, density_area: float) -> np.ndarray:
         """Element mass matrix M = rho A l int S^T S d xi (Eq. 7), n_dof x n_dof, library order."""

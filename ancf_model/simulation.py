@@ -30,7 +30,7 @@ class Simulation:
         self.state = self.integrator.initial_state(t0)
         self._unwrap = self.system.unwrapped_outputs()
         self._last = {}
-        self._last = self.outputs()
+        self._last = self._evaluate_outputs()
 
     @property
     def t(self):
@@ -57,12 +57,16 @@ class Simulation:
         result = self.integrator.advance(self.state, float(t_target))
         if result.success:
             self.state = result.state
-            self._last = self.outputs()
+            self._last = self._evaluate_outputs()
         else:
             self.set_state(saved)
         return result
 
     def outputs(self):
+        """The outputs at the current state (evaluated once per ``advance_to``; a copy)."""
+        return dict(self._last)
+
+    def _evaluate_outputs(self):
         s = self.state
         out = self.system.evaluate_outputs(s.z, s.v, s.t, s.lam)
         for name in self._unwrap:

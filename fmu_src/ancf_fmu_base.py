@@ -85,6 +85,10 @@ class Var:
     def library_name(self) -> str:
         return self.name if self.lib_name is None else self.lib_name
 
+    def library_value(self, value):
+        """What the mechanism function gets for this parameter's ``value``: None for the none_value."""
+        return None if (self.none_value is not None and value == self.none_value) else value
+
 
 def real_param(name, start, unit, description, none_value=None, kwarg=None):
     return Var(name, "parameter", float, float(start), unit, description, none_value,
@@ -244,7 +248,7 @@ class AncfSlaveBase(Fmi2Slave):
             if var.kind != "parameter" or not var.kwarg:
                 continue
             value = getattr(self, var.name)
-            kwargs[var.kwarg] = None if (var.none_value is not None and value == var.none_value) else value
+            kwargs[var.kwarg] = var.library_value(value)
         return kwargs
 
     def _check_parameters(self):

@@ -1,5 +1,5 @@
 """The paper's mechanisms as ready models: coordinate counts, physics checks and agreement with a
-converged conventional reference (tolerances measured, see docs/mechanisms_readme_fragment.md)."""
+converged conventional reference (tolerances measured, see README.md, "Tests and their measured tolerances")."""
 import numpy as np
 import pytest
 
@@ -62,8 +62,9 @@ def test_spin_up_steady_extension(model):
     s = spin_up("simo", model)
     sim = Simulation(s, h_max=5e-3, rho_inf=0.9)
     r = sim.run(30.0, dt_out=0.05)
-    analytic = 1.2 * 6.0**2 * 10.0**3 / (3 * 2.8e7)
-    assert abs(analytic - 5.14e-4) < 0.005 * 5.14e-4
+    p = s.model_description  # the case data the system was built with
+    analytic = p["density"] * p["area"] * p["omega_s"] ** 2 * p["length"] ** 3 / (3 * p["E"] * p["area"])
+    assert abs(analytic - 5.14e-4) < 0.005 * 5.14e-4  # the paper's value from our Simo & Vu-Quoc data
     late = r["t"] >= 20.0
     mean = np.mean(r["tip_longitudinal_deflection"][late])
     assert abs(mean - analytic) < 0.01 * analytic, mean

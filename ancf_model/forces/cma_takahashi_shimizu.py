@@ -26,10 +26,15 @@ class CmaTakahashiShimizu(ElasticForce):
 
     def __init__(self, element, youngs_modulus, area, second_moment):
         super().__init__(element, youngs_modulus, area, second_moment)
-        n_points = 6 if element.n_modes == 0 else 6 + 3 * element.n_modes
-        xi, self.w = gauss_legendre(n_points)
+        xi, self.w = gauss_legendre(6 + 3 * element.n_modes)
         self.N1 = element.scalar_shape(xi, 1) / self.l               # d/dx
         self.N2 = element.scalar_shape(xi, 2) / self.l**2            # d2/dx2
+        nv = self.nv
+        N12 = self.N1[:, :, None] * self.N2[:, None, :]
+        # d2c/de2 at each point does not depend on the state: (ng, 2nv, 2nv)
+        self.d2c = (N12[:, :, None, :, None] * J[None, None, :, None, :]
+                    + np.swapaxes(N12, 1, 2)[:, :, None, :, None] * J.T[None, None, :, None, :]
+                    ).reshape(len(self.w), 2 * nv, 2 * nv)
 
     def _kinematics(self, E):
         r1 = np.einsum("ga,nak->ngk", self.N1, E)
@@ -63,20 +68,16 @@ class CmaTakahashiShimizu(ElasticForce):
             return Q, None
         eye = np.eye(2)
         N11 = N1[:, :, None] * N1[:, None, :]
-        N12 = N1[:, :, None] * N2[:, None, :]
-        # second derivatives at each point, as (n, ng, nv, 2, nv, 2)
+        # second derivatives at each point, (n, ng, 2nv, 2nv); d2c is the constant self.d2c
         proj = (eye[None, None] - t[:, :, :, None] * t[:, :, None, :]) / s[:, :, None, None]
-        d2s = N11[None, :, :, None, :, None] * proj[:, :, None, :, None, :]
-        d2c = (N12[None, :, :, None, :, None] * J[None, None, None, :, None, :]
-               + np.swapaxes(N12, 1, 2)[None, :, :, None, :, None] * J.T[None, None, None, :, None, :])
-        d2s = d2s.reshape(n, ng, 2 * nv, 2 * nv)
-        d2c = np.broadcast_to(d2c, (n, ng, nv, 2, nv, 2)).reshape(n, ng, 2 * nv, 2 * nv)
+        d2s = (N11[None, :, :, None, :, None] * proj[:, :, None, :, None, :]).reshape(n, ng, 2 * nv, 2 * nv)
         s3, s4, s5 = s**3, s**4, s**5
         outer = lambda x, y: x[:, :, :, None] * y[:, :, None, :]
-        d2k = (d2c / s3[:, :, None, None] - 3.0 * (outer(dc, ds) + outer(ds, dc)) / s4[:, :, None, None]
-               + 12.0 * (c / s5)[:, :, None, None] * outer(ds, ds) - 3.0 * (c / s4)[:, :, None, None] * d2s)
-        K = (np.einsum("ng,ngij->nij", self.EA * wl * np.ones_like(s), outer(ds, ds))
+        d2k_state = (-3.0 * (outer(dc, ds) + outer(ds, dc)) / s4[:, :, None, None]
+                     + 12.0 * (c / s5)[:, :, None, None] * outer(ds, ds) - 3.0 * (c / s4)[:, :, None, None] * d2s)
+        K = (self.EA * np.einsum("g,ngi,ngj->nij", wl, ds, ds)
              + np.einsum("ng,ngij->nij", fa, d2s)
-             + np.einsum("ng,ngij->nij", self.EI * wl * np.ones_like(s), outer(dk, dk))
-             + np.einsum("ng,ngij->nij", fb, d2k))
+             + self.EI * np.einsum("g,ngi,ngj->nij", wl, dk, dk)
+             + np.einsum("ng,gij->nij", fb / s3, self.d2c)
+             + np.einsum("ng,ngij->nij", fb, d2k_state))
         return Q, K

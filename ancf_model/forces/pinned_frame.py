@@ -30,23 +30,16 @@ class PinnedFrame(ElasticForce):
         self.Ka = self.matrices.axial_scalar
         self.Kb = self.matrices.bending_scalar
 
-    def _parts(self, E):
-        p, d, i = chord(E)
-        j = i @ ROT.T
-        KaE = np.einsum("ab,nbk->nak", self.Ka, E)
-        KbE = np.einsum("ab,nbk->nak", self.Kb, E)
-        Ga = np.einsum("nak,nal->nkl", E, KaE)
-        Gb = np.einsum("nak,nal->nkl", E, KbE)
-        return d, i, j, KaE, KbE, Ga, Gb
-
     def strain_energy(self, e):
         """U of Eq. 22. The axial part is integrated from the strain r'.i - 1 itself (Gauss points): the
         closed form above subtracts terms of size EA l and would lose the energy of small vibrations."""
         E = self._vectors(e)
-        d, i, j, _, _, _, Gb = self._parts(E)
+        _, _, i = chord(E)
+        j = i @ ROT.T
         xi, w = gauss_legendre(6 + 3 * self.element.n_modes)
         strain = np.einsum("ga,nak,nk->ng", self.element.scalar_shape(xi, 1), E, i) / self.l - 1.0
-        return 0.5 * self.EA * self.l * (strain**2 @ w) + 0.5 * self.b * np.einsum("nk,nkl,nl->n", j, Gb, j)
+        Ej = np.einsum("nak,nk->na", E, j)                        # (E j): bending energy b (Ej)^T Kb (Ej)
+        return 0.5 * self.EA * self.l * (strain**2 @ w) + 0.5 * self.b * np.einsum("na,ab,nb->n", Ej, self.Kb, Ej)
 
     def force_and_tangent(self, e, tangent=True):
         E = self._vectors(e)

@@ -108,7 +108,6 @@ class GeneralizedAlpha(Integrator):
         fresh = growing = False
         previous = None
         # Newton tolerance relative to the step's own displacement (velocity errors are 2/h times larger),
-        # with a floor for a system at rest
         # with a floor at round-off level
         tol = max(self.newton_tol * np.max(np.abs(z - state.z)), 1e-13 * (sys.length_scale + np.max(np.abs(z))))
         self.counters["steps"] += 1

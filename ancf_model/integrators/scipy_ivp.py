@@ -1,8 +1,9 @@
 """The ``scipy.integrate`` path: RK45, DOP853, Radau, BDF or LSODA on the first-order form y = [z, z'].
 
 Without nonlinear constraints the reduced mass is constant: its Cholesky factor M = L L^T is computed
-once (the Cholesky velocity transformation of Eq. 55: with q_ch = L^T z the mass becomes the identity)
-and each right-hand side costs one force evaluation and two triangular solves. With constraints the
+once and each right-hand side costs one force evaluation and two triangular solves. (L is the Cholesky
+velocity transformation of Eq. 55: with q_ch = L^T z the mass becomes the identity; the state integrated
+here stays y = [z, z'].) With constraints the
 accelerations come from the augmented system [[M, G^T], [G, 0]] (Eq. 54-55), with Baumgarte
 stabilisation gamma - 2 alpha C' - alpha^2 C. The implicit methods get the analytic Jacobian
 [[0, I], [-M^-1 K, 0]] (exact without constraints).
@@ -12,7 +13,7 @@ on each communication point; max_step is h_max.
 """
 import numpy as np
 from scipy.integrate import BDF, DOP853, LSODA, RK45, Radau
-from scipy.linalg import cho_factor, cho_solve, solve_triangular
+from scipy.linalg import cho_solve, solve_triangular
 
 from .base import Integrator, IntegratorState, StepResult, finite_state
 
@@ -37,7 +38,6 @@ class ScipyIVP(Integrator):
         n = self.system.n_reduced
         self.atol = self.tol * self.system.length_scale
         self._L = cholesky_transform(self.system) if not self.system.n_constraints else None
-        self._cho = cho_factor(self.system.mass) if not self.system.n_constraints else None
         self._n = n
 
     def _accel(self, z, v, t, Q):
@@ -68,7 +68,8 @@ class ScipyIVP(Integrator):
         self.counters["force_evaluations"] += 1
         J = np.zeros((2 * n, 2 * n))
         J[:n, n:] = np.eye(n)
-        J[n:, :n] = -cho_solve(self._cho, K) if self._cho is not None else -np.linalg.solve(self.system.mass, K)
+        J[n:, :n] = (-cho_solve((self._L, True), K, check_finite=False) if self._L is not None
+                     else -np.linalg.solve(self.system.mass, K))
         return J
 
     def step(self, state, h):

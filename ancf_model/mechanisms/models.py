@@ -10,6 +10,7 @@ function resolves a model letter or an explicit formulation into element and mod
 import numpy as np
 
 from ..body import FlexibleBeam
+from ..element import _check_positive
 from ..forces import FORMULATIONS
 
 MODEL_FORMULATION = {"A": "pinned_frame", "B": "cma_average_strain", "C": "cma_takahashi_shimizu",
@@ -39,9 +40,7 @@ def resolve(model, formulation, table, overrides):
 def check_positive(**params):
     """ValueError naming the first parameter that is not a finite number > 0 (user-facing names)."""
     for name, value in params.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-                or not np.isfinite(value) or value <= 0:
-            raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        _check_positive(name, value)
 
 
 def transverse_deflection(beam, q, x):
