@@ -237,33 +237,42 @@ def test_fmpy_api_equals_library_spin_up_speed_drive(fmus):
         inst.close()
 
 
-def test_fmu_state_get_set_and_serialize(fmus):
+STATE_CASES = {
+    # FMU: (parameters, input, held-input law, outputs, communication step)
+    "SliderCrank": ({}, "crank_torque", lambda t: torque(t) + 0.002, SC_OUT, 1e-3),
+    # the speed drive carries its own state (angle at the interval start, held speed)
+    "SpinUp": ({"drive": "speed", "elements": 1, "modes": 1}, "hub_speed_command", lambda t: 0.5 + 2.0 * t,
+               SU_OUT, 1e-2),
+}
+
+
+@pytest.mark.parametrize("name", list(STATE_CASES))
+def test_fmu_state_get_set_and_serialize(fmus, name):
     _, paths = fmus
-    a = Instance(paths["SliderCrank"], name="a")
+    params, inp, law, outs, h = STATE_CASES[name]
+    a = Instance(paths[name], name="a", params=params)
     b = None
+
+    def run_on(inst):
+        rows = []
+        for _ in range(10):
+            inst.set(**{inp: law(inst.t)})
+            inst.step(h)
+            rows.append(inst.get(outs))
+        return rows
+
     try:
-        for k in range(10):
-            a.set(crank_torque=torque(a.t))
-            a.step(1e-3)
+        run_on(a)
         state = a.fmu.getFMUstate()
         blob = a.fmu.serializeFMUstate(state)
         t_saved = a.t
-
-        def run_on(inst):
-            rows = []
-            for _ in range(10):
-                inst.set(crank_torque=torque(inst.t) + 0.002)
-                inst.step(1e-3)
-                rows.append(inst.get(SC_OUT))
-            return rows
-
         first = run_on(a)
         a.fmu.setFMUstate(state)
         a.t = t_saved
         assert run_on(a) == first                                 # bit-identical
         a.fmu.freeFMUstate(state)
 
-        b = Instance(paths["SliderCrank"], name="b")              # fresh instance
+        b = Instance(paths[name], name="b", params=params)        # fresh instance
         restored = b.fmu.deSerializeFMUstate(blob)
         b.fmu.setFMUstate(restored)
         b.fmu.freeFMUstate(restored)
