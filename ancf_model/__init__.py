@@ -2,7 +2,16 @@
 DETC2003/VIB-48353), multibody systems of them, time integration, and the paper's mechanisms.
 
 Only relative imports are used inside the package, so that an FMU can bundle it under another name.
+
+The matrices here are small (tens of rows): BLAS threads only cost time, so if numpy is not imported
+yet, one BLAS thread is the default (``setdefault``: an explicit OPENBLAS_NUM_THREADS etc. wins).
 """
+import os as _os
+import sys as _sys
+
+if "numpy" not in _sys.modules:
+    for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+        _os.environ.setdefault(_var, "1")
 from .body import FlexibleBeam, Hub
 from .element import BeamElement, paper_order
 from .forces import FORMULATIONS

@@ -12,42 +12,26 @@ import os
 import sys
 import time
 
-# the systems are small: one BLAS thread is faster and leaves the other cores alone
-for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
-    os.environ.setdefault(_var, "1")
-
-METHODS = ("generalized_alpha", "RK45", "DOP853", "Radau", "BDF", "LSODA")
-MODELS = ("A", "B", "C", "D", "E")
+from .integrators import METHODS
+from .mechanisms import MODELS
 
 
-def _positive(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
-    if not value > 0 or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
-    return value
+def _argument(convert, ok, expected):
+    """An argparse type: ``convert(text)`` that must satisfy ``ok``, else a one-line error."""
+    def parse(text):
+        try:
+            value = convert(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}") from None
+        if not ok(value):
+            raise argparse.ArgumentTypeError(f"expected {expected}, got {text!r}")
+        return value
+    return parse
 
 
-def _count(text):
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return value
-
-
-def _rho(text):
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}") from None
-    if not 0.0 <= value <= 1.0:
-        raise argparse.ArgumentTypeError(f"expected a number in [0, 1], got {text!r}")
-    return value
+_positive = _argument(float, lambda v: 0.0 < v < float("inf"), "a finite number > 0")
+_count = _argument(int, lambda v: v >= 0, "an integer >= 0")
+_rho = _argument(float, lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]")
 
 
 class ProgressBar:
