@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .modes import MAX_MODES, mode_shapes
+from .modes import check_mode_count, mode_shapes
 
 
 def _check_positive(name, value):
@@ -48,8 +48,7 @@ class BeamElement:
 
     def __post_init__(self):
         _check_positive("length", self.length)
-        if not isinstance(self.n_modes, (int, np.integer)) or not 0 <= self.n_modes <= MAX_MODES:
-            raise ValueError(f"n_modes must be an integer in 0..{MAX_MODES}, got {self.n_modes!r}")
+        check_mode_count(self.n_modes)
         object.__setattr__(self, "n_vectors", 4 + int(self.n_modes))
         object.__setattr__(self, "n_dof", 8 + 2 * int(self.n_modes))
 

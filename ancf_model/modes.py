@@ -20,7 +20,8 @@ from scipy.optimize import brentq
 MAX_MODES = 10
 
 
-def _check_mode_count(n_modes):
+def check_mode_count(n_modes):
+    """ValueError unless ``n_modes`` is an integer in 0..MAX_MODES."""
     if not isinstance(n_modes, (int, np.integer)) or not 0 <= n_modes <= MAX_MODES:
         raise ValueError(f"n_modes must be an integer in 0..{MAX_MODES}, got {n_modes!r}")
 
@@ -35,7 +36,7 @@ def _root(k: int) -> float:
 
 def roots(n_modes: int) -> np.ndarray:
     """lambda_1..lambda_n, roots of cos(l) cosh(l) = 1 (Eq. 13): 4.730041, 7.853205, 10.995608, ..."""
-    _check_mode_count(n_modes)
+    check_mode_count(n_modes)
     return np.array([_root(k) for k in range(1, n_modes + 1)])
 
 
@@ -54,7 +55,7 @@ def mode_shapes(xi, n_modes: int, derivative: int = 0) -> np.ndarray:
 
     Normalised so that int_0^1 phi_k^2 d xi = 1 (Eq. 14) and phi = phi' = 0 at xi = 0 and xi = 1.
     """
-    _check_mode_count(n_modes)
+    check_mode_count(n_modes)
     if derivative not in (0, 1, 2):
         raise ValueError(f"derivative must be 0, 1 or 2, got {derivative!r}")
     xi = np.atleast_1d(np.asarray(xi, dtype=float))[:, None]
