@@ -16,7 +16,7 @@ import time
 
 import numpy as np
 
-from .integrators import METHODS, make_integrator
+from .integrators import METHODS, StepResult, make_integrator
 from .results import structured
 
 
@@ -47,7 +47,6 @@ class Simulation:
     def advance_to(self, t_target):
         """Advance to ``t_target`` (>= t). Returns the integrator's StepResult; rolls back on failure."""
         if not np.isfinite(t_target) or t_target < self.state.t:
-            from .integrators import StepResult
             return StepResult(False, f"t_target must be finite and >= t={self.state.t}, got {t_target!r}", self.state)
         saved = self.get_state()
         if self.system.begin_interval(self.state.t):

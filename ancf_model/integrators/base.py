@@ -61,8 +61,7 @@ class Integrator:
         z_ref, v_ref = self.system.initial_state()
         z = z_ref if z0 is None else np.array(z0, dtype=float)
         v = v_ref if v0 is None else np.array(v0, dtype=float)
-        a, lam = self.system.accelerations(z, v, t0)
-        return IntegratorState(float(t0), z, v, a, lam)
+        return self.restart(IntegratorState(float(t0), z, v, np.zeros_like(z), np.zeros(0)))
 
     def restart(self, state, v=None):
         """A state at the same t and z with velocity ``v`` (default: unchanged) and consistent

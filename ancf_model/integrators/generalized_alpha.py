@@ -50,12 +50,6 @@ class GeneralizedAlpha(Integrator):
         self.newton_tol, self.max_iterations = float(newton_tol), int(max_iterations)
         self.jacobian, self.refresh_rate = jacobian, float(refresh_rate)
 
-    def initial_state(self, t0=0.0, z0=None, v0=None):
-        s = super().initial_state(t0, z0, v0)
-        s.extra["abar"] = s.a.copy()
-        s.extra["h_next"] = self.h_max
-        return s
-
     def restart(self, state, v=None):
         new = super().restart(state, v)
         new.extra.update(abar=new.a.copy(), h_next=state.extra.get("h_next", self.h_max), lu=state.extra.get("lu"))
