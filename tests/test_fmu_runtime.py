@@ -225,7 +225,7 @@ STATUS_CASES = {
         [i.vr["E_rod"]], [1], [1.0])), FMI_ERROR, ["E_rod", "Real input"]),
     "output derivatives": ("SliderCrank", lambda i: (_step_mode(i), i.fmu.getRealOutputDerivatives(
         [i.vr["crank_angle"]], [1])), FMI_ERROR, ["maxOutputDerivativeOrder = 0"]),
-    "Newton divergence": ("SliderCrank", lambda i: (_step_mode(i), i.set(crank_torque=100.0), i.step(1e-3)),
+    "Newton divergence": ("SliderCrank", lambda i: (_step_mode(i), i.set(crank_torque=3000.0), i.step(1e-3)),
                           FMI_DISCARD, ["discarded", "rolled back", "shorter"]),
     "unknown log category": ("SpinUp", lambda i: i.fmu.setDebugLogging(True, ["verbose"]), FMI_ERROR,
                              ["verbose", "logAll"]),
@@ -285,7 +285,7 @@ def test_discard_rolls_back_and_a_shorter_step_continues(fmus):
         inst.set(crank_torque=0.01)
         inst.step(1e-3)
         before = inst.get(SC_OUT)
-        inst.set(crank_torque=100.0)           # 10^4 times the paper's torque
+        inst.set(crank_torque=3000.0)          # 3 10^5 times the paper's torque
         with pytest.raises(FMICallException) as exc:
             inst.fmu.doStep(currentCommunicationPoint=inst.t, communicationStepSize=1e-3)
         assert exc.value.status == FMI_DISCARD

@@ -132,6 +132,14 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
                         K[a, b] += Km[i, j]
                         if beta > 0.0:
                             D[a, b] += beta * Km[i, j]
+    add_loads(F, I, inputs, q, t, Q, K, f, km, tangent)
+
+
+@njit
+def add_loads(F, I, inputs, q, t, Q, K, f, km, tangent):
+    """Add the applied loads at absolute coordinates q and time t to Q (and, if ``tangent``, their
+    stiffness to K)."""
+    oz = I[H_ZIDX]
     factor = F[I[H_SCALE]]
     for ld in range(I[H_NLOAD]):
         row = I[H_LOAD] + LOAD_W * ld
@@ -152,6 +160,17 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
                     b = I[oz + idx[j]]
                     if b >= 0:
                         K[a, b] -= factor * km[i, j]
+
+
+@njit
+def applied_loads(F, I, V, Wk, z, t, Q):
+    """The reduced applied loads alone (no elastic, damping or constraint forces) at (z, t) into Q: what a
+    held input or a sampled controller's command changes."""
+    q, f, km = Wk[0], Wk[4], Wk[6]
+    full_coordinates(F, I, z, q)
+    for i in range(I[H_NZ]):
+        Q[i] = 0.0
+    add_loads(F, I, V[5], q, t, Q, Wk[5], f, km, False)
 
 
 @njit

@@ -305,6 +305,89 @@ def ga_step(F, I, t, h, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, piv, s
 
 
 @njit
+def ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, Q0, Q1, A, piv, rhs, xp, dx, C, G, H, Ct, gam):
+    """The accelerations after a jump of the applied loads at t, from Q0 (before) to the loads now (a held
+    input or a sampled controller's command changed there): [M G^T; G 0] [da; dlam] = [Q1 - Q0; 0], then
+    a, abar, a_prev += da and lambda += dlam. Without it a step would start from the acceleration of the
+    old load, and the recurrence (1 - alpha_m) abar1 + alpha_m abar0 = (1 - alpha_f) a1 + alpha_f a0 would
+    blend old and new load over the step: a held (zero-order hold) input would act half a step late.
+    With it a held input is integrated as held (exactly, for a rigid body). Returns True if the loads
+    jumped; dx then holds [da, dlam] (``ga_load_jump_undo`` takes it back)."""
+    nz, m = I[H_NZ], I[H_NM]
+    assembly.applied_loads(F, I, V, Wk, z, t, Q1)
+    jumped = False
+    for i in range(nz):
+        Q1[i] -= Q0[i]
+        if Q1[i] != 0.0:
+            jumped = True
+    if not jumped:
+        return False
+    o = I[H_MASS]
+    mass = F[o:o + nz * nz].reshape((nz, nz))
+    kl, ku = I[H_KL], I[H_KU]
+    pos = I[I[H_PERM]:I[H_PERM] + nz + m]
+    if m:
+        assembly.constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, False, False)
+    n = nz + m
+    for i in range(n):
+        for j in range(n):
+            A[i, j] = 0.0
+    for i in range(nz):
+        for j in range(nz):
+            A[pos[i], pos[j]] = mass[i, j]
+    for r in range(m):
+        for j in range(nz):
+            A[pos[nz + r], pos[j]] = G[r, j]
+            A[pos[j], pos[nz + r]] = G[r, j]
+    if not lu_factor(A, piv, kl, ku):
+        return False                  # no consistent acceleration (cannot happen for a system that runs)
+    for i in range(nz):
+        rhs[pos[i]] = Q1[i]
+    for r in range(m):
+        rhs[pos[nz + r]] = 0.0
+    lu_solve(A, piv, rhs, xp, kl, ku)
+    for i in range(n):
+        dx[i] = xp[pos[i]]
+    for i in range(nz):
+        a[i] += dx[i]
+        abar[i] += dx[i]
+        a_prev[i] += dx[i]
+    for r in range(m):
+        lam[r] += dx[nz + r]
+    return True
+
+
+@njit
+def ga_load_jump_undo(dx, a, abar, a_prev, lam):
+    nz = a.shape[0]
+    for i in range(nz):
+        a[i] -= dx[i]
+        abar[i] -= dx[i]
+        a_prev[i] -= dx[i]
+    for r in range(lam.shape[0]):
+        lam[r] -= dx[nz + r]
+
+
+@njit
+def ga_load_jump_entry(F, I, X, t, Q0):
+    """``ga_load_jump`` on the packed state X (for calls from Python)."""
+    nz, m = I[H_NZ], I[H_NM]
+    n = nz + m
+    work = ga_work(F, I)
+    V, Wk = work[21], work[22]
+    Q1, A, piv, rhs, xp, dx = work[24], work[25], work[26], work[27], work[28], work[29]
+    z, v, a = X[0:nz], X[nz:2 * nz], X[2 * nz:3 * nz]
+    lam, abar, a_prev = X[3 * nz:3 * nz + m], X[3 * nz + m:4 * nz + m], X[4 * nz + m:5 * nz + m]
+    return ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, Q0, Q1, A, piv, rhs, xp, dx,
+                        np.empty(m), np.zeros((m, nz)), np.zeros((nz, nz)), np.empty(m), np.empty(m))
+
+
+@njit
+def applied_loads_entry(F, I, z, t, Q):
+    assembly.applied_loads(F, I, assembly.views(F, I), assembly.work(I), z, t, Q)
+
+
+@njit
 def ga_work(F, I):
     """The scratch arrays of ``ga_step`` for this system (allocated once per call from Python)."""
     nz, m = I[H_NZ], I[H_NM]
@@ -314,7 +397,9 @@ def ga_work(F, I):
             np.empty(nz), np.empty((nz, nz)), np.empty((nz, nz)), np.zeros((nz, nz)),
             np.zeros((m, nz)), np.empty(m), np.empty(m), np.empty(m),
             np.empty(n), np.empty(n), np.empty(n), assembly.views(F, I), assembly.work(I),
-            np.empty((max(1, I[H_NCTRL]), LAW_PARAMS)))
+            np.empty((max(1, I[H_NCTRL]), LAW_PARAMS)),
+            np.empty(nz), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(nz))
 
 
 @njit
@@ -347,7 +432,8 @@ def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
     lam = X[3 * nz:3 * nz + m]
     abar = X[3 * nz + m:4 * nz + m]
     a_prev = X[4 * nz + m:5 * nz + m]
-    (z1, v1, ab1, a1, a_const, pz, pv, pab, plam, lam1, Q, K, D, H, G, C, Ct, gam, rhs, xp, dx, V, Wk, csave) = work
+    (z1, v1, ab1, a1, a_const, pz, pv, pab, plam, lam1, Q, K, D, H, G, C, Ct, gam, rhs, xp, dx, V, Wk, csave,
+     jQ1, jA, jpiv, jrhs, jxp, jdx, jQ0) = work
     controlled = I[H_NCTRL] > 0
     damped = I[H_DAMPED] != 0
     adaptive = opts[O_ADAPTIVE] != 0.0
@@ -369,8 +455,12 @@ def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
             steps = max(1, int(math.ceil(remaining / h_max - 1e-9)))
             h_try = remaining / steps
             last = steps == 1
+        jumped = False
         if controlled:          # sampled controllers: their commands are held over the step
+            assembly.applied_loads(F, I, V, Wk, z, t, jQ0)
             assembly.sample_controllers(F, I, V, Wk, z, v, lam, t, csave)
+            jumped = ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, jQ0, jQ1, jA, jpiv, jrhs, jxp, jdx,
+                                  C, G, H, Ct, gam)
         status = ga_step(F, I, t, h_try, z, v, a, lam, abar, a_prev, scal[S_HASPREV] != 0.0, scal[S_HPREV],
                          LU, piv, scal, cnt, opts, z1, v1, ab1, lam1, a1, a_const, pz, pv, pab, plam, Q, K, D, H,
                          G, C, Ct, gam, rhs, xp, dx, damped, V, Wk)
@@ -401,6 +491,8 @@ def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
         scal[S_FAILH] = h_try
         if controlled:
             assembly.restore_controllers(F, I, csave)
+            if jumped:
+                ga_load_jump_undo(jdx, a, abar, a_prev, lam)
         if status != OK:
             scal[S_LUVALID] = 0.0
         if not adaptive or single:
@@ -465,7 +557,28 @@ class GeneralizedAlpha(Integrator):
     def restart(self, state, v=None):
         new = super().restart(state, v)
         new.extra.update(abar=new.a.copy(), h_next=state.extra.get("h_next", self.h_max), lu=state.extra.get("lu"))
+        if self._model is not None:
+            new.extra["inputs"] = self._model.input_array()     # the inputs the accelerations hold for
         return new  # no a_prev: the predictor must not extrapolate across the jump
+
+    def _input_jump(self, state, X):
+        """An input whose value at the state's time differs from the one the state's accelerations hold for
+        (``extra["inputs"]``, from the last step) jumped there: shift the accelerations in X
+        (``ga_load_jump``). Called after ``model.sync()``, so the model holds the new inputs."""
+        model = self._model
+        old = state.extra.get("inputs")
+        if old is None or not model.input_names:
+            return
+        new = model.input_array()
+        t = state.t
+        if np.array_equal(old[0::3] + old[1::3] * (t - old[2::3]), new[0::3] + new[1::3] * (t - new[2::3])):
+            return
+        F, I = model.F, model.I
+        Q0 = np.empty(self.system.n_reduced)
+        model.set_input_array(old)
+        applied_loads_entry(F, I, X[:Q0.size], t, Q0)
+        model.set_input_array(new)
+        ga_load_jump_entry(F, I, X, t, Q0)
 
     # ------------------------------------------------------------ state <-> arrays
     @property
@@ -515,6 +628,8 @@ class GeneralizedAlpha(Integrator):
         lam, abar, a_prev = X[3 * nz:3 * nz + m], X[3 * nz + m:4 * nz + m], X[4 * nz + m:]
         extra = {"abar": abar, "lu": (LU, piv, float(scal[S_LUH])) if scal[S_LUVALID] else None,
                  "h_next": float(scal[S_HNEXT]), "packed": (X, LU, piv, scal)}
+        if self._model is not None:
+            extra["inputs"] = self._model.input_array()
         if scal[S_HASPREV]:
             extra["a_prev"], extra["h_prev"] = a_prev, float(scal[S_HPREV])
         return IntegratorState(float(scal[S_T]), z, v, a, lam, extra)
@@ -554,6 +669,7 @@ class GeneralizedAlpha(Integrator):
         out = np.empty((times.size, n_outputs))
         X, LU, piv, scal = self._pack(state)
         model.sync()
+        self._input_jump(state, X)
         status, reached = ga_run(model.F, model.I, OI, OF, X, LU, piv, scal, self._cnt, self._opts, times, out)
         if model.controllers:
             model.readback()
@@ -570,11 +686,15 @@ class GeneralizedAlpha(Integrator):
         if model is not None and model.fully_compiled:
             X, LU, piv, scal = self._pack(state)
             model.sync()
+            self._input_jump(state, X)
             status = ga_advance(model.F, model.I, X, LU, piv, scal, self._cnt, opts, t_target)
             if model.controllers:
                 model.readback()
         else:
             X, LU, piv, scal = self._pack(state)
+            if model is not None:
+                model.sync(state.t)
+                self._input_jump(state, X)
             status = self._advance_python(X, LU, piv, scal, opts, t_target)
         new = self._unpack(X, LU, piv, scal)
         if status == OK:
@@ -619,7 +739,7 @@ class GeneralizedAlpha(Integrator):
                 steps = max(1, int(np.ceil((t_target - t) / self.h_max - 1e-9)))
                 h_try = (t_target - t) / steps
                 last = steps == 1
-            saved = self._sample_controllers_python(z, v, lam, t)
+            saved = self._sample_controllers_python(X, t)
             status, z1, v1, a1, ab1, lam1 = self._step_python(t, h_try, z, v, a, lam, abar, a_prev, LU, piv, scal,
                                                               mass, zeros, am, af, gm, bt)
             accepted = status == OK
@@ -637,8 +757,10 @@ class GeneralizedAlpha(Integrator):
                 continue
             self._cnt[C_REJECTED] += 1
             scal[S_FAILT], scal[S_FAILH] = t + h_try, h_try
-            for control, state in saved:
+            for control, state in saved[0]:
                 control.set_state(state)
+            if saved[1] is not None:
+                a[:], abar[:], a_prev[:], lam[:] = saved[1]
             if status != OK:
                 scal[S_LUVALID] = 0.0
             if not self.adaptive or single:
@@ -649,14 +771,24 @@ class GeneralizedAlpha(Integrator):
                 return H_MIN if status == OK else -status
         return OK
 
-    def _sample_controllers_python(self, z, v, lam, t):
-        """The sampled controllers (control.SpeedControl) at the step start, as the compiled step does."""
+    def _sample_controllers_python(self, X, t):
+        """The sampled controllers (control.SpeedControl) at the step start, and the acceleration jump of
+        their new commands, as the compiled step does. Returns (the controllers' states before, the
+        accelerations and multipliers before) to take a rejected step back."""
         model = self._model
         if model is None or not model.controllers:
-            return []
+            return [], None
+        nz, m = self.system.n_reduced, self.system.n_constraints
+        z, v, lam = X[:nz], X[nz:2 * nz], X[3 * nz:3 * nz + m]
         saved = [(c, c.get_state()) for c in model.controllers]
+        before = (X[2 * nz:3 * nz].copy(), X[3 * nz + m:4 * nz + m].copy(), X[4 * nz + m:].copy(), lam.copy())
+        Q0 = np.empty(nz)
+        model.sync(t)
+        applied_loads_entry(model.F, model.I, z, t, Q0)
         self.system.sample_controllers(z, v, lam, t)
-        return saved
+        model.sync(t)
+        ga_load_jump_entry(model.F, model.I, X, t, Q0)
+        return saved, before
 
     def _step_python(self, t, h, z, v, a, lam, abar, a_prev, LU, piv, scal, mass, zeros, am, af, gm, bt):
         nz, m = z.size, lam.size
