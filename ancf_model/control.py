@@ -109,3 +109,150 @@ class SpeedControl(TimeLaw):
 
     def set_state(self, state):
         self.p[:] = state
+
+
+# ----------------------------------------------------------------------------- the controller on its own
+#: Default gains of the speed controller, for the slider-crank at its defaults (the paper's model B: no motor,
+#: no damping), from the linearised plant (docs/cosimulation.md, ``cosim.linear``):
+#:   kp:       crossover kp/J = 0.56-1.3 rad/s over the effective inertia J = 0.77-1.79e-3 kg m^2 of a
+#:             revolution, far below the rod's first bending mode (36-46 rad/s);
+#:   t_filter: the filtered proportional term acts above 1/t_filter as a stiffness kp/t_filter on the crank,
+#:             and any delay in the loop turns that stiffness into negative damping of the flexible modes the
+#:             crank speed carries (rod 6-7 Hz and 23-25 Hz, crank bending 125-155 Hz), which the undamped
+#:             model cannot absorb: kp/t_filter = 2e-3 N m/rad keeps it small;
+#:   ki:       the PI zero at ki/kp = 0.5 rad/s, below crossover;
+#:   limit:    the paper's drive torque, 0.01 N m.
+SPEED_CONTROL_DEFAULTS = dict(kp=1e-3, ki=5e-4, t_filter=0.5, limit=0.01)
+#: The default setpoint profile [rad/s, s]: ramp to 4 rad/s over 5 s, hold, step to 5 rad/s at 20 s (why: see
+#: docs/cosimulation.md: the rod deflects 3-8 mm, 1-3 % of its length, far below where it fails).
+SETPOINT_PROFILE_DEFAULTS = dict(level_1=4.0, ramp_time=5.0, level_2=5.0, step_time=20.0)
+
+SETPOINT_SOURCES = ("input", "profile", "spin_up")
+
+
+def setpoint_law(source="input", **params):
+    """The setpoint of a speed controller: "input" (None: the controller's speed_setpoint input), "profile"
+    (``RampStep`` from level_1, ramp_time, level_2, step_time) or "spin_up" (``SpinUpSpeed``: Eq. 56's speed
+    from omega_s, T_s)."""
+    from .drives import RampStep, SpinUpSpeed
+    if source == "input":
+        return None
+    if source == "profile":
+        p = {**SETPOINT_PROFILE_DEFAULTS, **{k: v for k, v in params.items() if k in SETPOINT_PROFILE_DEFAULTS}}
+        return RampStep(p["level_1"], p["ramp_time"], p["level_2"], p["step_time"])
+    if source == "spin_up":
+        return SpinUpSpeed(params.get("omega_s", 6.0), params.get("T_s", 15.0))
+    raise ValueError(f"setpoint must be one of {list(SETPOINT_SOURCES)}, got {source!r}")
+
+
+class ControllerSystem:
+    """The PI law as a system on its own, with the inputs and outputs of the SpeedController FMU:
+    inputs ``speed_setpoint`` (used when ``setpoint`` is None) and ``measured_speed`` [rad/s], output
+    ``torque`` [N m]. ``setpoint``: None (the input) or a time law (``setpoint_law``)."""
+
+    def __init__(self, kp=SPEED_CONTROL_DEFAULTS["kp"], ki=SPEED_CONTROL_DEFAULTS["ki"],
+                 t_filter=SPEED_CONTROL_DEFAULTS["t_filter"], limit=SPEED_CONTROL_DEFAULTS["limit"], setpoint=None):
+        from .system import Signal
+        self.name = "speed_controller"
+        self.gains = dict(kp=kp, ki=ki, t_filter=t_filter, limit=limit)
+        controller_array(kp, ki, t_filter, limit)                  # the checks
+        if setpoint is not None and not isinstance(setpoint, TimeLaw):
+            setpoint = as_law(setpoint)
+        self.setpoint = setpoint
+        self.input_signals = {
+            "speed_setpoint": Signal("speed_setpoint", "rad/s", "Crank speed setpoint"),
+            "measured_speed": Signal("measured_speed", "rad/s", "Measured crank speed"),
+        }
+        self.output_signals = {"torque": Signal("torque", "N.m", "Torque command")}
+        self.model_description = {**self.gains, "setpoint": "input" if setpoint is None else type(setpoint).__name__}
+
+    @property
+    def input_names(self):
+        return tuple(self.input_signals)
+
+    @property
+    def output_names(self):
+        return tuple(self.output_signals)
+
+
+class SampledController:
+    """A ``ControllerSystem`` with the interface of ``Simulation`` (what the SpeedController FMU maps):
+    ``advance_to(t)`` takes the sample at the current time from the inputs there and holds its command
+    until t; ``outputs()`` is the command held over the last interval (0 before the first). A setting of an
+    input changes the output only at the next ``advance_to``: no output depends directly on an input. The
+    monolithic ``SpeedControl`` samples the same way at the start of every internal step."""
+
+    def __init__(self, system, t0=0.0, **_ignored):
+        self.system = system
+        self.controller = PIController(**system.gains)
+        self._t = float(t0)
+        self.values = {name: 0.0 for name in system.input_names}
+        self.slopes = {name: 0.0 for name in system.input_names}
+        self.times = {name: float(t0) for name in system.input_names}
+
+    @property
+    def t(self):
+        return self._t
+
+    def set_input(self, name, value, derivative=0.0):
+        if name not in self.values:
+            raise ValueError(f"unknown input {name!r}; inputs are {list(self.values)}")
+        value, derivative = float(value), float(derivative)
+        if not (math.isfinite(value) and math.isfinite(derivative)):
+            raise ValueError(f"input {name!r} and its derivative must be finite, got {value!r}, {derivative!r}")
+        self.values[name], self.slopes[name], self.times[name] = value, derivative, self._t
+
+    def input_value(self, name, t=None):
+        t = self._t if t is None else t
+        return self.values[name] + self.slopes[name] * (t - self.times[name])
+
+    def _setpoint(self, t):
+        law = self.system.setpoint
+        return self.input_value("speed_setpoint", t) if law is None else law(t)
+
+    def advance_to(self, t_target):
+        from .integrators.base import StepResult
+        if not (math.isfinite(t_target) and t_target >= self._t):
+            return StepResult(False, f"t_target must be finite and >= t={self._t}, got {t_target!r}", None)
+        if t_target > self._t:
+            t = self._t
+            self.controller.sample(self._setpoint(t), self.input_value("measured_speed", t), t)
+            self._t = float(t_target)
+        return StepResult(True, "ok", None)
+
+    def outputs(self):
+        return {"torque": self.controller.command}
+
+    def get_state(self):
+        return (self._t, self.controller.get_state(), dict(self.values), dict(self.slopes), dict(self.times))
+
+    def set_state(self, state):
+        t, p, values, slopes, times = state
+        self._t = float(t)
+        self.controller.set_state(p)
+        self.values.update(values)
+        self.slopes.update(slopes)
+        self.times.update(times)
+
+    def serialize_state(self, state=None) -> bytes:
+        import pickle
+        return pickle.dumps(self.get_state() if state is None else state, protocol=pickle.HIGHEST_PROTOCOL)
+
+    def deserialize_state(self, data: bytes):
+        import pickle
+        self.set_state(pickle.loads(data))
+
+
+def speed_controller(kp=SPEED_CONTROL_DEFAULTS["kp"], ki=SPEED_CONTROL_DEFAULTS["ki"],
+                     t_filter=SPEED_CONTROL_DEFAULTS["t_filter"], limit=SPEED_CONTROL_DEFAULTS["limit"],
+                     setpoint="profile", level_1=SETPOINT_PROFILE_DEFAULTS["level_1"],
+                     ramp_time=SETPOINT_PROFILE_DEFAULTS["ramp_time"], level_2=SETPOINT_PROFILE_DEFAULTS["level_2"],
+                     step_time=SETPOINT_PROFILE_DEFAULTS["step_time"], omega_s=6.0, T_s=15.0):
+    """The speed controller as a ``ControllerSystem`` (the SpeedController FMU's parameters): ``setpoint`` is
+    "profile" (the ramp-hold-step of level_1, ramp_time, level_2, step_time), "spin_up" (Eq. 56's speed
+    with omega_s, T_s) or "input" (the speed_setpoint input)."""
+    law = setpoint_law(setpoint, level_1=level_1, ramp_time=ramp_time, level_2=level_2, step_time=step_time,
+                       omega_s=omega_s, T_s=T_s)
+    system = ControllerSystem(kp, ki, t_filter, limit, law)
+    system.model_description["setpoint"] = setpoint
+    return system

@@ -26,7 +26,7 @@ from .compiled.jit import njit
 
 LAW_PARAMS = 8
 
-CONSTANT, INPUT, CRANK_TORQUE, COSINE_RAMP, SPIN_UP, HELD_SPEED, PYTHON, CONTROLLED = range(8)
+CONSTANT, INPUT, CRANK_TORQUE, COSINE_RAMP, SPIN_UP, HELD_SPEED, PYTHON, CONTROLLED, RAMP_STEP, SPIN_UP_SPEED = range(10)
 
 
 @njit
@@ -72,6 +72,28 @@ def law_eval(code, p, t, deriv, inputs):
         if deriv == 1:
             return ws / Ts * (t - math.sin(c * t) / c)
         return ws / Ts * (1.0 - math.cos(c * t))
+    if code == RAMP_STEP:
+        # 0 -> p[0] linearly over [0, p[1]], held, p[2] from t >= p[3] (a speed setpoint profile)
+        if t >= p[3]:
+            return p[2] if deriv == 0 else 0.0
+        if t >= p[1]:
+            return p[0] if deriv == 0 else 0.0
+        if t <= 0.0:
+            return 0.0
+        if deriv == 0:
+            return p[0] * t / p[1]
+        return p[0] / p[1] if deriv == 1 else 0.0
+    if code == SPIN_UP_SPEED:
+        # the speed of Eq. 56 as a value: ws/Ts (t - Ts/2pi sin(2 pi t/Ts)) for t < Ts, ws after
+        ws, Ts = p[0], p[1]
+        if t >= Ts:
+            return ws if deriv == 0 else 0.0
+        c = 2.0 * math.pi / Ts
+        if deriv == 0:
+            return ws / Ts * (t - math.sin(c * t) / c)
+        if deriv == 1:
+            return ws / Ts * (1.0 - math.cos(c * t))
+        return ws / Ts * c * math.sin(c * t)
     if code == HELD_SPEED:
         # theta = theta_0 + omega (t - t_0) + alpha (t - t_0)^2 / 2: p = [t_0, theta_0, omega, alpha]
         dt = t - p[0]
@@ -183,6 +205,38 @@ class SpinUpProfile(TimeLaw):
             raise ValueError(f"omega_s must be finite, got {omega_s!r}")
         if not np.isfinite(T_s) or T_s <= 0:
             raise ValueError(f"T_s must be a finite number > 0, got {T_s!r}")
+        self.omega_s, self.T_s = float(omega_s), float(T_s)
+
+    def params(self):
+        return [self.omega_s, self.T_s]
+
+
+class RampStep(TimeLaw):
+    """A setpoint profile: 0 -> ``level_1`` linearly over [0, ``ramp_time``], held, then ``level_2`` from
+    ``step_time`` on (a step)."""
+    code = RAMP_STEP
+
+    def __init__(self, level_1, ramp_time, level_2, step_time):
+        for name, value in (("level_1", level_1), ("level_2", level_2)):
+            if not math.isfinite(value):
+                raise ValueError(f"{name} must be finite, got {value!r}")
+        if not (math.isfinite(ramp_time) and ramp_time > 0):
+            raise ValueError(f"ramp_time must be a finite number > 0, got {ramp_time!r}")
+        if not (math.isfinite(step_time) and step_time >= ramp_time):
+            raise ValueError(f"step_time must be a finite number >= ramp_time = {ramp_time!r}, got {step_time!r}")
+        self.level_1, self.ramp_time = float(level_1), float(ramp_time)
+        self.level_2, self.step_time = float(level_2), float(step_time)
+
+    def params(self):
+        return [self.level_1, self.ramp_time, self.level_2, self.step_time]
+
+
+class SpinUpSpeed(TimeLaw):
+    """The hub speed of Eq. 56 as a value (a speed setpoint): d/dt of ``SpinUpProfile``."""
+    code = SPIN_UP_SPEED
+
+    def __init__(self, omega_s, T_s):
+        SpinUpProfile(omega_s, T_s)          # the same checks
         self.omega_s, self.T_s = float(omega_s), float(T_s)
 
     def params(self):

@@ -13,7 +13,8 @@ input torque on a hub of inertia ``hub_inertia`` ("torque").
 import numpy as np
 
 from ..body import Hub
-from ..drives import HeldSpeedDrive, SpinUpProfile
+from ..control import SpeedControl
+from ..drives import HeldSpeedDrive, SpinUpProfile, SpinUpSpeed
 from ..joints import HubClamp, PrescribedRotation
 from ..loads import HubTorque
 from ..system import System
@@ -37,9 +38,16 @@ DRIVES = ("profile", "speed", "torque")
 
 
 def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elements=None, modes=None, length=None,
-            density=None, area=None, E=None, second_moment=None, omega_s=None, T_s=None, hub_inertia=1.0):
+            density=None, area=None, E=None, second_moment=None, omega_s=None, T_s=None, hub_inertia=1.0,
+            damping=0.0, speed_control=None):
     """The spin-up beam as a ``System``. Outputs: tip_transverse_deflection, tip_longitudinal_deflection,
-    midpoint_transverse_deflection (hub frame), hub_angle, hub_speed, hub_drive_torque."""
+    midpoint_transverse_deflection (hub frame), hub_angle, hub_speed, hub_drive_torque.
+
+    ``damping`` [s]: stiffness-proportional (Rayleigh) damping coefficient beta of the beam (0: the paper's).
+    ``speed_control`` (with drive = "torque"): None, or dict(kp=, ki=, t_filter=, limit=, setpoint=): a PI
+    speed controller on the hub speed gives the hub torque (``control.SpeedControl``, sampled at every
+    internal step: the monolithic form of a co-simulated loop); ``setpoint`` is a number, a time law,
+    "profile" (the speed of Eq. 56 with omega_s, T_s) or "input" (an input ``speed_setpoint`` [rad/s])."""
     if case not in SPIN_UP_CASES:
         raise ValueError(f"case must be one of {sorted(SPIN_UP_CASES)}, got {case!r}")
     if drive not in DRIVES:
@@ -59,13 +67,34 @@ def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elemen
         raise ValueError(f"hub_inertia must be > 0 with drive='torque', got {hub_inertia!r}")
     s = System(f"spin_up_{case}")
     hub = s.add_body(Hub("hub", hub_inertia))
-    b = beam(s, "beam", p["length"], counts["beam"], formulation, p["E"], p["area"], p["second_moment"], p["density"])
+    if speed_control is not None and drive != "torque":
+        raise ValueError(f"speed_control needs drive='torque', got drive={drive!r}")
+    b = beam(s, "beam", p["length"], counts["beam"], formulation, p["E"], p["area"], p["second_moment"], p["density"],
+             damping=damping)
     s.add_joint(HubClamp(hub, b, 0))
     if drive == "profile":
         driver = s.add_joint(PrescribedRotation(hub, SpinUpProfile(p["omega_s"], p["T_s"])))
     elif drive == "speed":
         s.add_input("hub_speed", "rad/s", "Prescribed hub angular speed, held over each step")
         driver = s.add_joint(PrescribedRotation(hub, HeldSpeedDrive("hub_speed")))
+    elif speed_control is not None:
+        options = dict(speed_control)
+        setpoint = options.pop("setpoint", "profile")
+        if isinstance(setpoint, str):
+            if setpoint == "input":
+                s.add_input("speed_setpoint", "rad/s", "Hub speed setpoint of the PI controller")
+                setpoint = "speed_setpoint"
+            elif setpoint == "profile":
+                setpoint = SpinUpSpeed(p["omega_s"], p["T_s"])
+            else:
+                raise ValueError(f"speed_control setpoint must be a number, a time law, 'profile' or 'input', "
+                                 f"got {setpoint!r}")
+        unknown = set(options) - {"kp", "ki", "t_filter", "limit"}
+        if unknown:
+            raise ValueError(f"speed_control takes kp, ki, t_filter, limit, setpoint; got {sorted(unknown)}")
+        control = SpeedControl(setpoint, Velocity(hub, 0), **options)
+        s.add_load(HubTorque(hub, control))
+        driver = None
     else:
         s.add_input("hub_torque", "N.m", "Torque applied to the hub")
         s.add_load(HubTorque(hub, "hub_torque"))
@@ -80,7 +109,9 @@ def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elemen
                  "Midpoint deflection normal to the hub axis, in the hub frame")
     s.add_output("hub_angle", Coordinate(hub, 0), "rad", "Hub angle")
     s.add_output("hub_speed", Velocity(hub, 0), "rad/s", "Hub angular speed")
-    torque = Multiplier(driver, scale=-1.0) if driver is not None else Magnitude("hub_torque")
+    torque = Multiplier(driver, scale=-1.0) if driver is not None else \
+        Magnitude(control if speed_control is not None else "hub_torque")
     s.add_output("hub_drive_torque", torque, "N.m", "Torque the hub drive applies (motor torque)")
-    s.model_description = {"model": model, "formulation": formulation, "counts": counts, "case": case, **p}
+    s.model_description = {"model": model, "formulation": formulation, "counts": counts, "case": case,
+                           "damping": damping, **p}
     return s
