@@ -76,7 +76,10 @@ class FmuSpec:
 FMUS: Dict[str, FmuSpec] = {
     "SliderCrank": FmuSpec("SliderCrank", "slidercrank_fmu.py"),
     "SpinUp": FmuSpec("SpinUp", "spinup_fmu.py"),
+    "SpeedController": FmuSpec("SpeedController", "speedcontroller_fmu.py"),
 }
+#: the FMUs with FMI Cross-Check files (a mechanism driven by its inputs; the controller has none)
+CROSS_CHECK = ("SliderCrank", "SpinUp")
 
 # FMI 2.0 BaseUnit exponents of the units used by the slaves
 UNITS: Dict[str, Dict[str, int]] = {
@@ -92,6 +95,8 @@ UNITS: Dict[str, Dict[str, int]] = {
     "Pa": {"kg": 1, "m": -1, "s": -2},
     "kg/m3": {"kg": 1, "m": -3},
     "kg.m2": {"kg": 1, "m": 2},
+    "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
+    "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
 }
 
 
@@ -464,10 +469,11 @@ def fix_model_description(xml_text: str, attributes: Dict[str, Dict[str, str]], 
     if used_units:
         root.insert(list(root).index(cosim) + 1, unit_defs)
 
-    # No output depends directly on an input: an output is computed at the end of fmi2DoStep from the
-    # inputs held (or interpolated) over that step, and setting an input does not change it before the
-    # next step. Initial outputs depend on the parameters (knowns with initial="exact"), and, where the
-    # slave declares it, on an input (SpinUp's hub_drive_torque is the hub_torque input with drive = torque).
+    # No output depends directly on an input: an output is computed in fmi2DoStep from the inputs held (or
+    # interpolated) over that step, and setting an input does not change it before the next step (the
+    # SpeedController's torque is the command it sampled at the start of the last step). Initial outputs
+    # depend on the parameters (knowns with initial="exact"), and, where the slave declares it, on an
+    # input (SpinUp's hub_drive_torque is the hub_torque input with drive = torque).
     structure = root.find("ModelStructure")
     for tag in ("Outputs", "Derivatives", "InitialUnknowns"):
         node = structure.find(tag)
@@ -718,10 +724,94 @@ def write_cross_check(name: str, dest: Path = HERE / "dist", library_dir: Path =
     return paths
 
 
+# ------------------------------------------------------------------------------ the SSP
+SSP_NAME = "SliderCrankSpeedControl"
+#: (source, output, target, input) of the speed loop
+SSP_CONNECTIONS = (("SliderCrank", "crank_speed", "SpeedController", "measured_speed"),
+                   ("SpeedController", "torque", "SliderCrank", "crank_torque"))
+SSD_NS = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC_NS = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+
+
+def system_structure(fmus: Dict[str, Path], connections=SSP_CONNECTIONS, name: str = SSP_NAME,
+                     stop_time: float = 40.0) -> bytes:
+    """SystemStructure.ssd (SSP 1.0) of the FMUs (components in this order: the controller first) with
+    their Real outputs and their connected Real inputs as connectors, and the connections. (An input left
+    unconnected keeps its start value; it is not a connector: fmpy 0.3.32's SSP runner fails on an
+    unconnected input connector, UnboundLocalError in fmpy.ssp.ssd.get_connections.)"""
+    connected = {(target, input_) for _, _, target, input_ in connections}
+    ET.register_namespace("ssd", SSD_NS)
+    ET.register_namespace("ssc", SSC_NS)
+    d, c = f"{{{SSD_NS}}}", f"{{{SSC_NS}}}"
+    root = ET.Element(d + "SystemStructureDescription", version="1.0", name=name,
+                      generationTool=f"cms-ancf-fmu build_fmu.py {package_version()}")
+    system = ET.SubElement(root, d + "System", name=name,
+                           description="PI speed controller (SpeedController.fmu) closing the crank-speed loop of "
+                                       "the flexible slider-crank (SliderCrank.fmu)")
+    elements = ET.SubElement(system, d + "Elements")
+    units = []
+    for comp, path in fmus.items():
+        with zipfile.ZipFile(path) as z:
+            md = ET.fromstring(z.read("modelDescription.xml"))
+        element = ET.SubElement(elements, d + "Component", name=comp, source=f"resources/{comp}.fmu",
+                                type="application/x-fmu-sharedlibrary")
+        connectors = ET.SubElement(element, d + "Connectors")
+        for sv in md.find("ModelVariables"):
+            real = sv.find("Real")
+            if sv.get("causality") not in ("input", "output") or real is None:
+                continue
+            if sv.get("causality") == "input" and (comp, sv.get("name")) not in connected:
+                continue
+            connector = ET.SubElement(connectors, d + "Connector", name=sv.get("name"), kind=sv.get("causality"))
+            unit = real.get("unit")
+            ET.SubElement(connector, c + "Real", **({"unit": unit} if unit else {}))
+            if unit and unit not in units:
+                units.append(unit)
+    links = ET.SubElement(system, d + "Connections")
+    for source, output, target, input_ in connections:
+        ET.SubElement(links, d + "Connection", startElement=source, startConnector=output, endElement=target,
+                      endConnector=input_)
+    unit_node = ET.SubElement(root, d + "Units") if units else None
+    for unit in units:
+        u = ET.SubElement(unit_node, c + "Unit", name=unit)
+        ET.SubElement(u, c + "BaseUnit", {k: str(v) for k, v in UNITS[unit].items()})
+    ET.SubElement(root, d + "DefaultExperiment", startTime="0.0", stopTime=repr(float(stop_time)))
+    xml = parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
+    return b"\n".join(line for line in xml.splitlines() if line.strip()) + b"\n"
+
+
+def check_ssd(ssd: bytes):
+    """Validate SystemStructure.ssd against the SSP 1.0 schema (fmpy ships it); raises ValueError."""
+    from lxml import etree
+    import fmpy
+    schema_file = Path(fmpy.__file__).resolve().parent / "ssp" / "schema" / "SystemStructureDescription.xsd"
+    schema = etree.XMLSchema(file=str(schema_file))
+    root = etree.fromstring(ssd)
+    if not schema.validate(root):
+        raise ValueError("SystemStructure.ssd is not valid SSP 1.0: " +
+                         "; ".join(f"line {e.line}: {e.message}" for e in schema.error_log))
+
+
+def build_ssp(fmus: Dict[str, Path], dest: Path, name: str = SSP_NAME) -> Path:
+    """dest/<name>.ssp: SystemStructure.ssd and the FMUs in resources/ (validated against SSP 1.0)."""
+    ordered = {k: Path(fmus[k]) for k in ("SpeedController", "SliderCrank")}
+    ssd = system_structure(ordered, name=name)
+    check_ssd(ssd)
+    path = Path(dest) / f"{name}.ssp"
+    tmp = path.with_suffix(".ssp.tmp")
+    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", ssd)
+        for comp, fmu in ordered.items():
+            z.write(fmu, f"resources/{comp}.fmu")
+    os.replace(tmp, path)
+    return path
+
+
 # ------------------------------------------------------------------------------ CLI
 def build(names: Sequence[str] = tuple(FMUS), dest: Path = HERE / "dist", library_dir: Path = HERE / LIBRARY,
           overrides: Optional[Dict[str, Dict[str, object]]] = None, cross_check: bool = True,
-          ref_stop_time: Optional[float] = None, verbose: bool = True, binary: str = "auto") -> Dict[str, Path]:
+          ref_stop_time: Optional[float] = None, verbose: bool = True, binary: str = "auto",
+          ssp: bool = True) -> Dict[str, Path]:
     overrides = overrides or {}
     out = {}
     with tempfile.TemporaryDirectory(prefix="fmi2_cs_") as work:
@@ -733,11 +823,15 @@ def build(names: Sequence[str] = tuple(FMUS), dest: Path = HERE / "dist", librar
             out[name] = fmu
             if verbose:
                 print(f"built {fmu}")
-            if cross_check:
+            if cross_check and name in CROSS_CHECK:
                 paths = write_cross_check(name, dest, library_dir, stop_time=ref_stop_time,
                                           overrides=overrides.get(name))
                 if verbose:
                     print("wrote " + ", ".join(str(p) for p in paths.values()))
+    if ssp and all(n in out for n in ("SliderCrank", "SpeedController")):
+        path = build_ssp(out, dest)
+        if verbose:
+            print(f"built {path}")
     return out
 
 

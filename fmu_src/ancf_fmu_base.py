@@ -344,6 +344,8 @@ class AncfSlaveBase(Fmi2Slave):
         return kwargs
 
     def _integrator_kwargs(self) -> Dict[str, Any]:
+        if "tol" not in self._by_name:          # a slave without an integrator (the controller)
+            return {}
         tol_var = self._by_name["tol"]
         tol = self.tol
         if not self._is_explicit(tol_var) and self._setup_tolerance is not None:
@@ -395,7 +397,8 @@ class AncfSlaveBase(Fmi2Slave):
                         setattr(self, var.name, var.type(var.in_use(described)))
                     except (KeyError, TypeError, ValueError):
                         unknown.append(var.name)     # the library did not say: keep the value
-            self.tol = float(self._integrator_kwargs()["tol"])
+            if "tol" in self._by_name:
+                self.tol = float(self._integrator_kwargs()["tol"])
             self._sim_key = self._key()
             if unknown:
                 self.log(f"{self.modelName}: the library does not report the values in use of {unknown}; "

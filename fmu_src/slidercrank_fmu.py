@@ -57,6 +57,14 @@ class SliderCrank(AncfSlaveBase):
         real_param("density", 2770.0, "kg/m3", "Mass density of both links", positive=True, nominal=2770.0),
         real_param("E_crank", 1e9, "Pa", "Young's modulus of the crank", positive=True, nominal=1e9),
         real_param("E_rod", 5e7, "Pa", "Young's modulus of the connecting rod", positive=True, nominal=5e7),
+        real_param("motor_inertia", 0.0, "kg.m2", "Inertia of a rigid motor rotor clamped to the crank root at "
+                   "the ground pin (the torque then acts on it and crank_speed is its speed); 0: none, the "
+                   "paper's model. A small gear motor referred to the crank: about 2.5e-3", min=0.0, nominal=1e-3),
+        real_param("crank_damping", 0.0, "s", "Stiffness-proportional (Rayleigh) damping coefficient beta of the "
+                   "crank: damping ratio beta w / 2 at each frequency w; 0: undamped, the paper's model", min=0.0,
+                   nominal=1e-4),
+        real_param("rod_damping", 0.0, "s", "Stiffness-proportional (Rayleigh) damping coefficient beta of the "
+                   "connecting rod; 0: undamped, the paper's model", min=0.0, nominal=1e-4),
         *integrator_variables(h_max=1e-3, methods=METHODS),
         real_input("crank_torque", "N.m", "Torque applied to the crank at the ground pivot", nominal=0.01),
         real_output("rod_midpoint_deflection", "m",

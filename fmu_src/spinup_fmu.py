@@ -71,6 +71,9 @@ class SpinUp(AncfSlaveBase):
         _case("omega_s", "rad/s", "Final hub speed of the Eq. 56 profile"),
         _case("T_s", "s", "Spin-up time of the Eq. 56 profile", positive=True),
         real_param("hub_inertia", 1.0, "kg.m2", "Hub moment of inertia (drive = torque; must then be > 0)", min=0.0),
+        real_param("damping", 0.0, "s", "Stiffness-proportional (Rayleigh) damping coefficient beta of the beam: "
+                   "damping ratio beta w / 2 at each frequency w; 0: undamped, the paper's model", min=0.0,
+                   nominal=1e-3),
         *integrator_variables(h_max=5e-3, methods=METHODS),
         real_input("hub_speed_command", "rad/s", "Prescribed hub angular speed (used when drive = speed; "
                    "library input hub_speed, renamed because hub_speed is an output)", lib_name="hub_speed",

@@ -31,16 +31,18 @@ _BUILT = {}
 
 
 def built_fmus(tmp_path_factory):
-    """(dest, {name: path}): both FMUs with our binary and short cross-check files, built once per session."""
+    """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) with our binary and short cross-check
+    files of the mechanisms, built once per session."""
     if "fmus" not in _BUILT:
         if build_fmu.find_c_compiler() is None:
             import pytest
             pytest.skip("no C compiler (cc, gcc, clang) on PATH: our FMI binary cannot be built")
         dest = tmp_path_factory.mktemp("fmus")
         paths = build_fmu.build(dest=dest, cross_check=False, verbose=False, binary="ours")
-        for name in paths:
+        for name in build_fmu.CROSS_CHECK:
             build_fmu.write_cross_check(name, dest, stop_time=SHORT[name])
-        _BUILT["fmus"] = (dest, paths)
+        # the mechanisms; the SpeedController FMU and the SSP are in dest too (tests/test_cosim.py)
+        _BUILT["fmus"] = (dest, {name: paths[name] for name in build_fmu.CROSS_CHECK})
     return _BUILT["fmus"]
 
 

@@ -1,0 +1,66 @@
+"""pythonfmu slave: a sampled PI speed controller (ancf_model.control) as an FMI 2.0 co-simulation FMU.
+
+Only declarations live here; the law is ancf_model.control.pi_sample (the one the library's monolithic
+SpeedControl uses), the FMI mapping is in ancf_fmu_base. build_fmu.py bundles this script with the imports
+below rewritten to per-FMU module names.
+
+fmi2DoStep(t, h) samples the inputs at t and holds the command until t + h; the torque output is that
+command (0 before the first step), so setting an input changes the output only at the next fmi2DoStep:
+no output depends directly on an input (modelDescription.xml says so). A Gauss-Seidel master that steps
+the controller first gives the plant the command sampled from its output at t, for the same step (no
+delay: the monolithic loop sampled at t); a Jacobi master gives it one step later (docs/cosimulation.md).
+The default gains close a stable loop around SliderCrank at its defaults.
+"""
+from pythonfmu import DefaultExperiment
+
+from ancf_fmu_base import AncfSlaveBase, real_input, real_output, real_param, str_param
+from ancf_model.control import (SETPOINT_PROFILE_DEFAULTS, SETPOINT_SOURCES, SPEED_CONTROL_DEFAULTS,
+                                SampledController, speed_controller)
+
+BUILD_DEFAULTS: dict = {}  # start-value overrides, written by build_fmu.py
+BUILD_EXPLICIT: tuple = ()  # names given at build time, written by build_fmu.py
+
+_GAINS = SPEED_CONTROL_DEFAULTS
+_PROFILE = SETPOINT_PROFILE_DEFAULTS
+
+
+class SpeedController(AncfSlaveBase):
+    """Sampled PI speed controller with a measurement filter, a torque limit and anti-windup."""
+
+    author = "cms-ancf-fmu"
+    description = ("PI speed controller (first-order filter on the measured speed, torque limit with "
+                   "conditional-integration anti-windup), sampled at every communication point. Its defaults "
+                   "close the speed loop of the SliderCrank FMU at its defaults.")
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=40.0, step_size=1e-3)
+
+    make_system = staticmethod(speed_controller)
+    Simulation = SampledController
+
+    VARIABLES = (
+        real_param("kp", _GAINS["kp"], "N.m.s/rad", "Proportional gain", min=0.0, nominal=_GAINS["kp"]),
+        real_param("ki", _GAINS["ki"], "N.m/rad", "Integral gain", min=0.0, nominal=_GAINS["ki"]),
+        real_param("t_filter", _GAINS["t_filter"], "s", "Time constant of the first-order filter on the measured "
+                   "speed (0: no filter)", min=0.0, nominal=_GAINS["t_filter"]),
+        real_param("torque_limit", _GAINS["limit"], "N.m", "Largest torque command (+-); the integral stops "
+                   "while the command is limited (anti-windup)", kwarg="limit", positive=True,
+                   nominal=_GAINS["limit"]),
+        str_param("setpoint", "profile", "Setpoint: profile (ramp to speed_1 over ramp_time, hold, speed_2 from "
+                  "step_time on), spin_up (the speed of Eq. 56 with omega_s, T_s) or input (speed_setpoint)",
+                  choices=SETPOINT_SOURCES),
+        real_param("speed_1", _PROFILE["level_1"], "rad/s", "First level of the setpoint profile", kwarg="level_1",
+                   nominal=_PROFILE["level_1"]),
+        real_param("ramp_time", _PROFILE["ramp_time"], "s", "Duration of the ramp from 0 to speed_1",
+                   positive=True, nominal=_PROFILE["ramp_time"]),
+        real_param("speed_2", _PROFILE["level_2"], "rad/s", "Second level of the setpoint profile", kwarg="level_2",
+                   nominal=_PROFILE["level_2"]),
+        real_param("step_time", _PROFILE["step_time"], "s", "Time of the step to speed_2 (>= ramp_time)",
+                   min=0.0, nominal=_PROFILE["step_time"]),
+        real_param("omega_s", 6.0, "rad/s", "Final speed of the Eq. 56 spin-up setpoint", nominal=6.0),
+        real_param("T_s", 15.0, "s", "Spin-up time of the Eq. 56 setpoint", positive=True, nominal=15.0),
+        real_input("speed_setpoint", "rad/s", "Speed setpoint (used when setpoint = input)", nominal=5.0),
+        real_input("measured_speed", "rad/s", "Measured speed (SliderCrank's crank_speed)", nominal=5.0),
+        real_output("torque", "N.m", "Torque command sampled at the start of the last step and held over it "
+                    "(0 before the first step)", nominal=0.01),
+    )
+    BUILD_DEFAULTS = BUILD_DEFAULTS
+    BUILD_EXPLICIT = BUILD_EXPLICIT
