@@ -3,6 +3,7 @@
     python -m ancf_model run slider-crank --model B --t-end 1.6 --out results/
     python -m ancf_model figures --out docs/figures/
     python -m ancf_model study --out docs/figures/
+    python -m ancf_model cosim --master gauss-seidel --step 1e-3 --t-end 40 --out results/
 
 Bad input (unknown mechanism, model or method, a negative time span, ...) ends with a one-line error
 listing the valid choices and exit code 2.
@@ -70,7 +71,7 @@ def parser():
     from .mechanisms import MECHANISMS
     p = _Parser(prog="python -m ancf_model",
                                 description="CMS-ANCF flexible beams (Iwai & Kobayashi, DETC2003/VIB-48353)")
-    sub = p.add_subparsers(dest="command", required=True, metavar="{run,figures,study}")
+    sub = p.add_subparsers(dest="command", required=True, metavar="{run,figures,study,cosim}")
     r = sub.add_parser("run", help="simulate one mechanism and write CSV + PNG")
     r.add_argument("mechanism", choices=sorted(MECHANISMS))
     r.add_argument("--model", choices=MODELS, default=None, help="model A-E (default: the paper's CMS model)")
@@ -94,7 +95,31 @@ def parser():
     s.add_argument("--models", default="ABCDE", help="models to include, e.g. ABE")
     s.add_argument("--cpu-budget", type=_positive, default=20.0, help="CPU seconds before a run is aborted")
     s.add_argument("--no-stability", action="store_true", help="skip the step-size stability panel")
+    c = sub.add_parser("cosim", help="co-simulate the SpeedController FMU with SliderCrank or SpinUp")
+    c.add_argument("--plant", choices=("slider-crank", "spin-up"), default="slider-crank")
+    c.add_argument("--master", choices=COSIM_MASTERS, default="gauss-seidel",
+                   help="gauss-seidel, jacobi, variable (a variable step with rollback), ssp (fmpy's SSP runner), "
+                        "libcosim, or monolithic (the law inside the integrator: the reference)")
+    c.add_argument("--step", type=_positive, default=1e-3, help="communication step [s] (the first one for variable)")
+    c.add_argument("--t-end", type=_positive, default=None, help="time span [s] (default: the SpeedController's, "
+                   "40 s; spin-up: 30 s)")
+    c.add_argument("--scheme", choices=("gauss-seidel", "jacobi"), default="gauss-seidel",
+                   help="coupling of the variable step")
+    c.add_argument("--h-min", type=_positive, default=1e-5, help="smallest variable step [s]")
+    c.add_argument("--h-max", type=_positive, default=1e-2, help="largest variable step [s]")
+    c.add_argument("--rtol", type=_positive, default=0.05, help="largest relative change of a coupled signal over "
+                   "a variable step")
+    c.add_argument("--backend", choices=("fmu", "library"), default="fmu",
+                   help="the FMUs through fmpy (default) or the same models in this process")
+    c.add_argument("--fmu-dir", default="dist", help="directory of the FMUs and the SSP (default: dist/)")
+    c.add_argument("--set", action="append", default=[], metavar="FMU.NAME=VALUE",
+                   help="a parameter, e.g. SliderCrank.motor_inertia=2.5e-3 or SpeedController.kp=2e-3 (repeatable)")
+    c.add_argument("--out", default="results", help="output directory (default: results/)")
+    c.add_argument("--no-plot", action="store_true", help="write the CSV only")
     return p
+
+
+COSIM_MASTERS = ("gauss-seidel", "jacobi", "variable", "ssp", "libcosim", "monolithic")
 
 
 def plot_run(path, result, system, mech):
@@ -202,13 +227,95 @@ def cmd_study(args):
     return 0
 
 
+def _parse_sets(items, plant):
+    """{"plant": {...}, "controller": {...}} from FMU.NAME=VALUE items; ValueError with the valid form."""
+    out = {"plant": {}, "controller": {}}
+    for item in items:
+        key, sep, text = item.partition("=")
+        fmu, dot, name = key.partition(".")
+        if not sep or not dot or not name or fmu not in (plant, "SpeedController"):
+            raise ValueError(f"--set expects {plant}.NAME=VALUE or SpeedController.NAME=VALUE, got {item!r}")
+        value = text
+        for convert in (int, float):
+            try:
+                value = convert(text)
+                break
+            except ValueError:
+                pass
+        out["controller" if fmu == "SpeedController" else "plant"][name] = value
+    return out
+
+
+def cmd_cosim(args):
+    from .cosim import CoSimulationError, VariableStep, finite_rows, monolithic, speed_loop
+    from .cosim.plots import loop_figure
+    from .results import write_csv
+    plant = {"slider-crank": "SliderCrank", "spin-up": "SpinUp"}[args.plant]
+    sets = _parse_sets(args.set, plant)
+    if plant == "SpinUp":
+        sets["controller"].setdefault("setpoint", "spin_up")
+    t_end = args.t_end if args.t_end is not None else (40.0 if plant == "SliderCrank" else 30.0)
+    needs_fmus = args.master in ("ssp", "libcosim") or (args.backend == "fmu" and args.master != "monolithic")
+    if needs_fmus:
+        wanted = [f"{plant}.fmu", "SpeedController.fmu"] if args.master != "ssp" else ["SliderCrankSpeedControl.ssp"]
+        missing = [w for w in wanted if not os.path.isfile(os.path.join(args.fmu_dir, w))]
+        if missing:
+            raise ValueError(f"{', '.join(missing)} not found in {args.fmu_dir}/: run python build_fmu.py first, "
+                             f"or use --backend library")
+    if args.master == "ssp" and (plant != "SliderCrank" or any(sets.values())):
+        raise ValueError("--master ssp runs dist/SliderCrankSpeedControl.ssp as built (slider-crank, start values)")
+    label = f"{args.plant} {args.master}"
+    cosim = None
+    if args.master in ("gauss-seidel", "jacobi", "variable"):
+        cosim = speed_loop(plant, sets["plant"], sets["controller"], backend=args.backend, fmu_dir=args.fmu_dir)
+    print(f"{label}: communication step {args.step:g} s, t_end = {t_end:g} s" +
+          (f", backend {args.backend}" if cosim is not None else ""))
+    bar = ProgressBar(label)
+    start = time.time()
+    code, message, stats = 0, None, {}
+    if args.master == "monolithic":
+        result = monolithic(plant, t_end, sets["plant"], sets["controller"], dt_out=args.step, progress=bar)
+    elif args.master == "ssp":
+        from .cosim.others import run_ssp
+        result = run_ssp(os.path.join(args.fmu_dir, "SliderCrankSpeedControl.ssp"), t_end, args.step)
+    elif args.master == "libcosim":
+        from .cosim.others import run_libcosim
+        result = run_libcosim(args.fmu_dir, t_end, args.step, plant, sets["plant"], sets["controller"])
+    else:
+        variable = VariableStep(args.h_min, args.h_max, args.rtol) if args.master == "variable" else None
+        scheme = (args.scheme if args.master == "variable" else args.master).replace("-", "_")
+        try:
+            result = cosim.run(t_end, args.step, scheme=scheme, variable=variable, progress=bar)
+        except CoSimulationError as exc:
+            result, message, code = exc.result, str(exc), 1
+        finally:
+            for slave in cosim.slaves.values():
+                slave.close()
+        stats = cosim.stats
+    wall = time.time() - start
+    if message:
+        print(f"\nerror: {message}", file=sys.stderr)
+    os.makedirs(args.out, exist_ok=True)
+    stem = os.path.join(args.out, f"cosim_{args.plant.replace('-', '_')}_{args.master.replace('-', '_')}")
+    rows = finite_rows(result)
+    write_csv(stem + ".csv", rows)
+    extra = (f", {stats['steps']} steps, {stats['rejected']} rejected ({stats['discarded']} discarded), smallest "
+             f"{stats['h_min_used']:g} s") if args.master == "variable" and stats else ""
+    print(f"wall time: {wall:.2f} s{extra}")
+    print(f"wrote {stem}.csv ({len(rows)} rows, columns: {', '.join(rows.dtype.names)})")
+    if not args.no_plot and len(rows) > 1:
+        loop_figure(stem + ".png", rows, plant, sets["controller"], title=label)
+        print(f"wrote {stem}.png")
+    return code
+
+
 def main(argv=None):
     p = parser()
     args = p.parse_args(argv)
     if args.command == "run" and args.t_end is not None and args.dt_out is not None and args.dt_out > args.t_end:
         args.dt_out = args.t_end
     try:
-        return {"run": cmd_run, "figures": cmd_figures, "study": cmd_study}[args.command](args)
+        return {"run": cmd_run, "figures": cmd_figures, "study": cmd_study, "cosim": cmd_cosim}[args.command](args)
     except ValueError as exc:  # a parameter the builders reject: one line, exit 2
         print(f"{p.prog}: error: {exc}", file=sys.stderr)
         return 2

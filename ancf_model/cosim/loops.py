@@ -1,0 +1,178 @@
+"""The speed loops of this project: the SpeedController around SliderCrank (the crank speed) or around
+SpinUp (the hub speed, tracking Eq. 56), as a ``CoSimulation`` of FMUs or of the same models in this
+process, and their monolithic references (the same PI law sampled at every internal integrator step).
+
+Parameters go by their FMU names (``plant``: SliderCrank's or SpinUp's, ``controller``: SpeedController's),
+so that the in-process and FMU runs are configured the same way; unnamed ones keep the FMUs' start values.
+
+Measures of a run: ``revolution_mean`` (the crank speed averaged over the last revolution: the inertia of a
+slider-crank changes with the angle, so even a perfect speed loop of finite bandwidth leaves a ripple
+within a revolution, while its integral action drives the mean to the setpoint), ``settling`` and
+``vibration`` (the crank speed's high-frequency content, per second).
+"""
+import math
+import os
+from typing import Dict, Optional
+
+import numpy as np
+
+from ..control import SPEED_CONTROL_DEFAULTS, SampledController, speed_controller
+from ..mechanisms import slider_crank, spin_up
+from ..results import structured
+from ..simulation import Simulation
+from .master import Connection, CoSimulation
+from .slaves import FmuSlave, LibrarySlave
+
+#: FMU parameter name -> library keyword, where they differ
+_CONTROLLER_KW = {"torque_limit": "limit", "speed_1": "level_1", "speed_2": "level_2"}
+_INTEGRATOR = ("method", "rho_inf", "h_max", "tol")
+#: the FMUs' integrator defaults (slidercrank_fmu.py, spinup_fmu.py)
+PLANT_DEFAULTS = {"SliderCrank": {"model": "B", "h_max": 1e-3, "rho_inf": 0.9},
+                  "SpinUp": {"model": "D", "h_max": 5e-3, "rho_inf": 0.9}}
+LOOPS = {
+    "SliderCrank": dict(speed="crank_speed", torque="crank_torque"),
+    "SpinUp": dict(speed="hub_speed", torque="hub_torque"),
+}
+#: a speed beyond this is divergence [rad/s]
+SPEED_BOUND = 1e3
+
+
+def _split_plant(name, plant):
+    p = {**PLANT_DEFAULTS[name], **(plant or {})}
+    integ = {k: p.pop(k) for k in _INTEGRATOR if k in p}
+    return p, integ
+
+
+def controller_kwargs(controller):
+    return {_CONTROLLER_KW.get(k, k): v for k, v in (controller or {}).items()}
+
+
+def _plant_system(name, mech, torque="input", speed_control=None):
+    if name == "SliderCrank":
+        if speed_control is not None:
+            return slider_crank(speed_control=speed_control, **mech)
+        return slider_crank(crank_torque=torque, **mech)
+    mech = {"drive": "torque", **mech}
+    if speed_control is not None:
+        return spin_up(speed_control=speed_control, **mech)
+    return spin_up(**mech)
+
+
+def speed_loop(plant_name="SliderCrank", plant=None, controller=None, backend="library", fmu_dir="dist"):
+    """The co-simulation of the SpeedController and ``plant_name`` ("SliderCrank" or "SpinUp"): the plant's
+    speed to measured_speed, the torque to the plant's torque input. ``backend``: "library" (the models in
+    this process) or "fmu" (``fmu_dir``/SliderCrank.fmu or SpinUp.fmu and SpeedController.fmu through
+    fmpy). Gauss-Seidel order: the controller first (it samples the plant's speed at t; its command drives
+    the plant over the same step). Returns a ``CoSimulation``."""
+    if plant_name not in LOOPS:
+        raise ValueError(f"plant must be one of {list(LOOPS)}, got {plant_name!r}")
+    loop = LOOPS[plant_name]
+    if backend == "library":
+        mech, integ = _split_plant(plant_name, plant)
+        if plant_name == "SpinUp":
+            mech.pop("drive", None)
+        sim = Simulation(_plant_system(plant_name, mech), **integ)
+        plant_slave = LibrarySlave(sim, {loop["torque"]: loop["torque"]},
+                                   {n: n for n in sim.system.output_names}, {loop["speed"]: 5.0, loop["torque"]: 0.01})
+        ctrl = SampledController(speed_controller(**controller_kwargs(controller)))
+        ctrl_slave = LibrarySlave(ctrl, {"speed_setpoint": "speed_setpoint", "measured_speed": "measured_speed"},
+                                  {"torque": "torque"}, {"torque": 0.01})
+    elif backend == "fmu":
+        plant_params = dict(plant or {})
+        if plant_name == "SpinUp":
+            plant_params.setdefault("drive", "torque")
+        plant_slave = FmuSlave(os.path.join(fmu_dir, f"{plant_name}.fmu"), plant_name, plant_params)
+        try:
+            ctrl_slave = FmuSlave(os.path.join(fmu_dir, "SpeedController.fmu"), "SpeedController",
+                                  dict(controller or {}))
+        except Exception:
+            plant_slave.close()
+            raise
+    else:
+        raise ValueError(f"backend must be 'library' or 'fmu', got {backend!r}")
+    connections = [Connection(plant_name, loop["speed"], "SpeedController", "measured_speed"),
+                   Connection("SpeedController", "torque", plant_name, loop["torque"])]
+    record = [("SpeedController", "torque")] + [(plant_name, o) for o in plant_slave.outputs]
+    return CoSimulation({"SpeedController": ctrl_slave, plant_name: plant_slave}, connections,
+                        order=["SpeedController", plant_name], record=record,
+                        bounds={(plant_name, loop["speed"]): SPEED_BOUND})
+
+
+def close(cosim):
+    for s in cosim.slaves.values():
+        s.close()
+
+
+def monolithic(plant_name="SliderCrank", t_end=10.0, plant=None, controller=None, dt_out=None, h_max=None,
+               progress=None, info=None):
+    """The monolithic reference of ``speed_loop``: the controller's law (``control.SpeedControl``) sampled at
+    the start of every internal step of the plant's integrator (h_max: the plant's unless given).
+    Returns a structured array with the co-simulation's field names (time, SpeedController.torque,
+    plant.outputs). ``info``: a dict that receives the CPU time of the run ("cpu_time")."""
+    from ..control import speed_controller as _controller
+    mech, integ = _split_plant(plant_name, plant)
+    if h_max is not None:
+        integ["h_max"] = h_max
+    if plant_name == "SpinUp":
+        mech.pop("drive", None)
+    c = _controller(**controller_kwargs(controller))
+    if c.setpoint is None:
+        raise ValueError("the monolithic reference needs a setpoint law (controller setpoint 'profile' or "
+                         "'spin_up'), not the speed_setpoint input")
+    system = _plant_system(plant_name, mech, speed_control=dict(setpoint=c.setpoint, **c.gains))
+    sim = Simulation(system, **integ)
+    out = sim.run(t_end, dt_out or integ["h_max"], progress=progress)
+    torque = "control_torque" if plant_name == "SliderCrank" else "hub_drive_torque"
+    names = ["time", "SpeedController.torque"] + [f"{plant_name}.{n}" for n in system.output_names
+                                                   if n != "control_torque"]
+    cols = [out["t"], out[torque]] + [out[n] for n in system.output_names if n != "control_torque"]
+    if info is not None:
+        info["cpu_time"] = sim.cpu_time
+    return structured(names, np.column_stack(cols))
+
+
+# ------------------------------------------------------------------ measures
+def revolution_mean(t, angle):
+    """The speed averaged over the last revolution, at each time (NaN before the first): 2 pi over the
+    time the angle took to advance by 2 pi (interpolated)."""
+    t, angle = np.asarray(t, float), np.asarray(angle, float)
+    target = angle - 2 * math.pi
+    out = np.full(t.shape, np.nan)
+    ok = target >= angle[0]
+    if not ok.any():
+        return out
+    # angle is increasing where the crank turns forward; np.interp needs it increasing
+    a = np.maximum.accumulate(angle)
+    t_back = np.interp(target[ok], a, t)
+    out[ok] = 2 * math.pi / np.maximum(t[ok] - t_back, 1e-300)
+    return out
+
+
+def settling(t, setpoint, mean_speed, holds, tol=0.01):
+    """For each hold (t_start, t_end) of a constant setpoint: (settling time after t_start: the last time
+    the revolution-mean speed was outside tol of the setpoint, minus t_start; the error at the hold's
+    end). The settling time is NaN if it never enters the band."""
+    out = []
+    for a, b in holds:
+        m = (t >= a) & (t <= b)
+        err = np.abs(mean_speed[m] / setpoint[m] - 1.0)
+        bad = np.where(~(err <= tol))[0]
+        if len(bad) == m.sum():
+            out.append((math.nan, float(err[-1])))
+        else:
+            out.append((float(t[m][bad[-1]] - a) if len(bad) else 0.0, float(err[-1])))
+    return out
+
+
+def vibration(t, speed, window=0.05):
+    """The rms of the speed minus its moving average over ``window`` seconds, for each whole second."""
+    t, speed = np.asarray(t, float), np.asarray(speed, float)
+    h = float(np.median(np.diff(t)))
+    m = max(3, int(round(window / h)))
+    per = int(round(1.0 / h))
+    out = []
+    for k in range(len(t) // per):
+        seg = speed[k * per:(k + 1) * per]
+        smooth = np.convolve(seg, np.ones(m) / m, mode="same")
+        out.append(float(np.std((seg - smooth)[m:-m])) if len(seg) > 2 * m else math.nan)
+    return np.array(out)
