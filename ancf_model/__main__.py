@@ -252,8 +252,9 @@ def cmd_cosim(args):
     from .results import write_csv
     plant = {"slider-crank": "SliderCrank", "spin-up": "SpinUp"}[args.plant]
     sets = _parse_sets(args.set, plant)
-    if plant == "SpinUp":
-        sets["controller"].setdefault("setpoint", "spin_up")
+    if plant == "SpinUp":                       # the spin-up loop's hub and gains unless set
+        from .cosim.loops import SPIN_UP_LOOP
+        sets = {k: {**SPIN_UP_LOOP[k], **sets[k]} for k in ("plant", "controller")}
     t_end = args.t_end if args.t_end is not None else (40.0 if plant == "SliderCrank" else 30.0)
     needs_fmus = args.master in ("ssp", "libcosim") or (args.backend == "fmu" and args.master != "monolithic")
     if needs_fmus:

@@ -221,3 +221,118 @@ def test_a_diverging_cosimulation_ends_with_a_message_and_finite_rows(dist, tmp_
     assert 10 < len(rows) < 1000 and len(finite_rows(rows)) == len(rows)
     assert np.abs(rows["SliderCrank.crank_speed"][-50:]).max() > 3 * np.abs(rows["SliderCrank.crank_speed"][:100]).max()
     assert exc.value.t < 10.0
+
+
+# ----------------------------------------------------------------------------- three masters, the SSP
+def test_the_ssp_is_valid_and_names_both_fmus_and_the_loop(dist):
+    import zipfile
+    import build_fmu
+    with zipfile.ZipFile(dist / "SliderCrankSpeedControl.ssp") as z:
+        names = set(z.namelist())
+        ssd = z.read("SystemStructure.ssd")
+    assert {"SystemStructure.ssd", "resources/SliderCrank.fmu", "resources/SpeedController.fmu"} <= names
+    build_fmu.check_ssd(ssd)                       # the SSP 1.0 schema (raises if invalid)
+    text = ssd.decode()
+    for a, b in build_fmu.SSP_CONNECTIONS[0][:2], build_fmu.SSP_CONNECTIONS[1][:2]:
+        assert f'startElement="{a}" startConnector="{b}"' in text
+
+
+def test_three_masters_agree(dist):
+    """Our Jacobi master, libcosim (connect_real_variables) and fmpy's SSP runner on the same loop, 2 s
+    at 1 ms. libcosim steps on the same communication points: identical to round-off. fmpy's runner adds the
+    step to its time (its points drift by ~1e-13 s): within 1e-4 of each signal's largest value (the
+    undamped plant amplifies the last-bit differences of the step sizes to ~1e-5)."""
+    from ancf_model.cosim.others import run_libcosim, run_ssp
+    t_end, h = 2.0, 1e-3
+    cosim = speed_loop(backend="fmu", fmu_dir=dist)
+    try:
+        ours = cosim.run(t_end, h, scheme="jacobi")
+    finally:
+        for s in cosim.slaves.values():
+            s.close()
+    other = {"libcosim": run_libcosim(dist, t_end, h), "ssp": run_ssp(dist / "SliderCrankSpeedControl.ssp", t_end, h)}
+    for name, tol in (("libcosim", 1e-12), ("ssp", 1e-4)):
+        got = other[name]
+        assert np.allclose(got["time"], ours["time"], rtol=0, atol=1e-12)
+        for column in ("SliderCrank.crank_speed", "SliderCrank.crank_angle", "SpeedController.torque",
+                       "SliderCrank.rod_midpoint_deflection"):
+            scale = np.abs(ours[column]).max()
+            assert scale > 0
+            assert np.abs(got[column] - ours[column]).max() <= tol * scale, (name, column)
+
+
+# ----------------------------------------------------------------------------- the default loop
+@pytest.mark.parametrize("step", [1e-3, 1e-2])
+def test_the_default_loop_settles_to_each_setpoint_and_stays_quiet(step):
+    """The SpeedController and SliderCrank at their defaults, Gauss-Seidel, the whole 40 s default experiment
+    (ramp to 4 rad/s over 5 s, 5 rad/s from 20 s): the crank speed averaged over a revolution (the inertia
+    changes with the angle, so the speed itself ripples within a revolution) is within 1 % of the setpoint
+    from 12 s after each change on; the vibration of the crank speed in the last 10 s is no larger than
+    1.5 times what it was 10-20 s (not growing); the torque stays inside the limit."""
+    from ancf_model.control import SETPOINT_PROFILE_DEFAULTS as P
+    result = speed_loop().run(40.0, step, scheme="gauss_seidel")
+    t = result["time"]
+    law = speed_controller().setpoint
+    sp = np.array([law(x) for x in t])
+    mean = revolution_mean(t, result["SliderCrank.crank_angle"])
+    for (start, end), (settle, err) in zip(((P["ramp_time"], P["step_time"]), (P["step_time"], 40.0)),
+                                           settling(t, sp, mean, ((P["ramp_time"], P["step_time"]),
+                                                                   (P["step_time"], 40.0)))):
+        assert settle < 12.0 and err < 0.01, (start, settle, err)
+    vib = vibration(t, result["SliderCrank.crank_speed"]) if step < 5e-3 else None
+    if vib is not None:
+        assert vib[30:40].max() < 1.5 * vib[10:20].max(), vib
+    torque = result["SpeedController.torque"]
+    assert np.abs(torque).max() < SPEED_CONTROL_DEFAULTS["limit"]
+    # the rod deflects visibly (~1-3 % of its 0.304 m) and stays far from what breaks the model
+    assert 1e-3 < np.abs(result["SliderCrank.rod_midpoint_deflection"][t > 5]).max() < 0.03
+
+
+def test_the_spin_up_loop_tracks_eq56_and_deflects_as_the_prescribed_motion():
+    """SpinUp (hub 40 kg m^2) driven by the SpeedController tracking the speed of Eq. 56 (Gauss-Seidel,
+    10 ms): the hub reaches 6 rad/s within 0.1 %, and the tip deflection in the hub frame follows the
+    prescribed-motion case within 10 % of its peak (the loop lags the profile a little: a larger peak)."""
+    from ancf_model.cosim.loops import SPIN_UP_LOOP
+    from ancf_model.mechanisms import spin_up
+    result = speed_loop("SpinUp", SPIN_UP_LOOP["plant"], SPIN_UP_LOOP["controller"]).run(30.0, 1e-2)
+    prescribed = Simulation(spin_up("simo", "D"), h_max=5e-3).run(30.0, 1e-2)
+    assert abs(result["SpinUp.hub_speed"][-1] - 6.0) < 6e-3
+    tip, ref = result["SpinUp.tip_transverse_deflection"], prescribed["tip_transverse_deflection"]
+    assert np.abs(tip - ref).max() < 0.1 * np.abs(ref).max()
+    assert np.abs(tip).max() > np.abs(ref).max()
+
+
+# ----------------------------------------------------------------------------- the linear estimate
+def test_the_linearised_plant_has_the_rigid_slider_crank_inertia():
+    """At the dead centre (links along x) the rigid mode's residue is 1 / J with J = rho A (r^3 + L r^2) / 3:
+    the crank about its pin and the rod turning about the slider (which does not move there)."""
+    from ancf_model.cosim.linear import plant_modes
+    from ancf_model.mechanisms import slider_crank
+    s = slider_crank("B", crank_torque="input").finalize()
+    w, b, c, _ = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
+    r, L, rho_a = 0.1524, 0.304, 2770.0 * 7.854e-5
+    assert w[0] == 0.0 and np.allclose(b, c, rtol=1e-9, atol=1e-9)          # collocated
+    assert abs(1.0 / (b[0] * c[0]) - rho_a * (r ** 3 + L * r * r) / 3) < 1e-6 * rho_a * r ** 3
+    assert 2 * math.pi * 5 < w[1] < 2 * math.pi * 9                             # the rod's first mode, 7.4 Hz
+
+
+def test_the_linear_loop_predicts_where_gauss_seidel_breaks():
+    """The user's gains (kp 0.01, ki 0.1, 20 ms filter) around the paper's slider-crank: the linearised
+    loop (model B at the dead centre, generalised-alpha as in the FMU) is stable with Gauss-Seidel at 1 ms
+    and grows at 2 ms; so does the co-simulation (the crank speed's vibration after 4 s against after 1 s)."""
+    from ancf_model.cosim.linear import growth_rate, plant_modes
+    from ancf_model.mechanisms import slider_crank
+    s = slider_crank("B", crank_torque="input").finalize()
+    modes = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
+    user = dict(kp=0.01, ki=0.1, t_filter=0.02)
+    rates = {h: growth_rate(modes, user["kp"], user["ki"], user["t_filter"], h, "gauss_seidel")[0] for h in (1e-3, 2e-3)}
+    assert rates[1e-3] < 0 < rates[2e-3]
+    for h, grows in ((1e-3, False), (2e-3, True)):
+        cosim = speed_loop(controller=dict(user, torque_limit=1.0))
+        try:
+            result = cosim.run(5.0, h, scheme="gauss_seidel")
+        except CoSimulationError as exc:
+            assert grows, exc
+            continue
+        vib = vibration(result["time"], result["SliderCrank.crank_speed"], window=0.02)
+        assert (vib[4] > 2 * vib[1]) == grows, (h, vib)

@@ -35,6 +35,14 @@ LOOPS = {
 }
 #: a speed beyond this is divergence [rad/s]
 SPEED_BOUND = 1e3
+#: the spin-up loop (Simo & Vu-Quoc's beam, model D): a hub of 40 kg m^2 (a 1 kW-class servo motor, rotor
+#: ~5e-4 kg m^2, through a 300:1 gear, is 45 kg m^2: a tenth of the beam's 401 kg m^2 about the hub) driven
+#: by a torque that tracks the speed of Eq. 56. Gains from the linearised plant (cosim.linear): crossover
+#: kp / J = 2.3 rad/s on the 441 kg m^2, the filter's corner (3.3 rad/s) below the first flexible mode
+#: (10.8 rad/s with this hub), the PI zero at 0.3 rad/s; a 500 N m limit (the prescribed motion needs 322).
+SPIN_UP_LOOP = dict(plant=dict(hub_inertia=40.0),
+                    controller=dict(setpoint="spin_up", omega_s=6.0, T_s=15.0, kp=1000.0, ki=300.0, t_filter=0.3,
+                                    torque_limit=500.0))
 
 
 def _split_plant(name, plant):
@@ -149,12 +157,12 @@ def revolution_mean(t, angle):
 
 
 def settling(t, setpoint, mean_speed, holds, tol=0.01):
-    """For each hold (t_start, t_end) of a constant setpoint: (settling time after t_start: the last time
+    """For each hold [t_start, t_end) of a constant setpoint: (settling time after t_start: the last time
     the revolution-mean speed was outside tol of the setpoint, minus t_start; the error at the hold's
     end). The settling time is NaN if it never enters the band."""
     out = []
     for a, b in holds:
-        m = (t >= a) & (t <= b)
+        m = (t >= a) & (t < b) if b < t[-1] else (t >= a)
         err = np.abs(mean_speed[m] / setpoint[m] - 1.0)
         bad = np.where(~(err <= tol))[0]
         if len(bad) == m.sum():

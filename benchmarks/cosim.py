@@ -1,0 +1,304 @@
+#!/usr/bin/env python
+"""The co-simulated speed loops: every number and figure of docs/cosimulation.md, in one run.
+
+    python benchmarks/cosim.py                       # all parts, FMUs from dist/ (built if missing)
+    python benchmarks/cosim.py --only bench          # the wall-time table alone
+    python benchmarks/cosim.py --only map --t-map 10
+
+Parts:
+  default    the default experiment (SpeedController + SliderCrank at their defaults, 40 s) through the FMUs:
+             Gauss-Seidel and Jacobi at 1 ms and 10 ms; settling of the revolution-mean crank speed,
+             vibration of the crank speed per second; docs/figures/cosim_slider_crank.png (Gauss-Seidel, 1 ms)
+  agreement  the three masters (ours: Jacobi; fmpy's SSP runner; libcosim) over the default experiment
+  map        where the coupling breaks: steps x schemes x gains x motor inertia against the monolithic loop,
+             with the linearised loop's growth rates; docs/figures/cosim_stability.png, cosim_stability.csv
+  recovery   the variable step: a discard rolled back and retried, and a loop the fixed step loses
+  spinup     SpinUp driven by the SpeedController (hub 40 kg m^2) against the prescribed Eq. 56 motion;
+             docs/figures/cosim_spin_up.png
+  bench      wall time of 10 s of the default loop per master against the monolithic run, one process
+Results go to stdout and docs/figures/cosim_results.md.
+"""
+import argparse
+import math
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from ancf_model.control import SETPOINT_PROFILE_DEFAULTS, speed_controller  # noqa: E402
+from ancf_model.cosim import (CoSimulationError, VariableStep, monolithic, revolution_mean, settling,  # noqa: E402
+                              speed_loop, vibration)
+from ancf_model.cosim.loops import SPIN_UP_LOOP, close  # noqa: E402
+from ancf_model.results import structured, write_csv  # noqa: E402
+
+PARTS = ("default", "agreement", "map", "recovery", "spinup", "bench")
+SIGNALS = ("SliderCrank.crank_speed", "SliderCrank.crank_angle", "SpeedController.torque",
+           "SliderCrank.rod_midpoint_deflection")
+T_DEFAULT = 40.0
+P = SETPOINT_PROFILE_DEFAULTS
+HOLDS = ((P["ramp_time"], P["step_time"]), (P["step_time"], T_DEFAULT))
+
+
+class Report:
+    def __init__(self, path):
+        self.path = path
+        self.lines = []
+
+    def __call__(self, text=""):
+        print(text, flush=True)
+        self.lines.append(text)
+
+    def write(self):
+        with open(self.path, "w") as f:
+            f.write("# benchmarks/cosim.py results\n\n(written by `python benchmarks/cosim.py`; the numbers of "
+                    "docs/cosimulation.md)\n\n```\n" + "\n".join(self.lines) + "\n```\n")
+
+
+def _run(backend, scheme, step, t_end, fmu_dir, plant=None, controller=None, variable=None):
+    cosim = speed_loop("SliderCrank", plant, controller, backend=backend, fmu_dir=fmu_dir)
+    try:
+        start = time.perf_counter()
+        result = cosim.run(t_end, step, scheme=scheme, variable=variable)
+        return result, time.perf_counter() - start, cosim.stats
+    finally:
+        close(cosim)
+
+
+def loop_summary(result, log, label):
+    t = result["time"]
+    law = speed_controller().setpoint
+    sp = np.array([law(x) for x in t])
+    mean = revolution_mean(t, result["SliderCrank.crank_angle"])
+    settle = settling(t, sp, mean, HOLDS)
+    vib = vibration(t, result["SliderCrank.crank_speed"])
+    defl = result["SliderCrank.rod_midpoint_deflection"]
+    hold = [(t >= a) & (t <= b) for a, b in HOLDS]
+    log(f"{label}: settling of the revolution-mean speed into +-1 %: "
+        + ", ".join(f"{a:g} s hold: {s:.2f} s (end error {100 * e:.3f} %)" for (a, _), (s, e) in zip(HOLDS, settle)))
+    log(f"    speed within a revolution at the end of the holds: "
+        + ", ".join(f"{result['SliderCrank.crank_speed'][m & (t > b - 2)].min():.2f}..."
+                    f"{result['SliderCrank.crank_speed'][m & (t > b - 2)].max():.2f} rad/s" for m, (_, b) in zip(hold, HOLDS)))
+    log(f"    rod midpoint deflection, max |.| per hold: "
+        + ", ".join(f"{1e3 * np.abs(defl[m]).max():.2f} mm" for m in hold)
+        + f"; crank-speed vibration rms per second (s 10-20 / 30-40): {vib[10:20].max():.3f} / {vib[30:40].max():.3f} rad/s")
+    return settle, vib
+
+
+def part_default(fmu_dir, out, log):
+    from ancf_model.cosim.plots import loop_figure
+    log("== default experiment: SpeedController and SliderCrank at their defaults, 40 s, through the FMUs")
+    results = {}
+    for scheme in ("gauss_seidel", "jacobi"):
+        for step in (1e-3, 1e-2):
+            try:
+                result, wall, _ = _run("fmu", scheme, step, T_DEFAULT, fmu_dir)
+            except CoSimulationError as exc:
+                log(f"{scheme} {step:g} s: {exc}")
+                continue
+            results[(scheme, step)] = result
+            loop_summary(result, log, f"{scheme} {step * 1e3:g} ms ({wall:.1f} s wall)")
+    mono = monolithic("SliderCrank", T_DEFAULT, dt_out=1e-3)
+    loop_summary(mono, log, "monolithic (h_max 1 ms)")
+    gs = results[("gauss_seidel", 1e-3)]
+    log(f"    Gauss-Seidel 1 ms vs monolithic: max |difference| / max |value|: "
+        + ", ".join(f"{n.split('.')[1]} {np.abs(gs[n] - mono[n]).max() / np.abs(mono[n]).max():.2g}" for n in SIGNALS))
+    loop_figure(out / "cosim_slider_crank.png", gs, "SliderCrank", {},
+                title="SpeedController + SliderCrank at their defaults, Gauss-Seidel, 1 ms, 40 s (whole run)")
+    log(f"wrote {out / 'cosim_slider_crank.png'}")
+    return results
+
+
+def part_agreement(fmu_dir, log, t_end=T_DEFAULT, step=1e-3):
+    from ancf_model.cosim.others import run_libcosim, run_ssp
+    log(f"== three masters, Jacobi coupling, {step * 1e3:g} ms, {t_end:g} s")
+    ours, wall, _ = _run("fmu", "jacobi", step, t_end, fmu_dir)
+    start = time.perf_counter()
+    ssp = run_ssp(Path(fmu_dir) / "SliderCrankSpeedControl.ssp", t_end, step)
+    w_ssp = time.perf_counter() - start
+    start = time.perf_counter()
+    cosim = run_libcosim(fmu_dir, t_end, step)
+    w_cosim = time.perf_counter() - start
+    for name, other, w in (("fmpy SSP", ssp, w_ssp), ("libcosim", cosim, w_cosim)):
+        diffs = {n: np.abs(other[n] - ours[n]).max() / np.abs(ours[n]).max() for n in SIGNALS}
+        log(f"{name:9s} vs our Jacobi master: max |difference| / max |value| "
+            + ", ".join(f"{n.split('.')[1]} {d:.2g}" for n, d in diffs.items()) + f"   ({w:.1f} s wall, ours {wall:.1f} s)")
+
+
+def part_map(out, log, t_map):
+    from ancf_model.cosim.study import CASES, boundaries, stability_figure, stability_map, theory_map
+    log(f"== stability map: {t_map:g} s of the default profile, against the monolithic loop at h_max = 1e-4 s")
+    start = time.perf_counter()
+    theory = theory_map()
+    log(f"theory (linearised loop, 8 angles, model B, GA rho 0.9, h_max 1 ms): {time.perf_counter() - start:.0f} s")
+    records = stability_map(t_end=t_map, log=log)
+    bounds = boundaries(records, theory, t_map)
+    log("boundaries [s]: measured (diverged or error > 100 %) | linear loop grows e-fold in the run | rigid crank unstable")
+    for (case, scheme), b in bounds.items():
+        log(f"  {case:45s} {scheme:12s} {b['measured']:8.4g} | {b['theory']:8.4g} | {b['rigid']:8.4g}")
+    log("growth rates of the linearised loop [1/s] (fastest mode, Hz) at 1 ms and 10 ms:")
+    for case, _, _ in CASES:
+        for scheme in ("gauss_seidel", "jacobi"):
+            row = {r["step"]: r for r in theory if r["case"] == case and r["scheme"] == scheme}
+            log(f"  {case:45s} {scheme:12s} " + "  ".join(f"{h * 1e3:g} ms: {row[h]['growth']:.3g} ({row[h]['frequency']:.0f} Hz)"
+                                                        for h in (1e-3, 1e-2)))
+    stability_figure(out / "cosim_stability.png", records, theory, t_map)
+    names = ("case", "scheme", "step", "status", "t_fail", "error", "growth", "frequency", "growth_rigid")
+    th = {(r["case"], r["scheme"], r["step"]): r for r in theory}
+    with open(out / "cosim_stability.csv", "w") as f:
+        f.write(",".join(names) + "\n")
+        for r in records:
+            t = th[(r["case"], r["scheme"], r["step"])]
+            f.write(f"{r['case']},{r['scheme']},{r['step']!r},{r['status']},{r['t_fail']!r},{r['error']!r},"
+                    f"{t['growth']!r},{t['frequency']!r},{t['growth_rigid']!r}\n")
+    log(f"wrote {out / 'cosim_stability.png'}, {out / 'cosim_stability.csv'}")
+
+
+def part_recovery(fmu_dir, log):
+    log("== variable step: discard, rollback, retry")
+    bang = dict(setpoint="input", kp=1.0, ki=0.0, t_filter=0.0, torque_limit=1000.0)
+    cosim = speed_loop("SliderCrank", None, bang, backend="fmu", fmu_dir=fmu_dir)
+    cosim.bounds = {}
+    cosim.slaves["SpeedController"].set({"speed_setpoint": 1e6})
+    try:
+        r = cosim.run(1.5e-3, 1e-3, scheme="gauss_seidel",
+                      variable=VariableStep(h_min=1e-6, h_max=1e-3, rtol=1e9, grow_after=10 ** 9))
+        log(f"1000 N m bang from rest: {cosim.stats['discarded']} discard(s), steps {np.diff(r['time'])} s "
+            f"(SliderCrank's Newton fails at 1 ms, converges at 0.5 ms)")
+    finally:
+        close(cosim)
+    user = dict(kp=0.01, ki=0.1, t_filter=0.02, torque_limit=1.0)
+    for scheme in ("gauss_seidel", "jacobi"):
+        for variable in (None, VariableStep(h_min=1e-5, h_max=1e-2, rtol=0.5),
+                         VariableStep(h_min=1e-5, h_max=1e-2, rtol=1e9)):
+            what = "fixed 10 ms" if variable is None else (f"variable, rtol {variable.rtol:g}")
+            try:
+                r, wall, stats = _run("fmu", scheme, 1e-2, 10.0, fmu_dir, controller=user, variable=variable)
+                h = np.diff(r["time"])
+                log(f"user's gains, 1 N m limit, {scheme}, {what}: completes 10 s; {stats['steps']} steps "
+                    f"(median {np.median(h) * 1e3:.3g} ms, smallest {h.min() * 1e3:.3g} ms), {stats['rejected']} "
+                    f"rejected, {stats['discarded']} discarded, {stats['jumps']} jumps; max |crank speed| in the last "
+                    f"2 s {np.abs(r['SliderCrank.crank_speed'][r['time'] > 8]).max():.2f} rad/s; {wall:.1f} s wall")
+            except CoSimulationError as exc:
+                log(f"user's gains, 1 N m limit, {scheme}, {what}: {str(exc)[:220]}")
+
+
+def part_spinup(out, log):
+    from ancf_model.cosim.plots import loop_figure
+    from ancf_model.mechanisms import spin_up
+    from ancf_model.simulation import Simulation
+    log("== SpinUp (Simo & Vu-Quoc, model D) driven by the SpeedController, Gauss-Seidel 10 ms, 30 s")
+    plant, ctrl = SPIN_UP_LOOP["plant"], SPIN_UP_LOOP["controller"]
+    log(f"hub inertia {plant['hub_inertia']:g} kg m^2, gains kp {ctrl['kp']:g}, ki {ctrl['ki']:g}, "
+        f"t_filter {ctrl['t_filter']:g} s, limit {ctrl['torque_limit']:g} N m")
+    cosim = speed_loop("SpinUp", plant, ctrl)
+    result = cosim.run(30.0, 1e-2, scheme="gauss_seidel")
+    prescribed = Simulation(spin_up("simo", "D"), h_max=5e-3).run(30.0, 1e-2)
+    mono = monolithic("SpinUp", 30.0, plant, ctrl, dt_out=1e-2)
+    tip, tip_p = result["SpinUp.tip_transverse_deflection"], prescribed["tip_transverse_deflection"]
+    t = result["time"]
+    i, j = np.argmax(np.abs(tip)), np.argmax(np.abs(tip_p))
+    after = t > 16.0
+    log(f"peak tip deflection (hub frame): controlled {tip[i]:.4f} m at {t[i]:.2f} s, prescribed {tip_p[j]:.4f} m at "
+        f"{prescribed['t'][j]:.2f} s: {100 * (abs(tip[i]) / abs(tip_p[j]) - 1):+.1f} %")
+    log(f"largest |difference| of the tip deflection {np.abs(tip - tip_p).max():.4f} m "
+        f"({100 * np.abs(tip - tip_p).max() / np.abs(tip_p).max():.1f} % of the peak), rms "
+        f"{np.sqrt(np.mean((tip - tip_p) ** 2)):.4f} m")
+    log(f"after the spin-up (t > 16 s): tip vibration amplitude controlled {np.ptp(tip[after]) / 2 * 1e3:.1f} mm, "
+        f"prescribed {np.ptp(tip_p[after]) / 2 * 1e3:.1f} mm")
+    log(f"hub speed: largest lag behind Eq. 56 {np.abs(result['SpinUp.hub_speed'] - prescribed['hub_speed']).max():.3f} "
+        f"rad/s, at 30 s {result['SpinUp.hub_speed'][-1]:.4f} rad/s; torque: controlled max "
+        f"{np.abs(result['SpeedController.torque']).max():.0f} N m, prescribed motion needs "
+        f"{np.abs(prescribed['hub_drive_torque']).max():.0f} N m")
+    log(f"co-simulation vs monolithic loop (h_max 5 ms): max |tip difference| "
+        f"{np.abs(tip - mono['SpinUp.tip_transverse_deflection']).max():.2g} m")
+    ref = structured(["time", "SpinUp.hub_speed", "SpinUp.hub_angle", "SpinUp.tip_transverse_deflection",
+                      "SpeedController.torque"], np.column_stack([prescribed["t"], prescribed["hub_speed"],
+                                                                  prescribed["hub_angle"],
+                                                                  prescribed["tip_transverse_deflection"],
+                                                                  prescribed["hub_drive_torque"]]))
+    loop_figure(out / "cosim_spin_up.png", result, "SpinUp", ctrl, others=[("prescribed Eq. 56 motion", ref)],
+                title="SpinUp (hub 40 kg m^2) driven by the SpeedController, Gauss-Seidel 10 ms, 30 s (whole run)")
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(9, 3.5))
+    ax.plot(t, tip, label="speed-controlled hub (co-simulation)")
+    ax.plot(prescribed["t"], tip_p, "--", label="prescribed Eq. 56 hub motion")
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("tip deflection, hub frame [m]")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "cosim_spin_up_tip.png", dpi=110)
+    plt.close(fig)
+    log(f"wrote {out / 'cosim_spin_up.png'}, {out / 'cosim_spin_up_tip.png'}")
+
+
+def part_bench(fmu_dir, log, t_end=10.0, step=1e-3):
+    from ancf_model.cosim.others import run_libcosim, run_ssp
+    log(f"== wall time of {t_end:g} s of the default loop at {step * 1e3:g} ms (one process, warm caches)")
+    rows = []
+    info = {}
+    start = time.perf_counter()
+    monolithic("SliderCrank", t_end, dt_out=step, info=info)
+    rows.append(("monolithic (the law inside the integrator)", time.perf_counter() - start))
+    for backend in ("fmu", "library"):
+        for scheme in ("gauss_seidel", "jacobi"):
+            rows.append((f"ours, {scheme}, {'FMUs' if backend == 'fmu' else 'in-process'}",
+                         _run(backend, scheme, step, t_end, fmu_dir)[1]))
+    _, wall, stats = _run("fmu", "gauss_seidel", step, t_end, fmu_dir,
+                          variable=VariableStep(h_min=1e-5, h_max=1e-2, rtol=0.05))
+    rows.append((f"ours, variable step (rtol 0.05, {stats['steps']} steps), FMUs", wall))
+    start = time.perf_counter()
+    run_ssp(Path(fmu_dir) / "SliderCrankSpeedControl.ssp", t_end, step)
+    rows.append(("fmpy SSP runner", time.perf_counter() - start))
+    start = time.perf_counter()
+    run_libcosim(fmu_dir, t_end, step)
+    rows.append(("libcosim (libcosimpy)", time.perf_counter() - start))
+    mono = rows[0][1]
+    log("| master | wall time [s] | x monolithic |")
+    log("|---|---|---|")
+    for name, wall in rows:
+        log(f"| {name} | {wall:.2f} | {wall / mono:.1f} |")
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--fmu-dir", default=str(ROOT / "dist"))
+    parser.add_argument("--out", default=str(ROOT / "docs" / "figures"))
+    parser.add_argument("--only", action="append", choices=PARTS, default=None)
+    parser.add_argument("--t-map", type=float, default=10.0, help="horizon of the stability map [s]")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    fmu_dir = Path(args.fmu_dir)
+    if not (fmu_dir / "SliderCrankSpeedControl.ssp").is_file():
+        import build_fmu
+        build_fmu.build(dest=fmu_dir, cross_check=False)
+    log = Report(out / ("cosim_results.md" if not args.only else f"cosim_results_{'_'.join(args.only)}.md"))
+    parts = args.only or PARTS
+    start = time.perf_counter()
+    if "default" in parts:
+        part_default(fmu_dir, out, log)
+    if "agreement" in parts:
+        part_agreement(fmu_dir, log)
+    if "map" in parts:
+        part_map(out, log, args.t_map)
+    if "recovery" in parts:
+        part_recovery(fmu_dir, log)
+    if "spinup" in parts:
+        part_spinup(out, log)
+    if "bench" in parts:
+        part_bench(fmu_dir, log)
+    log(f"done in {time.perf_counter() - start:.0f} s")
+    log.write()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
