@@ -44,6 +44,7 @@ class ScipyIVP(Integrator):
         self.atol = self.tol * self.system.length_scale
         self._L = cholesky_transform(self.system) if not self.system.n_constraints else None
         self._n = n
+        self.counters["jacobians"] = 0      # Jacobian evaluations of the implicit solvers (scipy's njev)
 
     def _accel(self, z, v, t, Q):
         sys = self.system
@@ -102,6 +103,7 @@ class ScipyIVP(Integrator):
                     return StepResult(False, f"{self.method} failed at t={solver.t:.6g}: {message}", state)
                 if not np.all(np.isfinite(solver.y)):
                     return StepResult(False, f"non-finite state at t={solver.t:.6g}", state)
+            self.counters["jacobians"] += int(getattr(solver, "njev", 0) or 0)
             z, v = solver.y[:n].copy(), solver.y[n:].copy()
             Q = self.system.forces(z, v, t_target, tangent=False)[0]
             a, lam = self._accel(z, v, t_target, Q)

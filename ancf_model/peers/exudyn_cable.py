@@ -19,7 +19,8 @@ Solver
   accelerations computed. Constraints carry Lagrange multipliers (exudyn does not eliminate them);
   exudyn's dense LU (``EXUdense``) by default, Eigen's sparse LU with ``linear_solver="sparse"``.
 
-What counts in the peer's time (``info["wall_time"]``)
+What counts in the peer's time (``info["wall_time"]``; ``info["cpu_time"]``: the CPU time of the calling
+thread over the same call, which the work-precision study uses)
   The wall time of ``solver.SolveSystem(mbs, settings)`` only: solver initialisation (allocation, the
   initial accelerations), every step (predictor, residuals, Jacobians, factorisations, Newton
   iterations), the calls of the time-dependent user functions (the crank torque, the prescribed hub
@@ -278,16 +279,16 @@ class _Model:
         mbs.Assemble()
         solver = exu.MainSolverImplicitSecondOrder()
         status = "ok"
-        start = time.perf_counter()
+        start, cpu_start = time.perf_counter(), time.thread_time()
         try:
             ok = solver.SolveSystem(mbs, self._settings)
         except Exception as exc:             # exudyn raises on some failures (singular matrix, ...)
             ok, status = False, f"failed: {type(exc).__name__}: {exc}"
-        wall = time.perf_counter() - start
+        wall, cpu = time.perf_counter() - start, time.thread_time() - cpu_start
         if not ok and status == "ok":
             status = f"failed: {solver.GetErrorString() or 'SolveSystem returned False'}"
         it = solver.it
-        return dict(status=status, wall_time=wall, steps=max(int(it.currentStepIndex) - 1, 0),  # index of the next step
+        return dict(status=status, wall_time=wall, cpu_time=cpu, steps=max(int(it.currentStepIndex) - 1, 0),  # index of the next step
                     newton_iterations=int(it.newtonStepsCount), jacobians=int(it.newtonJacobiCount),
                     t_reached=float(it.currentTime),
                     ode2_coordinates=int(solver.GetODE2size()), algebraic_equations=int(solver.GetAEsize()),
