@@ -174,8 +174,8 @@ class Row:
 def cached_reference(name, t_end, dt_out, refresh=False, log=print):
     """Our fine reference of ``name`` (``studies.reference``) over t_end at dt_out, cached as .npy."""
     spec = REFERENCES[name]
-    key = (f"{name}_el{spec['elements'][1]}_crank{spec.get('crank_elements', 0)}_h{spec['h_max']:g}"
-           f"_t{t_end:g}_dt{dt_out:g}.npy")
+    mesh = "_".join(f"{body}{n}" for body, n in spec.bodies.items())
+    key = f"{name}_{mesh}_h{spec.h_max:g}_rho{spec.rho_inf:g}_t{t_end:g}_dt{dt_out:g}.npy"
     path = CACHE / key
     if path.exists() and not refresh:
         return np.load(path), path
@@ -273,10 +273,7 @@ def benchmark(name, quick, repeats, log):
 
     print(f"\n{name}: {case['t_end']:g} s, output every {case['dt_out']:g} s; error of {case['output']} "
           f"(max over the run of |y - y_ref| / max|y_ref|), and of {case['also']}")
-    spec = REFERENCES[name]
-    print(f"reference: ours, {MECHANISMS[name].reference_model} with {spec['elements'][1]} elements"
-          + (f" (crank {spec['crank_elements']})" if "crank_elements" in spec else "")
-          + f", h {spec['h_max']:g} s ({path.relative_to(ROOT)})")
+    print(f"reference: ours, {REFERENCES[name].describe(name)} ({path.relative_to(ROOT)})")
     print(f"{'code':6} {'configuration':46} {'size':26} {'steps':>6} {'wall [s]':>9} {'runs':>4} "
           f"{'error [%]':>9} {'also [%]':>9}  status")
     for code in ("exudyn", "ours"):
@@ -325,9 +322,7 @@ def agreement(refresh, log):
           " [%] (slider-crank: whole run / t <= 0.7 s)")
     for name, t_end, dt_out, outputs, build, fines in cases:
         ref, path = cached_reference(name, t_end, dt_out, refresh, log)
-        spec = REFERENCES[name]
-        print(f"\n{name}: reference ours {MECHANISMS[name].reference_model}, {spec['elements'][1]} el, "
-              f"h {spec['h_max']:g} s")
+        print(f"\n{name}: reference ours {REFERENCES[name].describe(name)}")
         for n, h in fines:
             variants = {"fine": build(n, h), "half the elements": build(n // 2, h), "twice the step": build(n, 2 * h)}
             for label, (res, info) in variants.items():
