@@ -2,7 +2,8 @@
 
     python -m ancf_model run slider-crank --model B --t-end 1.6 --out results/
     python -m ancf_model figures --out docs/figures/
-    python -m ancf_model study --out docs/figures/
+    python -m ancf_model study slider-crank                 # docs/studies/slider-crank.{csv,png,md}
+    python -m ancf_model study all --scheduler dask --workers 2
 
 Bad input (unknown mechanism, model or method, a negative time span, ...) ends with a one-line error
 listing the valid choices and exit code 2.
@@ -32,6 +33,7 @@ def _argument(convert, ok, expected):
 _positive = _argument(float, lambda v: 0.0 < v < float("inf"), "a finite number > 0")
 _count = _argument(int, lambda v: v >= 0, "an integer >= 0")
 _rho = _argument(float, lambda v: 0.0 <= v <= 1.0, "a number in [0, 1]")
+_count_positive = _argument(int, lambda v: v >= 1, "an integer >= 1")
 
 
 class ProgressBar:
@@ -43,7 +45,7 @@ class ProgressBar:
         self.start = time.time()
         self.shown = False
 
-    def __call__(self, fraction):
+    def __call__(self, fraction, detail=""):
         elapsed = time.time() - self.start
         if elapsed < self.delay and fraction < 1.0:
             return
@@ -53,7 +55,7 @@ class ProgressBar:
         n = int(self.width * fraction)
         eta = elapsed / fraction * (1 - fraction) if fraction > 0 else 0.0
         self.stream.write(f"\r{self.label} [{'#' * n}{'.' * (self.width - n)}] {100 * fraction:5.1f} % "
-                          f"{elapsed:6.1f} s, {eta:5.1f} s left")
+                          f"{detail}{elapsed:6.1f} s, {eta:5.1f} s left")
         if fraction >= 1.0:
             self.stream.write("\n")
         self.stream.flush()
@@ -88,12 +90,24 @@ def parser():
     f.add_argument("--out", default=os.path.join("docs", "figures"))
     f.add_argument("--only", choices=sorted(MECHANISMS), action="append", default=None,
                    help="restrict to a mechanism (repeatable)")
-    s = sub.add_parser("study", help="accuracy against CPU time of every model and integrator (slider-crank)")
-    s.add_argument("--out", default=os.path.join("docs", "figures"))
-    s.add_argument("--t-end", type=_positive, default=None, help="time span [s] (default 1.6)")
-    s.add_argument("--models", default="ABCDE", help="models to include, e.g. ABE")
-    s.add_argument("--cpu-budget", type=_positive, default=20.0, help="CPU seconds before a run is aborted")
-    s.add_argument("--no-stability", action="store_true", help="skip the step-size stability panel")
+    s = sub.add_parser("study", help="work-precision study of a mechanism: error against CPU time (CSV, PNG, summary)")
+    s.add_argument("mechanism", choices=sorted(MECHANISMS) + ["all"])
+    s.add_argument("--out", default=os.path.join("docs", "studies"), help="output directory (default: docs/studies/)")
+    s.add_argument("--quick", action="store_true", help="a few configurations on a short span, one timing each")
+    s.add_argument("--models", default="ABCDE", help="our models to include, e.g. ABE (default: all)")
+    s.add_argument("--scheduler", default="processes",
+                   help="where the runs execute: processes (local worker processes, default), serial (this "
+                        "process), dask (a dask.distributed LocalCluster) or a dask scheduler address tcp://host:port")
+    s.add_argument("--workers", type=_count_positive, default=None,
+                   help="worker processes for processes and dask (default: the number of cores)")
+    s.add_argument("--repeats", type=_count_positive, default=None,
+                   help="timed runs of each configuration, CPU time = median (default 3; --quick: 1)")
+    s.add_argument("--cpu-budget", type=_positive, default=10.0,
+                   help="CPU seconds of a scipy run before it is aborted (default 10)")
+    s.add_argument("--no-peer", action="store_true", help="without the exudyn peer")
+    s.add_argument("--no-fmu", action="store_true", help="without the FMU communication-step runs")
+    s.add_argument("--no-convergence", action="store_true",
+                   help="skip the reference's convergence check (twice the elements, half the step)")
     return p
 
 
@@ -159,46 +173,64 @@ def cmd_figures(args):
     return 0
 
 
-def cmd_study(args):
-    import numpy as np
+def _study_progress(name):
+    """progress(done, total) for run_study: a bar per phase (the total grows when the repeats start)."""
+    state = {}
 
-    from . import studies
-    from .figures import study_figure
-    from .results import structured, write_csv
-    models = tuple(dict.fromkeys(args.models.upper()))
-    bad = [m for m in models if m not in MODELS]
-    if bad or not models:
-        print(f"error: --models must be letters from {''.join(MODELS)}, got {args.models!r}", file=sys.stderr)
+    def progress(done, total):
+        if state.get("total") != total:
+            state.update(total=total, start=done, bar=ProgressBar(f"{name} {'runs' if not state else 'repeats'}"))
+        span = total - state["start"]
+        state["bar"]((done - state["start"]) / span if span else 1.0, f"{done}/{total} tasks, ")
+    return progress
+
+
+def cmd_study(args):
+    from .mechanisms import MECHANISMS
+    from .study import level_table, run_study
+    from .study.executors import DaskUnavailable, check_scheduler
+    from .study.report import pct
+    models = "".join(dict.fromkeys(args.models.upper()))
+    if not models or any(m not in MODELS for m in models):
+        print(f"python -m ancf_model study: error: --models must be letters from {''.join(MODELS)}, got "
+              f"{args.models!r}", file=sys.stderr)
         return 2
-    os.makedirs(args.out, exist_ok=True)
-    log = lambda m: print(m, flush=True)
-    ref = studies.reference("slider-crank", "fine", args.t_end, 0.01)[0]
-    records = studies.accuracy_speed_study("slider-crank", models, t_end=args.t_end, cpu_budget=args.cpu_budget,
-                                           ref=ref, log=log)
-    stability = None if args.no_stability else studies.stability_study(t_end=args.t_end, log=log)
-    path = os.path.join(args.out, "study_slider_crank_accuracy_speed.png")
-    study_figure(path, records, stability)
-    rows = []
-    with open(os.path.join(args.out, "study_slider_crank.md"), "w") as f:
-        f.write("# Slider-crank: error against CPU time for every model and integrator\n\n")
-        f.write("Error: max |y - y_ref| / max |y_ref| of the rod midpoint deflection over 0..t_end against "
-                "the fine reference (studies.REFERENCES). Failed or aborted runs have no error.\n\n")
-        f.write("| Model | Coordinates | Method | Setting | Steps | CPU time [s] | Error [%] | Status |\n")
-        f.write("|---|---|---|---|---|---|---|---|\n")
-        for r in records:
-            f.write(f"| {r['model']} | {r['coordinates']} | {r['method']} | {r['setting']} | {r['steps']} | "
-                    f"{r['cpu_time']:.2f} | {100 * r['error']:.3g} | {r['status'][:90]} |\n")
-            rows.append([ord(r["model"]) - 64, r["coordinates"], r["cpu_time"], r["error"]])
-        if stability:
-            f.write("\n## Stability of generalized-alpha (Model B)\n\nError against the smallest step of the "
-                    "same scenario and rho_inf.\n\n| Scenario | rho_inf | h [s] | CPU time [s] | Error [%] | Status |\n"
-                    "|---|---|---|---|---|---|\n")
-            for r in stability:
-                f.write(f"| {r['scenario']} | {r['rho_inf']} | {r['h_max']:g} | {r['cpu_time']:.2f} | "
-                        f"{100 * r['error']:.3g} | {r['status'][:90]} |\n")
-    write_csv(os.path.join(args.out, "study_slider_crank.csv"),
-              structured(("model_index", "coordinates", "cpu_time", "error"), rows or [[np.nan] * 4]))
-    print(f"wrote {path}")
+    try:
+        check_scheduler(args.scheduler)
+    except ValueError as exc:
+        print(f"python -m ancf_model study: error: --{exc}", file=sys.stderr)
+        return 2
+    names = sorted(MECHANISMS) if args.mechanism == "all" else [args.mechanism]
+    for name in names:
+        try:
+            rows, summary = run_study(name, quick=args.quick, models=models, out_dir=args.out,
+                                      scheduler=args.scheduler, workers=args.workers, repeats=args.repeats,
+                                      cpu_budget=args.cpu_budget, with_fmu=not args.no_fmu,
+                                      with_peer=not args.no_peer,
+                                      with_convergence=False if args.no_convergence else None,
+                                      progress=_study_progress(name), log=lambda m: print(m, flush=True))
+        except DaskUnavailable as exc:
+            print(f"python -m ancf_model study: error: --scheduler {args.scheduler}: {exc}", file=sys.stderr)
+            return 2
+        for note in summary["notes"]:
+            print(f"note: {note}")
+        n_ok = sum(r["status"] == "ok" for r in rows)
+        print(f"{name}: {len(rows)} configurations, {n_ok} ok, {len(rows) - n_ok} not (failed, aborted, "
+              f"unavailable: listed with their reason); {summary['wall_time']:.0f} s wall on {summary['where']} "
+              f"(load {summary['load'][0]:.2f} -> {summary['load'][1]:.2f})")
+        peer = any(r["code"] == "exudyn" for r in rows)
+        for entry in level_table(rows):
+            a, b = entry["ours"], entry["exudyn"]
+            line = f"  error <= {100 * entry['level']:g} %: ours " + (
+                "none" if a is None else f"{a['label']}, {a['cpu_time']:.4g} s ({pct(a['error'])} %)")
+            if peer:
+                line += "; exudyn " + ("none" if b is None else f"{b['label']}, {b['cpu_time']:.4g} s "
+                                                                f"({pct(b['error'])} %)")
+                if a is not None and b is not None:
+                    line += f"; ours / exudyn {entry['ratio']:.2f}"
+            print(line)
+        for f in summary.get("files", []):
+            print(f"wrote {f}")
     return 0
 
 
