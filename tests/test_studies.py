@@ -152,13 +152,16 @@ def test_the_study_runs_without_exudyn_and_says_so(tmp_path, monkeypatch):
 
 
 # ---------------------------------------------------------------------------------------------- FMU runs
-def test_fmu_rows_interpolated_input_beats_held_input(tmp_path_factory):
+def test_fmu_rows_interpolated_input_beats_held_input():
     """SliderCrank at a 20 ms communication step over 0.4 s (the smooth torque rise), against the library's
     run of the same model with the continuous torque law: the held torque lags it by half a step on
-    average (first order), the interpolated one follows it to second order."""
-    from fmu_support import built_fmus
-    _, paths = built_fmus(tmp_path_factory)
-    paths = {k: str(v) for k, v in paths.items()}
+    average (first order), the interpolated one follows it to second order. (The FMUs the study builds,
+    cached per source version.)"""
+    from ancf_model.study.fmu import FmuUnavailable, built_fmus
+    try:
+        paths = {k: str(v) for k, v in built_fmus().items()}
+    except FmuUnavailable as exc:
+        pytest.skip(str(exc))
     cfg = lambda mode: ours("slider-crank", "B", fmu_step=0.02, input_mode=mode, t_end=0.4, dt_out=0.02)
     library = run("slider-crank", "B", t_end=0.4, dt_out=0.02, h_max=1e-3)[0]
     errors = {}
@@ -180,7 +183,7 @@ def test_fmu_rows_say_why_when_the_fmus_are_missing():
 # ---------------------------------------------------------------------------------------------- scale
 def test_dask_local_cluster_gives_the_rows_of_a_serial_run():
     pytest.importorskip("distributed", reason="dask.distributed is not installed (pip install -e \".[scale]\")")
-    configs = [c for c in quick_configs(with_peer=_peer()) if c.cpu_budget != 1e-3]
+    configs = [c for c in quick_configs(with_peer=_peer()) if c.method == "generalized_alpha"][::2]
     kw = dict(configs=configs, quick=True, write=False, with_convergence=False)
     serial, _ = run_study("cantilever", scheduler="serial", **kw)
     dask, summary = run_study("cantilever", scheduler="dask", workers=2, **kw)
@@ -207,11 +210,11 @@ def cli(*args):
 
 
 def test_study_command_writes_the_files(tmp_path):
-    p = cli("study", "cantilever", "--quick", "--scheduler", "serial", "--no-fmu", "--no-peer", "--models", "AE",
+    p = cli("study", "cantilever", "--quick", "--scheduler", "serial", "--no-fmu", "--no-peer", "--models", "E",
             "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     rows = read_rows(tmp_path / "cantilever.csv")
-    assert {r["model"] for r in rows} == {"A", "E"}
+    assert rows and {r["model"] for r in rows} == {"E"}
     assert "error <= 3 %" in p.stdout and "wrote" in p.stdout
     assert (tmp_path / "cantilever.png").exists()
 

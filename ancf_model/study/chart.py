@@ -96,8 +96,10 @@ def work_precision_chart(path, rows, summary, title=None):
             f"{n} x {group}: {category}" for (group, category), n in sorted(counts.items()))
         ax.text(0.995, 0.995, text, transform=ax.transAxes, ha="right", va="top", fontsize=6, color="darkred",
                 bbox=dict(boxstyle="round", fc="white", ec="darkred", alpha=0.85))
+    from ..mechanisms import MODEL_FORMULATION
     for model, color in MODEL_COLORS.items():
-        ax.plot([], [], "s", color=color, label=f"ours, Model {model}")
+        ax.plot([], [], "s", color=color, label=f"ours, Model {model} ({MODEL_FORMULATION[model].replace('_', ' ')}"
+                                                 f"{', modes' if model in 'ABC' else ', no modes'})")
     for method, marker in METHOD_MARKERS.items():
         ax.plot([], [], marker, color="gray", label=method.replace("generalized_alpha", "generalised-alpha"))
     ax.plot([], [], ">", color="gray", mfc="none", label="our FMU, input held")

@@ -206,7 +206,8 @@ def sweep(name, quick=False, cpu_budget=10.0, with_fmu=True, with_peer=True):
         fmu_name, models, steps = s.fmu
         for model, step, mode in product(models, steps, ("held", "interpolated")):
             out.append(ours(name, model, fmu_step=step, input_mode=mode))
-        out.append(ours(name, models[0], fmu_step=steps[-1], input_mode="none"))
+        if fmu_name == "SpinUp":        # its built-in Eq. 56 profile: no input to sample
+            out += [ours(name, models[0], fmu_step=step, input_mode="none") for step in (steps[0], steps[-1])]
     if with_peer and s.peer_meshes:
         for mesh, h, tol, uf in product(s.peer_meshes, s.peer_steps, s.peer_newton, ("symbolic", "python")):
             crank, n = mesh if isinstance(mesh, tuple) else (0, mesh)

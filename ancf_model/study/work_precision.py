@@ -168,7 +168,12 @@ def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="p
             for future in as_completed(futures):
                 what, key = futures[future]
                 if what == "reference":
-                    references[key] = future.result()
+                    try:
+                        references[key] = future.result()
+                    except RuntimeError as exc:
+                        if key == "reference":
+                            raise
+                        notes.append(f"the reference's convergence check ({key}) failed: {exc}")
                 else:
                     rec = future.result()
                     if records[key] is None:
@@ -197,7 +202,7 @@ def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="p
     summary = dict(name=name, where=where, wall_time=wall, load=(load_start[0], load_end[0]),
                    cores=os.cpu_count(), repeats=repeats, quick=quick, t_end=t_end, dt_out=dt_out,
                    reference=references["reference"][1], fronts=fronts, levels=level_table(rows), notes=notes,
-                   convergence=convergence(name, runs=references) if with_convergence else None)
+                   convergence=convergence(name, runs=references) if len(references) == 3 else None)
     if write:
         summary["files"] = write_outputs(name, rows, summary, out_dir)
     return rows, summary
