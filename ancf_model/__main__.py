@@ -108,6 +108,8 @@ def parser():
     s.add_argument("--no-fmu", action="store_true", help="without the FMU communication-step runs")
     s.add_argument("--no-convergence", action="store_true",
                    help="skip the reference's convergence check (twice the elements, half the step)")
+    s.add_argument("--replot", action="store_true",
+                   help="only redraw the chart and the summary from the CSV and JSON in --out (no runs)")
     return p
 
 
@@ -202,6 +204,12 @@ def cmd_study(args):
         return 2
     names = sorted(MECHANISMS) if args.mechanism == "all" else [args.mechanism]
     for name in names:
+        if args.replot:
+            from .study import replot
+            _, summary = replot(name, args.out)
+            for f in summary["files"]:
+                print(f"wrote {f}")
+            continue
         try:
             rows, summary = run_study(name, quick=args.quick, models=models, out_dir=args.out,
                                       scheduler=args.scheduler, workers=args.workers, repeats=args.repeats,

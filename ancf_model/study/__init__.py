@@ -22,10 +22,10 @@ from .references import (CHECKED_OUTPUTS, REFERENCES, SMOOTH_UNTIL, TARGET, Conv
                          cached_reference, convergence, reference_run)
 from .single import Aborted, build, mechanism, run
 from .table import COLUMNS, read_rows, write_rows
-from .work_precision import LEVELS, level_table, run_study
+from .work_precision import LEVELS, level_table, replot, run_study
 
 __all__ = ["SWEEPS", "Config", "ours", "peer", "quick_sweep", "sweep", "final_error", "relative_error",
            "steady_mean_change", "SCHEDULERS", "executor", "cheapest", "pareto_front", "CHECKED_OUTPUTS", "REFERENCES",
            "SMOOTH_UNTIL", "TARGET", "Convergence", "ReferenceSpec", "cached_reference", "convergence",
            "reference_run", "Aborted", "build", "mechanism", "run", "COLUMNS", "read_rows", "write_rows", "LEVELS",
-           "level_table", "run_study"]
+           "level_table", "replot", "run_study"]

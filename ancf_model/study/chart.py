@@ -28,11 +28,18 @@ def _category(row):
     return reason.split(":")[0][:40] or row["status"]
 
 
-def _label_front(ax, front, color, side):
+def _label_front(ax, front, color, side, min_dx=0.12, min_dy=0.25):
+    """Label the front's points, skipping a point that sits closer than ``min_dx`` decades in CPU time and
+    ``min_dy`` decades in error to the last labelled one (the Markdown summary lists every point)."""
+    last = None
     for k, r in enumerate(front):
-        dy = (1.35 if k % 2 == 0 else 0.72) if side == "up" else (0.72 if k % 2 == 0 else 1.35)
-        ax.annotate(r["label"], (r["cpu_time"], 100 * r["error"]), xytext=(r["cpu_time"] * 1.04, 100 * r["error"] * dy),
-                    fontsize=5.2, color=color, alpha=0.95,
+        x, y = math.log10(r["cpu_time"]), math.log10(max(r["error"], 1e-12))
+        if last is not None and k != len(front) - 1 and abs(x - last[0]) < min_dx and abs(y - last[1]) < min_dy:
+            continue
+        last = (x, y)
+        dy = 0.62 if side == "down" else 1.55
+        ax.annotate(r["label"], (r["cpu_time"], 100 * r["error"]), xytext=(r["cpu_time"] * 1.08, 100 * r["error"] * dy),
+                    fontsize=5.6, color=color, alpha=0.95,
                     arrowprops=dict(arrowstyle="-", lw=0.3, color=color, alpha=0.6))
 
 
@@ -49,7 +56,7 @@ def _step_line(ax, front, x_right, **style):
 def work_precision_chart(path, rows, summary, title=None):
     """Write the chart of one mechanism's study to ``path`` (PNG)."""
     plt = _plt()
-    fig, ax = plt.subplots(figsize=(12, 8.2))
+    fig, ax = plt.subplots(figsize=(14, 8.2))
     ok = [r for r in rows if r["status"] == "ok" and math.isfinite(r["error"])]
     bad = [r for r in rows if r not in ok]
     errors = [100 * r["error"] for r in ok if r["error"] > 0]
@@ -79,6 +86,14 @@ def work_precision_chart(path, rows, summary, title=None):
     _step_line(ax, fronts.get("ours (FMU)", []), x_right, color="dimgray", lw=0.9, ls=":", label="our FMU through fmpy: Pareto front")
     _label_front(ax, ours, "black", "down")
     _label_front(ax, peer, "saddlebrown", "up")
+    conv = summary.get("convergence")
+    if conv:
+        out = rows[0]["output"]
+        change = max(conv["changes"][out]["mesh"]["max"], conv["changes"][out]["time"]["max"])
+        if math.isfinite(change) and change > 0:
+            ax.axhspan(floor / 1.5, 100 * change, color="gray", alpha=0.13, lw=0)
+            ax.text(0.995, 100 * change, f"reference uncertainty: refining it changes {out} by {100 * change:.2g} % ",
+                    transform=ax.get_yaxis_transform(), ha="right", va="bottom", fontsize=6, color="dimgray")
     for level in LEVEL_LINES:
         ax.axhline(level, color="gray", lw=0.6, ls=":")
         ax.text(0.0, level, f" {level:g} %", fontsize=6, color="gray", va="bottom",
@@ -117,7 +132,7 @@ def work_precision_chart(path, rows, summary, title=None):
                  f"reference: {ref['description']}; {summary['where']}, load {load[0]:.1f}-{load[1]:.1f} "
                  f"on {summary['cores']} cores", fontsize=9)
     ax.grid(alpha=0.25, which="both")
-    ax.legend(fontsize=6.5, loc="lower left", ncol=2, framealpha=0.85)
+    ax.legend(fontsize=6.5, loc="upper left", bbox_to_anchor=(1.005, 1.0), framealpha=0.9, borderaxespad=0.0)
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)

@@ -17,15 +17,16 @@ def _cfg_cells(r):
 
 
 def convergence_lines(conv):
-    lines = [f"Reference: {conv.description}. Change of each output when the step is halved (time) and when every "
+    lines = [f"Reference: {conv['description']}. Change of each output when the step is halved (time) and when every "
              f"body's elements are doubled (mesh), relative to the reference's peak [%] (target {100 * TARGET:g} %):",
              "", "| output | time: max | time: final | mesh: max | mesh: final | smooth part (t <= 0.7 s): time / mesh |",
              "|---|---|---|---|---|---|"]
-    for output, c in conv.changes.items():
+    for output, c in conv["changes"].items():
         smooth = (f"{pct(c['time'].get('smooth'))} / {pct(c['mesh'].get('smooth'))}" if "smooth" in c["time"] else "-")
         lines.append(f"| {output} | {pct(c['time']['max'])} | {pct(c['time']['final'])} | {pct(c['mesh']['max'])} | "
                      f"{pct(c['mesh']['final'])} | {smooth} |")
-    lines += ["", "CPU time of the runs [s]: " + ", ".join(f"{k} {v:.1f}" for k, v in conv.cpu_times.items()), ""]
+    lines += ["", "CPU time of the runs [s] (the reference, twice the elements, half the step): "
+              + ", ".join(f"{k} {v:.1f}" for k, v in conv["cpu_times"].items()), ""]
     return lines
 
 

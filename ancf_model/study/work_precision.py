@@ -12,6 +12,7 @@ Phases (one executor, so that local processes and dask run the same code):
 Failed and aborted runs are rows with their reason; they are not repeated.
 """
 import importlib.util
+import json
 import math
 import os
 import random
@@ -202,18 +203,51 @@ def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="p
     summary = dict(name=name, where=where, wall_time=wall, load=(load_start[0], load_end[0]),
                    cores=os.cpu_count(), repeats=repeats, quick=quick, t_end=t_end, dt_out=dt_out,
                    reference=references["reference"][1], fronts=fronts, levels=level_table(rows), notes=notes,
-                   convergence=convergence(name, runs=references) if len(references) == 3 else None)
+                   convergence=asdict(convergence(name, runs=references)) if len(references) == 3 else None)
     if write:
         summary["files"] = write_outputs(name, rows, summary, out_dir)
     return rows, summary
 
 
+#: what the JSON next to the CSV keeps of the summary (the rest is computed again from the rows)
+META_KEYS = ("name", "where", "wall_time", "load", "cores", "repeats", "quick", "t_end", "dt_out", "reference",
+             "notes", "convergence")
+
+
 def write_outputs(name, rows, summary, out_dir):
+    """<out_dir>/<name>.csv (the rows), .json (how the study ran, the reference and its convergence),
+    .png (the chart), .md (the summary)."""
     from .chart import work_precision_chart
     from .report import write_summary
     os.makedirs(out_dir, exist_ok=True)
     stem = os.path.join(out_dir, _stem(name))
     write_rows(stem + ".csv", rows)
+    with open(stem + ".json", "w") as f:
+        json.dump({k: summary[k] for k in META_KEYS}, f, indent=1, default=_jsonable)
     work_precision_chart(stem + ".png", rows, summary)
     write_summary(stem + ".md", rows, summary)
-    return [stem + ".csv", stem + ".png", stem + ".md"]
+    return [stem + ".csv", stem + ".json", stem + ".png", stem + ".md"]
+
+
+def _jsonable(value):
+    if isinstance(value, (np.floating, np.integer)):
+        return value.item()
+    raise TypeError(f"not JSON: {type(value)}")
+
+
+def replot(name, out_dir=DEFAULT_OUT):
+    """The chart and the summary again from <name>.csv and <name>.json, without running anything.
+    Returns (rows, summary)."""
+    from .table import read_rows
+    mechanism(name)
+    stem = os.path.join(out_dir, _stem(name))
+    if not (os.path.isfile(stem + ".csv") and os.path.isfile(stem + ".json")):
+        raise ValueError(f"no study of {name} in {out_dir} ({stem}.csv and .json): run it first")
+    rows = read_rows(stem + ".csv")
+    with open(stem + ".json") as f:
+        summary = json.load(f)
+    for r in rows:
+        r["pareto"] = 0
+    summary.update(fronts=mark_pareto(rows), levels=level_table(rows))
+    summary["files"] = write_outputs(name, rows, summary, out_dir)
+    return rows, summary
