@@ -568,7 +568,7 @@ def package(script: Path, class_name: str, dest: Path, library_dir: Path = HERE 
 
 def _check_against_library(cls, overrides):
     """The FMU's declared outputs/inputs exist in the library's System with the same units."""
-    system = cls.make_system(**_configured(cls, overrides or {})._library_kwargs())
+    system = cls.make_system(**_configured(cls, overrides or {})._configuration()[0])
     signals = {**getattr(system, "input_signals", {}), **getattr(system, "output_signals", {})}
     problems = []
     for var in cls.VARIABLES:
@@ -674,13 +674,15 @@ def fmu_parameters(name: str, overrides: Optional[Dict[str, object]] = None,
     at its start values (plus ``overrides``, by FMU variable name, as build_fmu --set would give them)."""
     cls = slave_class(name, library_dir)
     inst = _configured(cls, build_defaults(name, overrides, library_dir) if overrides else {})
-    return inst._library_kwargs(), inst._integrator_kwargs()
+    return inst._configuration()        # with model = "auto": the selection's configuration
 
 
 def write_input_file(name: str, path: Path, stop_time: float, output_interval: float) -> Path:
     """The cross-check input file <Name>_in.csv: the inputs every ``output_interval``."""
     grid = _grid(stop_time, output_interval)
     if name == "SliderCrank":
+        if 0.0 < TORQUE_OFF < stop_time and TORQUE_OFF not in grid:     # the cut is an input event
+            grid = sorted(grid + [TORQUE_OFF])
         rows = []
         for t in grid:
             if t == TORQUE_OFF:

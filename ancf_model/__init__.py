@@ -27,4 +27,13 @@ from .system import System
 __all__ = ["BeamElement", "paper_order", "mode_shapes", "roots", "element_matrices", "FORMULATIONS",
            "FlexibleBeam", "Hub", "Pin", "Clamp", "Revolute", "Slider", "HubClamp", "PrescribedRotation",
            "PointForce", "NodalTorque", "Gravity", "HubTorque", "System", "Simulation", "METHODS",
-           "GeneralizedAlpha", "ScipyIVP", "make_integrator", "read_csv", "write_csv"]
+           "GeneralizedAlpha", "ScipyIVP", "make_integrator", "read_csv", "write_csv", "select_model",
+           "Selection"]
+
+
+def __getattr__(name):
+    """``select_model`` and ``Selection`` (ancf_model.selection), imported when first used."""
+    if name in ("select_model", "Selection"):
+        from . import selection
+        return getattr(selection, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

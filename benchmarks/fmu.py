@@ -204,8 +204,8 @@ def main(argv=None):
             span = f"0-{stop:g} s"
             print(f"  {name:<12} {span:>10} {step:>9.3g} {n:>6d} {per_f * 1e6:>9.1f} us {per_l * 1e6:>10.1f} us "
                   f"{(per_f / per_l - 1) * 100:>8.1f}% {stop / fmu_best:>10.2f} {stop / lib_best:>10.2f}")
-    print("RTF = simulated time / wall-clock time (> 1: faster than real time). Default parameters: SliderCrank "
-          "Model B at h_max = 1 ms, SpinUp Model D at h_max = 5 ms.")
+    print("RTF = simulated time / wall-clock time (> 1: faster than real time). Default parameters: model = auto, "
+          "accuracy = 0.03 (README: the selection's configuration of each FMU).")
 
 
 if __name__ == "__main__":

@@ -159,17 +159,19 @@ def real_output(name, unit, description, lib_name=None, nominal=None):
     return Var(name, "output", float, 0.0, unit, description, lib_name=lib_name, nominal=nominal)
 
 
-def integrator_variables(h_max: float, methods=()) -> Tuple[Var, ...]:
-    """The integrator settings of a slave, with its own default largest internal step ``h_max``."""
+def integrator_variables(h_max: float, methods=(), rho_inf: float = 0.9, derived: str = "") -> Tuple[Var, ...]:
+    """The integrator settings of a slave, with its own default largest internal step ``h_max``. ``derived``
+    (a text for the descriptions): method, rho_inf and h_max are derived parameters (model = "auto" chooses
+    them unless they are set)."""
     return (
         str_param("method", "generalized_alpha",
                   "Integrator: generalized_alpha (default), or a scipy solve_ivp method "
-                  "RK45, DOP853, Radau, BDF, LSODA", kwarg="", choices=methods),
-        real_param("rho_inf", 0.9, "1", "Spectral radius at infinity of the generalized-alpha method (0..1)",
-                   kwarg="", min=0.0, max=1.0),
+                  "RK45, DOP853, Radau, BDF, LSODA" + derived, kwarg="", choices=methods, derived=bool(derived)),
+        real_param("rho_inf", rho_inf, "1", "Spectral radius at infinity of the generalized-alpha method (0..1)"
+                   + derived, kwarg="", min=0.0, max=1.0, derived=bool(derived)),
         real_param("h_max", h_max, "s", "Largest internal integrator step; each doStep sub-steps with "
-                   "steps <= h_max and lands exactly on the communication point", kwarg="", positive=True,
-                   nominal=h_max),
+                   "steps <= h_max and lands exactly on the communication point" + derived, kwarg="", positive=True,
+                   nominal=h_max, derived=bool(derived)),
         real_param("tol", 1e-6, "1", "Relative tolerance of the scipy methods (the fixed-step generalized-alpha "
                    "method does not use it: h_max sets its accuracy). Unless set, the tolerance of "
                    "fmi2SetupExperiment, when given", kwarg="", positive=True, derived=True),
@@ -271,6 +273,7 @@ class AncfSlaveBase(Fmi2Slave):
         if not _OWN_BINARY:
             _pin_module_dict(type(self).__module__)
         self._sim = None
+        self._integ_in_use: Dict[str, Any] = {}
         self._sim_key = None
         self._t0 = 0.0
         self._setup_tolerance: Optional[float] = None
@@ -350,6 +353,28 @@ class AncfSlaveBase(Fmi2Slave):
             tol = float(self._setup_tolerance)
         return dict(method=self.method, rho_inf=self.rho_inf, h_max=self.h_max, tol=tol)
 
+    def _configuration(self) -> Tuple[Dict[str, Any], Dict[str, Any]]:
+        """(mechanism kwargs, integrator kwargs) to build from; a slave with model = "auto" overrides it to fill
+        in what the selection chooses (raising FmiError when it cannot)."""
+        return self._library_kwargs(), self._integrator_kwargs()
+
+    def _auto(self, mech: Dict[str, Any], integ: Dict[str, Any], selection, mesh: Dict[str, Any]):
+        """model = "auto": the kwargs with what is not set taken from ``selection`` (an
+        ``ancf_model.selection.Selection``): the model letter, the formulation, the mesh (``mesh``: kwarg ->
+        value) and the integrator's method, rho_inf and h_max."""
+        mech = dict(mech, model=selection.model)
+        if mech.get("formulation") is None:
+            mech["formulation"] = selection.formulation
+        for kwarg, value in mesh.items():
+            if mech.get(kwarg) is None and value is not None:
+                mech[kwarg] = value
+        integ = dict(integ)
+        for name in ("method", "rho_inf", "h_max"):
+            if not self._is_explicit(self._by_name[name]):
+                integ[name] = getattr(selection, name)
+        self.log(f"{self.modelName}: model = auto, accuracy = {self.accuracy!r}: {selection.describe()}", Fmi2Status.ok)
+        return mech, integ
+
     def _check_parameters(self):
         """The FMU's own checks (ranges, choices), before the library checks the physics."""
         problems = []
@@ -376,7 +401,8 @@ class AncfSlaveBase(Fmi2Slave):
         self._check_parameters()
         key = self._key()
         if self._sim is None or key != self._sim_key:
-            mech, integ = self._library_kwargs(), self._integrator_kwargs()
+            mech, integ = self._configuration()
+            self._integ_in_use = integ
             try:
                 system = type(self).make_system(**mech)
                 sim = type(self).Simulation(system, t0=self._t0, **integ)
@@ -395,6 +421,9 @@ class AncfSlaveBase(Fmi2Slave):
                         setattr(self, var.name, var.type(var.in_use(described)))
                     except (KeyError, TypeError, ValueError):
                         unknown.append(var.name)     # the library did not say: keep the value
+            for name in ("method", "rho_inf", "h_max"):     # the values in use (model = "auto" chooses them)
+                if name in self._by_name and name in self._integ_in_use:
+                    setattr(self, name, self._by_name[name].type(self._integ_in_use[name]))
             self.tol = float(self._integrator_kwargs()["tol"])
             self._sim_key = self._key()
             if unknown:

@@ -5,20 +5,28 @@ script with the imports below rewritten to per-FMU module names.
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import (AncfSlaveBase, integrator_variables, int_param, real_input,
+from ancf_fmu_base import (AncfSlaveBase, FmiError, integrator_variables, int_param, real_input,
                            real_output, real_param, str_param)
 from ancf_model.forces import FORMULATIONS
 from ancf_model.integrators import METHODS
-from ancf_model.mechanisms import MODEL_FORMULATION, SLIDER_CRANK_MODELS, slider_crank
+from ancf_model.mechanisms import SLIDER_CRANK_MODELS, slider_crank
 from ancf_model.modes import MAX_MODES
+from ancf_model.selection import FMU_DEFAULT_STEP, fmu_selection
 from ancf_model.simulation import Simulation
 
 BUILD_DEFAULTS: dict = {}  # start-value overrides, written by build_fmu.py
 BUILD_EXPLICIT: tuple = ()  # names given at build time, written by build_fmu.py
 
-_MODEL = "B"        # B at h_max = 1 ms: the cheapest model within 3 % of the converged rod deflection (README)
-_COUNTS = SLIDER_CRANK_MODELS[_MODEL]
-_FROM_MODEL = " (unless set: the model's)"
+_MODEL = "auto"     # the cheapest measured configuration within `accuracy` (ancf_model.selection.fmu_selection)
+_ACCURACY = 0.03
+_AUTO = fmu_selection("slider-crank", _ACCURACY)     # the start values of the derived parameters
+_COUNTS = {"crank": (_AUTO.crank_elements, 0), "rod": (_AUTO.elements, _AUTO.modes)}
+_FROM_MODEL = " (unless set: the model's; with model = auto, the selection's)"
+_FROM_AUTO = " (unless set: with model = auto, the selection's)"
+#: DefaultExperiment step: 1.6 ms = stop time / 1000, the smallest interval fmpy uses by default (it doubles a
+#: step until there are at most 1000 intervals). The torque sampled and held over 10 ms costs 8.8 % of the
+#: rod deflection's peak even with a converged model; over 1.6 ms 1.6-2.0 % (docs/stability.md, README).
+_STEP = FMU_DEFAULT_STEP["slider-crank"]
 
 
 def _make_system(**kwargs):
@@ -31,15 +39,20 @@ class SliderCrank(AncfSlaveBase):
     author = "cms-ancf-fmu"
     description = ("Flexible slider-crank mechanism with ANCF/CMA beam links, driven by a crank "
                    "torque input. Needs a Python host with numpy and scipy.")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.6, step_size=1e-2, tolerance=1e-6)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.6, step_size=_STEP, tolerance=1e-6)
 
     make_system = staticmethod(_make_system)
     Simulation = Simulation
 
     VARIABLES = (
-        str_param("model", _MODEL, "Model of the paper, A..E: formulation and mesh", choices=tuple(SLIDER_CRANK_MODELS)),
-        str_param("formulation", MODEL_FORMULATION[_MODEL], "Elastic force formulation: pinned_frame, "
-                  "cma_average_strain, cma_takahashi_shimizu or cma_nonlinear_strain" + _FROM_MODEL,
+        str_param("model", _MODEL, "auto (the cheapest measured configuration within accuracy: formulation, "
+                  "meshes, integrator step) or a model of the paper, A..E: formulation and mesh",
+                  choices=("auto",) + tuple(SLIDER_CRANK_MODELS)),
+        real_param("accuracy", _ACCURACY, "1", "With model = auto: the largest error allowed, relative to the peak "
+                   "of the rod midpoint deflection, crank angle and slider position over the paper's run "
+                   "(measured against a converged reference; see README)", kwarg="", positive=True, max=1.0),
+        str_param("formulation", _AUTO.formulation, "Elastic force formulation: pinned_frame, "
+                  "cma_average_strain, cma_takahashi_shimizu, cma_nonlinear_strain or cma_constant_bending" + _FROM_MODEL,
                   choices=tuple(sorted(FORMULATIONS)), derived=True, in_use=lambda md: md["formulation"]),
         int_param("crank_elements", _COUNTS["crank"][0], "Elements of the crank" + _FROM_MODEL, min=1,
                   derived=True, in_use=lambda md: md["counts"]["crank"][0]),
@@ -57,7 +70,7 @@ class SliderCrank(AncfSlaveBase):
         real_param("density", 2770.0, "kg/m3", "Mass density of both links", positive=True, nominal=2770.0),
         real_param("E_crank", 1e9, "Pa", "Young's modulus of the crank", positive=True, nominal=1e9),
         real_param("E_rod", 5e7, "Pa", "Young's modulus of the connecting rod", positive=True, nominal=5e7),
-        *integrator_variables(h_max=1e-3, methods=METHODS),
+        *integrator_variables(h_max=_AUTO.h_max, methods=METHODS, rho_inf=_AUTO.rho_inf, derived=_FROM_AUTO),
         real_input("crank_torque", "N.m", "Torque applied to the crank at the ground pivot", nominal=0.01),
         real_output("rod_midpoint_deflection", "m",
                     "Transverse deflection of the rod midpoint from the rod's chord (paper Fig. 8)", nominal=1e-3),
@@ -68,3 +81,14 @@ class SliderCrank(AncfSlaveBase):
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
     BUILD_EXPLICIT = BUILD_EXPLICIT
+
+    def _configuration(self):
+        mech, integ = super()._configuration()
+        if mech.get("model") != "auto":
+            return mech, integ
+        try:
+            sel = fmu_selection("slider-crank", self.accuracy)
+        except ValueError as exc:
+            raise FmiError(f"{self.modelName}: accuracy = {self.accuracy!r} is invalid: {exc}") from None
+        return self._auto(mech, integ, sel, {"rod_elements": sel.elements, "rod_modes": sel.modes,
+                                             "crank_elements": sel.crank_elements})

@@ -8,24 +8,28 @@ of them that keeps its start value takes the Wu & Haug value; one set to another
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import (AncfSlaveBase, integrator_variables, int_param, real_input,
+from ancf_fmu_base import (AncfSlaveBase, FmiError, integrator_variables, int_param, real_input,
                            real_output, real_param, str_param)
 from ancf_model.forces import FORMULATIONS
 from ancf_model.integrators import METHODS
-from ancf_model.mechanisms import MODEL_FORMULATION, SPIN_UP_CASES, SPIN_UP_MODELS, spin_up
+from ancf_model.mechanisms import SPIN_UP_CASES, SPIN_UP_MODELS, spin_up
 from ancf_model.mechanisms.spin_up import DRIVES
 from ancf_model.modes import MAX_MODES
+from ancf_model.selection import fmu_selection
 from ancf_model.simulation import Simulation
 
 BUILD_DEFAULTS: dict = {}  # start-value overrides, written by build_fmu.py
 BUILD_EXPLICIT: tuple = ()  # names given at build time, written by build_fmu.py
 
 _CASE = "simo"
-_MODEL = "D"        # D at h_max = 5 ms: the cheapest model within 3 % of the converged outputs; B is 3.7 % off
+_MODEL = "auto"     # the cheapest measured configuration within `accuracy` (ancf_model.selection.fmu_selection)
+_ACCURACY = 0.03
+_AUTO = fmu_selection(f"spin-up-{_CASE}", _ACCURACY)     # the start values of the derived parameters
 _DATA = SPIN_UP_CASES[_CASE]
-_COUNTS = SPIN_UP_MODELS[_CASE][_MODEL]["beam"]
+_COUNTS = (_AUTO.elements, _AUTO.modes)
 _FROM_CASE = " (unless set: the case's; start value: Simo & Vu-Quoc)"
-_FROM_MODEL = " (unless set: the model's for the case)"
+_FROM_MODEL = " (unless set: the model's for the case; with model = auto, the selection's)"
+_FROM_AUTO = " (unless set: with model = auto, the selection's for the case)"
 
 
 def _case(key, unit, description, **kw):
@@ -51,10 +55,15 @@ class SpinUp(AncfSlaveBase):
     VARIABLES = (
         str_param("case", _CASE, "Data set: simo (Simo & Vu-Quoc) or wu (Wu & Haug); sets every beam and "
                   "profile parameter that keeps its start value", choices=tuple(sorted(SPIN_UP_CASES))),
-        str_param("model", _MODEL, "Model of the paper, A..E: formulation and mesh",
-                  choices=tuple(SPIN_UP_MODELS[_CASE])),
-        str_param("formulation", MODEL_FORMULATION[_MODEL], "Elastic force formulation: pinned_frame, "
-                  "cma_average_strain, cma_takahashi_shimizu or cma_nonlinear_strain" + _FROM_MODEL,
+        str_param("model", _MODEL, "auto (the cheapest measured configuration within accuracy for the case: "
+                  "formulation, mesh, integrator step) or a model of the paper, A..E: formulation and mesh",
+                  choices=("auto",) + tuple(SPIN_UP_MODELS[_CASE])),
+        real_param("accuracy", _ACCURACY, "1", "With model = auto: the largest error allowed, relative to the peak "
+                   "of the tip transverse and longitudinal deflections and the drive torque over the paper's run "
+                   "with the Eq. 56 profile (measured against a converged reference; see README)", kwarg="",
+                   positive=True, max=1.0),
+        str_param("formulation", _AUTO.formulation, "Elastic force formulation: pinned_frame, "
+                  "cma_average_strain, cma_takahashi_shimizu, cma_nonlinear_strain or cma_constant_bending" + _FROM_MODEL,
                   choices=tuple(sorted(FORMULATIONS)), derived=True, in_use=lambda md: md["formulation"]),
         int_param("elements", _COUNTS[0], "Elements of the beam" + _FROM_MODEL, min=1, derived=True,
                   in_use=lambda md: md["counts"]["beam"][0]),
@@ -71,7 +80,7 @@ class SpinUp(AncfSlaveBase):
         _case("omega_s", "rad/s", "Final hub speed of the Eq. 56 profile"),
         _case("T_s", "s", "Spin-up time of the Eq. 56 profile", positive=True),
         real_param("hub_inertia", 1.0, "kg.m2", "Hub moment of inertia (drive = torque; must then be > 0)", min=0.0),
-        *integrator_variables(h_max=5e-3, methods=METHODS),
+        *integrator_variables(h_max=_AUTO.h_max, methods=METHODS, rho_inf=_AUTO.rho_inf, derived=_FROM_AUTO),
         real_input("hub_speed_command", "rad/s", "Prescribed hub angular speed (used when drive = speed; "
                    "library input hub_speed, renamed because hub_speed is an output)", lib_name="hub_speed",
                    nominal=5.0),
@@ -88,3 +97,13 @@ class SpinUp(AncfSlaveBase):
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
     BUILD_EXPLICIT = BUILD_EXPLICIT
+
+    def _configuration(self):
+        mech, integ = super()._configuration()
+        if mech.get("model") != "auto":
+            return mech, integ
+        try:
+            sel = fmu_selection(f"spin-up-{mech.get('case') or _CASE}", self.accuracy)
+        except ValueError as exc:
+            raise FmiError(f"{self.modelName}: accuracy = {self.accuracy!r} is invalid: {exc}") from None
+        return self._auto(mech, integ, sel, {"elements": sel.elements, "modes": sel.modes})

@@ -136,8 +136,18 @@ def fmu_default(name, variable):
 
 def lib_sim(name, mech=None, **integ):
     """A library Simulation with the FMU's default model and internal step unless given."""
-    mech = {"model": fmu_default(name, "model"), **(mech or {})}
-    integ = {"h_max": fmu_default(name, "h_max"), **integ}
+    params, defaults = build_fmu.fmu_parameters(name)        # the FMU's configuration at its start values
+    explicit = {k: v for k, v in params.items() if v is not None and k in ("model", "formulation")}
+    if name == "SliderCrank":
+        explicit.update({k: params[k] for k in ("crank_elements", "rod_elements", "rod_modes") if params.get(k)
+                         is not None})
+    else:
+        explicit.update({k: params[k] for k in ("elements", "modes") if params.get(k) is not None})
+    given = dict(mech or {})
+    mech = {**explicit, **given}
+    if mech.get("model") != explicit.get("model"):       # another model: its own formulation and mesh
+        mech = dict(given)
+    integ = {"h_max": defaults["h_max"], "rho_inf": defaults["rho_inf"], **integ}
     system = slider_crank(crank_torque="input", **mech) if name == "SliderCrank" else spin_up(**mech)
     return Simulation(system, **integ)
 

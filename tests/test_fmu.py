@@ -126,7 +126,8 @@ def test_cross_check_layout(fmus):
         assert ref["time"][-1] == pytest.approx(SHORT[name])
     inp = read_csv(str(dest / "SliderCrank_in.csv"))
     k = np.searchsorted(inp["time"], 0.1)
-    assert inp["crank_torque"][k] == pytest.approx(0.01 * (1 - np.exp(-0.1 / 0.167)))
+    t = inp["time"][k]              # the DefaultExperiment grid (1.6 ms)
+    assert inp["crank_torque"][k] == pytest.approx(0.01 * (1 - np.exp(-t / 0.167)))
 
 
 def test_cross_check_input_has_both_sides_of_the_torque_cut(tmp_path):
@@ -140,7 +141,9 @@ def test_cross_check_input_has_both_sides_of_the_torque_cut(tmp_path):
     before, after = inp["crank_torque"][at]
     assert before == pytest.approx(0.01 * (1 - np.exp(-0.7 / 0.167)), rel=1e-12) and before > 0.0098
     assert after == 0.0
-    assert inp["crank_torque"][at[0] - 1] == pytest.approx(0.01 * (1 - np.exp(-0.69 / 0.167)), rel=1e-12)
+    t_before = inp["time"][at[0] - 1]       # the grid point before the cut (DefaultExperiment step)
+    assert t_before < 0.7 and inp["crank_torque"][at[0] - 1] == pytest.approx(
+        0.01 * (1 - np.exp(-t_before / 0.167)), rel=1e-12)
     assert np.all(inp["crank_torque"][at[1]:] == 0.0)
     assert np.all(np.diff(inp["time"]) >= 0)
 
@@ -153,8 +156,9 @@ def test_fmpy_simulate_cli_matches_reference(fmus, tmp_path, name):
     fmpy's validate_result only counts samples outside a band of +-10 % of the signal's range around the
     reference, widened by +-10 of 1000 samples in time: errors of several per cent pass it (8 % did, with
     the torque cut missing from the input file). So this test bounds the maximum error relative to the peak
-    of each output too. Measured over these short horizons: SliderCrank 1.9 % (slider velocity; rod deflection
-    1.2 %: the input is held over each 1 ms step while the reference samples it every 0.25 ms), SpinUp 2e-6."""
+    of each output too. Measured over these short horizons (model = auto): SliderCrank 1.9 % (slider velocity;
+    rod deflection 1.2 %: the input is held over each 1 ms step while the reference samples it every
+    0.25 ms), SpinUp 1.1e-5 (the FMU steps 1 ms, the reference h_max/4 = 2.5 ms)."""
     dest, paths = fmus
     out = tmp_path / f"{name}_out.csv"
     fmpy_exe = Path(sys.executable).with_name("fmpy")
@@ -167,7 +171,7 @@ def test_fmpy_simulate_cli_matches_reference(fmus, tmp_path, name):
     reference = read_csv(str(dest / f"{name}_ref.csv"))
     assert set(reference.dtype.names[1:]) <= set(result.dtype.names)
     assert validate_result(result, reference, stop_time=SHORT[name]) == 0
-    tol = {"SliderCrank": 0.03, "SpinUp": 1e-5}[name]
+    tol = {"SliderCrank": 0.03, "SpinUp": 5e-5}[name]
     for signal in reference.dtype.names[1:]:
         y = np.interp(reference["time"], result["time"], result[signal])
         if np.max(np.abs(reference[signal])) > 1e-9:
@@ -259,7 +263,7 @@ def test_fmu_state_get_set_and_serialize(fmus, name):
 def test_start_time_offset(fmus):
     _, paths = fmus
     inst = Instance(paths["SliderCrank"], start_time=1.0)
-    sim = Simulation(slider_crank(crank_torque="input"), t0=1.0)
+    sim = lib_sim("SliderCrank", t0=1.0)          # the FMU's default configuration
     try:
         inst.set(crank_torque=0.01)
         inst.step(1e-3)

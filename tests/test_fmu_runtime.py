@@ -33,7 +33,8 @@ from fmpy.util import read_csv  # noqa: E402
 from fmu_support import (ROOT, FMI_DISCARD, FMI_ERROR, FMI_FATAL, FMI_OK, SC_OUT, SU_OUT, Instance,  # noqa: E402
                          Simulation, build_fmu, built_fmus, c_compiler, c_host_args, compile_c_host, lib_sim,
                          max_rel_error, scrubbed_env, slider_crank, spin_up, unzipped)
-from ancf_model.mechanisms import MODEL_FORMULATION, SLIDER_CRANK_MODELS, SPIN_UP_CASES, SPIN_UP_MODELS  # noqa: E402
+from ancf_model.mechanisms import SPIN_UP_CASES  # noqa: E402
+from ancf_model import selection  # noqa: E402
 from ancf_model.modes import MAX_MODES  # noqa: E402
 
 
@@ -103,18 +104,23 @@ def test_model_description_tells_the_truth(fmus, name):
     for e in (["crank_elements", "rod_elements"] if name == "SliderCrank" else ["elements"]):
         assert int(var[e].min) == 1
     assert all(v.nominal is not None and float(v.nominal) > 0 for v in outputs)
-    # start values are the values in use
+    # start values are the values in use: model = auto, accuracy 0.03, the selection's configuration
+    assert var["model"].start == "auto" and float(var["accuracy"].start) == 0.03
+    assert 0.0 < float(var["accuracy"].min) <= 1e-300 and float(var["accuracy"].max) == 1.0
     if name == "SliderCrank":
-        counts = SLIDER_CRANK_MODELS["B"]
-        assert var["model"].start == "B" and var["formulation"].start == MODEL_FORMULATION["B"]
+        sel = selection.fmu_selection("slider-crank", 0.03)
+        assert var["formulation"].start == sel.formulation
         assert [int(var[k].start) for k in ("crank_elements", "crank_modes", "rod_elements", "rod_modes")] == \
-            [*counts["crank"], *counts["rod"]]
+            [sel.crank_elements, 0, sel.elements, sel.modes]
     else:
-        assert var["case"].start == "simo" and var["model"].start == "D"
+        sel = selection.fmu_selection("spin-up-simo", 0.03)
+        assert var["case"].start == "simo"
         for key, value in SPIN_UP_CASES["simo"].items():
             assert float(var[key].start) == value != 0.0, key
-        assert (int(var["elements"].start), int(var["modes"].start)) == SPIN_UP_MODELS["simo"]["D"]["beam"]
-        assert var["formulation"].start == MODEL_FORMULATION["D"]
+        assert (int(var["elements"].start), int(var["modes"].start)) == (sel.elements, sel.modes)
+        assert var["formulation"].start == sel.formulation
+    assert (var["method"].start, float(var["h_max"].start), float(var["rho_inf"].start)) == \
+        (sel.method, sel.h_max, sel.rho_inf)
 
 
 def test_start_values_are_the_values_in_use(fmus):
@@ -126,12 +132,15 @@ def test_start_values_are_the_values_in_use(fmus):
             ({"case": "wu"}, SPIN_UP_CASES["wu"], {"case": "wu"}),
             ({"case": "wu", "length": 9.0}, {**SPIN_UP_CASES["wu"], "length": 9.0}, {"case": "wu", "length": 9.0})):
         inst = Instance(paths["SpinUp"], params=params)
-        sim = Simulation(spin_up(model="D", **lib_kwargs), h_max=5e-3)
+        sel = selection.fmu_selection(f"spin-up-{lib_kwargs['case']}", 0.03)      # model = auto for the case
+        sim = Simulation(spin_up(model=sel.model, formulation=sel.formulation, elements=sel.elements,
+                                 modes=sel.modes, **lib_kwargs), h_max=sel.h_max, rho_inf=sel.rho_inf)
         try:
             in_use = dict(zip(case_values, inst.get(list(case_values))))
             assert in_use == pytest.approx(case_values, rel=1e-15), params
-            counts = SPIN_UP_MODELS[lib_kwargs["case"]]["D"]["beam"]
+            counts = (sel.elements, sel.modes)
             assert inst.fmu.getInteger([inst.vr["elements"], inst.vr["modes"]]) == list(counts)
+            assert inst.get(["h_max"]) == [sel.h_max]
             for k in range(5):
                 inst.step(1e-2)
                 assert sim.advance_to((k + 1) * 1e-2).success
@@ -200,7 +209,7 @@ STATUS_CASES = {
     "set an output": ("SliderCrank", lambda i: (_step_mode(i), i.set(crank_angle=1.0)), FMI_ERROR,
                       ["crank_angle", "output"]),
     "unknown value reference": ("SliderCrank", lambda i: (_step_mode(i), i.fmu.setReal([999], [1.0])), FMI_ERROR,
-                                ["unknown value reference 999", "0..22"]),
+                                ["unknown value reference 999", "0..23"]),
     "unknown value reference (get)": ("SpinUp", lambda i: (_init(i), i.fmu.getReal([999])), FMI_ERROR,
                                       ["unknown value reference 999"]),
     "wrong type": ("SliderCrank", lambda i: (_init(i), i.fmu.setReal([i.vr["model"]], [1.0])), FMI_ERROR,
@@ -503,15 +512,17 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
     """SliderCrank at a 10 ms communication step, driven by the cross-check input file (the paper's torque
     law every 10 ms, both sides of the cut at 0.7 s) with the torque's value and its slope given at each step
     (fmi2SetRealInputDerivatives), against the library run with the continuous torque law at the same
-    internal step (h_max = 1 ms). Measured: the rod midpoint deflection is 0.087 % of its peak off over the
-    1.6 s (0.040 % for t <= 0.7 s); holding the torque over each step instead costs 9.7 % (4.5 %).
+    internal step (the default configuration, model = auto: h_max = 1 ms). Measured: the rod midpoint
+    deflection is 0.082 % of its peak off over the 1.6 s (0.040 % for t <= 0.7 s); holding the torque over each
+    step instead costs 9.3 % (4.5 %).
 
     (fmpy 0.3.32's simulate_fmu(set_input_derivatives=True) cannot drive an FMU that has not exactly 9
     continuous inputs: it assigns the derivatives to an array of 9, "ValueError: Can only assign sequence of
     same size"; so this test does what that loop does, with FMU2Slave.)"""
     _, paths = fmus
     inp = read_csv(str(build_fmu.write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 0.01)))
-    lib = Simulation(slider_crank(model="B"), h_max=1e-3).run(1.6, 0.01)
+    params, integ = build_fmu.fmu_parameters("SliderCrank")       # the FMU's default configuration
+    lib = Simulation(slider_crank(**params), **integ).run(1.6, 0.01)
     outs = ("rod_midpoint_deflection", "crank_angle")
     errors = {}
     for derivatives in (True, False):

@@ -8,12 +8,14 @@ import numpy as np
 from ..compiled.jit import njit
 from .base import ElasticForce, scratch_size
 from .cma_average_strain import CmaAverageStrain, cma_average_strain_element, cma_average_strain_energy
+from .cma_constant_bending import CmaConstantBending, cma_constant_bending_element, cma_constant_bending_energy
 from .cma_nonlinear_strain import CmaNonlinearStrain, cma_nonlinear_strain_element, cma_nonlinear_strain_energy
 from .cma_takahashi_shimizu import CmaTakahashiShimizu, cma_takahashi_shimizu_element, cma_takahashi_shimizu_energy
 from .pinned_frame import PinnedFrame, pinned_frame_element, pinned_frame_energy
 
 #: name -> class, for every formulation
-FORMULATIONS = {cls.name: cls for cls in (PinnedFrame, CmaAverageStrain, CmaTakahashiShimizu, CmaNonlinearStrain)}
+FORMULATIONS = {cls.name: cls for cls in (PinnedFrame, CmaAverageStrain, CmaTakahashiShimizu, CmaNonlinearStrain,
+                                           CmaConstantBending)}
 assert sorted(cls.code for cls in FORMULATIONS.values()) == list(range(len(FORMULATIONS)))
 
 
@@ -34,8 +36,10 @@ def element_force(code, e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent, W):
         cma_average_strain_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent, W)
     elif code == 2:
         cma_takahashi_shimizu_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent, W)
-    else:
+    elif code == 3:
         cma_nonlinear_strain_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent, W)
+    else:
+        cma_constant_bending_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent, W)
 
 
 @njit
@@ -46,7 +50,9 @@ def element_energy(code, e, EA, EI, l, Ka, Kb, N1, N2, w):
         return cma_average_strain_energy(e, EA, EI, l, Ka, Kb, N1, N2, w)
     if code == 2:
         return cma_takahashi_shimizu_energy(e, EA, EI, l, Ka, Kb, N1, N2, w)
-    return cma_nonlinear_strain_energy(e, EA, EI, l, Ka, Kb, N1, N2, w)
+    if code == 3:
+        return cma_nonlinear_strain_energy(e, EA, EI, l, Ka, Kb, N1, N2, w)
+    return cma_constant_bending_energy(e, EA, EI, l, Ka, Kb, N1, N2, w)
 
 
 @njit

@@ -1,0 +1,104 @@
+"""The FMUs' defaults (model = "auto", accuracy = 0.03) meet their stated accuracy when driven as users drive
+them, through fmpy, against an independent converged reference; ``accuracy`` chooses another configuration,
+and one that no measured configuration meets is an FMI error naming it."""
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+fmpy = pytest.importorskip("fmpy")
+from fmpy import read_model_description, simulate_fmu  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.util import read_csv  # noqa: E402
+
+from fmu_support import FMI_ERROR, Instance, build_fmu, built_fmus, max_rel_error  # noqa: E402
+from ancf_model import selection  # noqa: E402
+
+#: the outputs the stated accuracy covers (the crank speed and slider velocity carry the links' unresolved
+#: vibration after the torque cut, and are not covered; README)
+SC_STATED = ("rod_midpoint_deflection", "crank_angle", "slider_position")
+SU_STATED = ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_drive_torque")
+
+
+@pytest.fixture(scope="module")
+def fmus(tmp_path_factory):
+    return built_fmus(tmp_path_factory)
+
+
+@pytest.fixture(scope="module")
+def slider_crank_reference():
+    """exudyn's ANCF cable (crank 2, rod 16 elements, h = 5e-5 s): independent code, 0.56 % of the rod
+    deflection's peak from our own 32-element reference (after the torque cut; 0.02 % before)."""
+    exudyn_cable = pytest.importorskip("ancf_model.peers.exudyn_cable")
+    if not exudyn_cable.exudyn_available():
+        pytest.skip("exudyn is not installed (pip install -e '.[peers]')")
+    result, info = exudyn_cable.slider_crank(crank_elements=2, rod_elements=16, h=5e-5, dt_out=1e-3)
+    assert info["status"] == "ok", info["status"]
+    return result
+
+
+def _errors(result, reference, outputs):
+    return {o: max_rel_error(np.interp(reference["t"], result["time"], result[o]), reference[o]) for o in outputs}
+
+
+def test_slider_crank_defaults_meet_3_percent_through_fmpy_simulate(fmus, tmp_path, slider_crank_reference):
+    """`fmpy simulate` with the cross-check input (the paper's torque law on the DefaultExperiment grid, both
+    sides of the cut at 0.7 s) at fmpy's default interval (the DefaultExperiment step, 1.6 ms) and at 1 ms,
+    the torque held over each step. Measured: rod deflection 1.96 % and 1.64 % of its peak."""
+    dest, paths = fmus
+    md = read_model_description(str(paths["SliderCrank"]))
+    assert float(md.defaultExperiment.stepSize) == 1.6e-3
+    inp = build_fmu.write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 1.6e-3)
+    fmpy_exe = Path(sys.executable).with_name("fmpy")
+    base = [str(fmpy_exe)] if fmpy_exe.exists() else [sys.executable, "-m", "fmpy"]
+    for interval in (None, 1e-3):
+        out = tmp_path / f"sc_{interval}.csv"
+        cmd = base + ["simulate", str(paths["SliderCrank"]), "--input-file", str(inp), "--output-file", str(out)]
+        if interval:
+            cmd += ["--output-interval", str(interval)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
+        assert proc.returncode == 0, proc.stdout + proc.stderr
+        result = read_csv(str(out))
+        assert np.median(np.diff(result["time"])) == pytest.approx(interval or 1.6e-3)
+        assert result["time"][-1] == pytest.approx(1.6)
+        errors = _errors(result, slider_crank_reference, SC_STATED)
+        assert max(errors.values()) < 0.03, (interval, errors)
+
+
+def test_spin_up_defaults_meet_3_percent_through_fmpy(fmus):
+    """SpinUp (Eq. 56 profile, no input) through fmpy's simulate_fmu at its default interval (40 ms, the
+    whole 30 s) and at 1 ms (the spin-up phase, 0..15 s), against the Green-Lagrange reference (16 elements,
+    h = 1 ms; exudyn's cable agrees with it to 0.01 % of the tip deflections' peaks)."""
+    _, paths = fmus
+    reference = selection.reference_run("spin-up-simo", dt_out=0.01)
+    for interval, stop in ((None, 30.0), (1e-3, 15.0)):
+        result = simulate_fmu(str(paths["SpinUp"]), stop_time=stop, output_interval=interval)
+        ref = reference[reference["t"] <= stop + 1e-9]
+        errors = {o: max_rel_error(np.interp(ref["t"], result["time"], result[o]), ref[o]) for o in SU_STATED}
+        assert max(errors.values()) < 0.03, (interval, errors)
+
+
+def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):
+    """accuracy = 0.06 picks a cheaper configuration, which meets 6 % at 1 ms with the sampled torque; an
+    accuracy that no measured configuration meets is an FMI error that names it and the smallest possible."""
+    _, paths = fmus
+    inp = read_csv(str(build_fmu.write_input_file("SliderCrank", Path(paths["SliderCrank"]).parent / "sc_in_acc.csv",
+                                                  1.6, 1.6e-3)))
+    chosen = selection.fmu_selection("slider-crank", 0.06)
+    default = selection.fmu_selection("slider-crank", 0.03)
+    assert chosen.cpu_time <= default.cpu_time
+    result = simulate_fmu(str(paths["SliderCrank"]), stop_time=1.6, output_interval=1e-3, input=inp,
+                          start_values={"accuracy": 0.06})
+    errors = _errors(result, slider_crank_reference, SC_STATED)
+    assert max(errors.values()) < 0.06, errors
+    inst = Instance(paths["SliderCrank"], init=False)
+    try:
+        with pytest.raises(FMICallException) as exc:
+            inst.initialize({"accuracy": 0.001})
+        assert exc.value.status == FMI_ERROR
+        text = " ".join(inst.errors())
+        assert "accuracy = 0.001 is invalid" in text and "choose accuracy >=" in text, text
+    finally:
+        inst.fmu.freeInstance()
