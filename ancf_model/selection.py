@@ -2,9 +2,11 @@
 
 ``select_model(mechanism, output, tolerance)`` returns the cheapest configuration (formulation, elements,
 modes, integrator, step) whose measured error meets ``tolerance``, with its margin (the measured error
-against the tolerance). The measurements are rows of the work-precision study (one CSV per mechanism,
-columns ``STUDY_COLUMNS``): ``docs/studies/<mechanism>.csv`` when it exists, else the rows this module
-generates itself (``generate_records``, written to ``docs/selection/<mechanism>.csv``). The rows the FMUs
+against the tolerance). The measurements are the rows this module generates (``generate_records``, one CSV
+per mechanism in ``docs/selection/``, columns ``STUDY_COLUMNS``): the work-precision study's axes
+(formulations, elements, modes, steps) run by the same runner (``studies.run``) in three load cases each, one
+row per output, so that a configuration right at one load by coincidence is not chosen. (The study's own
+CSVs in ``docs/studies/`` hold one case and are for the charts.) The rows the FMUs
 need are compiled into a Python module, ``selection_table.py`` (an FMU bundles only .py modules), by
 
     python -m ancf_model.selection table          # reads the CSVs, writes ancf_model/selection_table.py
@@ -113,8 +115,10 @@ def write_records(path, records: Sequence[dict]):
 
 
 def study_file(mechanism: str, study_dir: Optional[str] = None) -> Optional[str]:
-    """The CSV of ``mechanism``: the study's (docs/studies) if it exists, else ours (docs/selection)."""
-    dirs = [study_dir] if study_dir else [STUDY_DIR, OWN_DIR]
+    """The CSV of ``mechanism`` in ``study_dir`` (default docs/selection: the rows of ``generate_records``, every
+    configuration in three load cases). The work-precision study's CSVs (docs/studies) hold one case per
+    configuration and one row per configuration (not per output), so they are charts, not selection data."""
+    dirs = [study_dir] if study_dir else [OWN_DIR]
     for d in dirs:
         path = os.path.join(d, f"{mechanism}.csv")
         if os.path.isfile(path):
@@ -567,7 +571,7 @@ def write_table(mechanisms: Sequence[str] = ("slider-crank", "spin-up-simo", "sp
     for mech in mechanisms:
         src = study_file(mech, study_dir)
         if src is None:
-            raise FileNotFoundError(f"no study CSV for {mech} in {study_dir or [STUDY_DIR, OWN_DIR]}; run "
+            raise FileNotFoundError(f"no study CSV for {mech} in {study_dir or OWN_DIR}; run "
                                     f"'python -m ancf_model.selection generate {mech}' or the study first")
         rows = [r for r in read_records(src) if r.get("output") in OUTPUTS[mech] and _condition(r) in keep]
         keys = sorted({(r["output"],) + _condition(r) + (r.get("case") or "",) for r in rows},

@@ -72,12 +72,14 @@ def built_fmus(log=None):
     start = time.time()
     tmp = dest.with_name(dest.name + ".part")
     try:
-        built = build_fmu.build(dest=tmp, cross_check=False, verbose=False, binary="ours")
+        built = build_fmu.build(names=tuple(paths), dest=tmp, cross_check=False, verbose=False, binary="ours",
+                                  ssp=False)
     except Exception as exc:  # noqa: BLE001 - reported in every FMU row
         raise FmuUnavailable(f"building the FMUs failed: {type(exc).__name__}: {exc}") from exc
     dest.mkdir(parents=True, exist_ok=True)
-    for name, path in built.items():
-        Path(path).replace(paths[name])
+    for name, path in built.items():        # the mechanism FMUs (build_fmu also builds the controller)
+        if name in paths:
+            Path(path).replace(paths[name])
     if log is not None:
         log(f"  built in {time.time() - start:.0f} s")
     return paths
