@@ -66,8 +66,11 @@ def _exact_mode(w, zeta, b, H):
     return E[:2, :2], E[:2, 2]
 
 
-def loop_map(modes, kp, ki, t_filter, H, scheme="gauss_seidel", h_max=1e-3, rho_inf=0.9, integrator="ga"):
-    """The matrix of the closed loop over one communication step (see the module docstring)."""
+def loop_map(modes, kp, ki, t_filter, H, scheme="gauss_seidel", h_max=1e-3, rho_inf=0.9, integrator="ga",
+             load_jump=True):
+    """The matrix of the closed loop over one communication step (see the module docstring).
+    ``load_jump=False``: generalised-alpha without the acceleration shift of a new held torque (the
+    integrator before that fix: the step starts from accelerations that balance the old torque)."""
     w, b, c, zeta = modes
     n = len(w)
     m = 4 if integrator == "ga" else 2                    # states per mode
@@ -86,7 +89,7 @@ def loop_map(modes, kp, ki, t_filter, H, scheme="gauss_seidel", h_max=1e-3, rho_
     U = -kp * Y + ki * I
     applied = E[ip] if delayed else U
     J = np.eye(N)
-    if integrator == "ga":                                 # the new held torque shifts a and abar
+    if integrator == "ga" and load_jump:                   # the new held torque shifts a and abar
         for i in range(n):
             J[m * i + 2] += b[i] * (applied - E[iu])
             J[m * i + 3] += b[i] * (applied - E[iu])
@@ -123,15 +126,21 @@ def rigid(modes):
     return w[:1], b[:1], c[:1], zeta[:1]
 
 
-def slider_crank_configurations(n=8, model="B", motor_inertia=0.0, h_max=1e-3):
+def _plant(plant):
+    from .loops import _split_plant
+    mech, integ = _split_plant("SliderCrank", plant)
+    return mech, integ
+
+
+def slider_crank_configurations(n=8, plant=None):
     """States z at the first 5 ms communication points past n crank angles over a revolution (0, 2 pi / n,
-    ...), from a slow turn (1 rad/s, the default controller), so the links are nearly unstressed. Returns
-    (angles, zs)."""
+    ...), from a slow turn (1 rad/s, the default controller), so the links are nearly unstressed. ``plant``:
+    SliderCrank's FMU parameters (default: its start values, as ``loops.speed_loop``). Returns (angles, zs)."""
     from ..mechanisms import slider_crank
     from ..simulation import Simulation
+    mech, integ = _plant(plant)
     c = speed_controller(setpoint="profile", level_1=1.0, ramp_time=1.0, level_2=1.0, step_time=1.0)
-    sim = Simulation(slider_crank(model, motor_inertia=motor_inertia, speed_control=dict(setpoint=c.setpoint, **c.gains)),
-                     h_max=h_max)
+    sim = Simulation(slider_crank(speed_control=dict(setpoint=c.setpoint, **c.gains), **mech), **integ)
     targets = list(np.linspace(0.0, 2 * math.pi, n, endpoint=False))
     angles, zs = [], []
     while targets:
@@ -146,13 +155,18 @@ def slider_crank_configurations(n=8, model="B", motor_inertia=0.0, h_max=1e-3):
     return angles, zs
 
 
-def slider_crank_modes(n=8, model="B", motor_inertia=0.0, damping=0.0):
-    """``plant_modes`` of the slider-crank (torque input, crank speed output) at n angles of a revolution."""
+def slider_crank_modes(n=8, plant=None):
+    """``plant_modes`` of the slider-crank (torque input, crank speed output) at n angles of a revolution.
+    ``plant``: SliderCrank's FMU parameters (default: its start values); crank_damping and rod_damping
+    must be equal (one Rayleigh beta for the modes)."""
     from ..mechanisms import slider_crank
-    angles, zs = slider_crank_configurations(n, model, motor_inertia)
-    system = slider_crank(model, motor_inertia=motor_inertia, crank_torque="input", crank_damping=damping,
-                          rod_damping=damping).finalize()
-    return angles, [plant_modes(system, z, "crank_torque", "crank_speed", damping) for z in zs]
+    mech, _ = _plant(plant)
+    beta = mech.get("rod_damping", 0.0)
+    if mech.get("crank_damping", 0.0) != beta:
+        raise ValueError("slider_crank_modes needs crank_damping == rod_damping (one Rayleigh beta)")
+    angles, zs = slider_crank_configurations(n, plant)
+    system = slider_crank(crank_torque="input", **mech).finalize()
+    return angles, [plant_modes(system, z, "crank_torque", "crank_speed", beta) for z in zs]
 
 
 def worst_growth(modes_list, kp, ki, t_filter, H, scheme="gauss_seidel", **kw):

@@ -10,6 +10,7 @@ slider-crank changes with the angle, so even a perfect speed loop of finite band
 within a revolution, while its integral action drives the mean to the setpoint), ``settling`` and
 ``vibration`` (the crank speed's high-frequency content, per second).
 """
+import functools
 import math
 import os
 from typing import Dict, Optional
@@ -26,9 +27,9 @@ from .slaves import FmuSlave, LibrarySlave
 #: FMU parameter name -> library keyword, where they differ
 _CONTROLLER_KW = {"torque_limit": "limit", "speed_1": "level_1", "speed_2": "level_2"}
 _INTEGRATOR = ("method", "rho_inf", "h_max", "tol")
-#: the FMUs' integrator defaults (slidercrank_fmu.py, spinup_fmu.py)
-PLANT_DEFAULTS = {"SliderCrank": {"model": "B", "h_max": 1e-3, "rho_inf": 0.9},
-                  "SpinUp": {"model": "D", "h_max": 5e-3, "rho_inf": 0.9}}
+#: the FMUs' default accuracy (fmu_src/slidercrank_fmu.py, spinup_fmu.py: model = "auto", accuracy = 0.03)
+FMU_ACCURACY = 0.03
+_SELECTION = {"SliderCrank": "slider-crank", "SpinUp": "spin-up-simo"}
 LOOPS = {
     "SliderCrank": dict(speed="crank_speed", torque="crank_torque"),
     "SpinUp": dict(speed="hub_speed", torque="hub_torque"),
@@ -45,8 +46,34 @@ SPIN_UP_LOOP = dict(plant=dict(hub_inertia=40.0),
                                     torque_limit=500.0))
 
 
+@functools.lru_cache(maxsize=None)
+def _selection(name, accuracy):
+    from ..selection import fmu_selection
+    return fmu_selection(_SELECTION[name], accuracy)
+
+
+def plant_defaults(name, model="auto", accuracy=FMU_ACCURACY):
+    """The library keywords of the SliderCrank or SpinUp FMU at its start values: with model = "auto" the
+    configuration ``selection.fmu_selection`` picks for ``accuracy`` (the model letter, formulation, mesh and
+    integrator; at the FMUs' defaults the slider-crank is model B with the rod 4 elements without modes, the
+    crank 1 element, h_max = 1 ms), with a model letter that model's mesh and the selection's integrator
+    (the FMUs' start values of method, rho_inf, h_max)."""
+    sel = _selection(name, accuracy)
+    integ = dict(method=sel.method, rho_inf=sel.rho_inf, h_max=sel.h_max)
+    if model != "auto":
+        return dict(model=model, **integ)
+    if name == "SliderCrank":
+        mesh = dict(rod_elements=sel.elements, rod_modes=sel.modes, crank_elements=sel.crank_elements, crank_modes=0)
+    else:
+        mesh = dict(elements=sel.elements, modes=sel.modes)
+    return dict(model=sel.model, formulation=sel.formulation, **mesh, **integ)
+
+
 def _split_plant(name, plant):
-    p = {**PLANT_DEFAULTS[name], **(plant or {})}
+    """(mechanism kwargs, integrator kwargs) of a plant given by FMU parameter names, as the FMU builds it."""
+    plant = dict(plant or {})
+    defaults = plant_defaults(name, plant.pop("model", "auto"), plant.pop("accuracy", FMU_ACCURACY))
+    p = {**defaults, **plant}
     integ = {k: p.pop(k) for k in _INTEGRATOR if k in p}
     return p, integ
 
