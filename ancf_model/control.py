@@ -112,17 +112,20 @@ class SpeedControl(TimeLaw):
 
 
 # ----------------------------------------------------------------------------- the controller on its own
-#: Default gains of the speed controller, for the slider-crank at its defaults (the paper's model B: no motor,
-#: no damping), from the linearised plant (docs/cosimulation.md, ``cosim.linear``):
-#:   kp:       crossover kp/J = 0.56-1.3 rad/s over the effective inertia J = 0.77-1.79e-3 kg m^2 of a
-#:             revolution, far below the rod's first bending mode (36-46 rad/s);
-#:   t_filter: the filtered proportional term acts above 1/t_filter as a stiffness kp/t_filter on the crank,
-#:             and any delay in the loop turns that stiffness into negative damping of the flexible modes the
-#:             crank speed carries (rod 6-7 Hz and 23-25 Hz, crank bending 125-155 Hz), which the undamped
-#:             model cannot absorb: kp/t_filter = 2e-3 N m/rad keeps it small;
-#:   ki:       the PI zero at ki/kp = 0.5 rad/s, below crossover;
-#:   limit:    the paper's drive torque, 0.01 N m.
-SPEED_CONTROL_DEFAULTS = dict(kp=1e-3, ki=5e-4, t_filter=0.5, limit=0.01)
+#: Default gains of the speed controller, for the slider-crank at the SliderCrank FMU's defaults (model = auto:
+#: model B, rod 4 elements without modes, crank 1 element, h_max 1 ms; no motor, no damping), from the
+#: linearised plant (docs/cosimulation.md, ``cosim.linear``): effective inertia J = 0.77-1.79e-3 kg m^2 over a
+#: revolution, flexible modes the crank speed carries at 5.7-7.4 Hz (rod), 23-25 Hz, 52-55 Hz, 94-112 Hz.
+#:   kp, ki, t_filter: the rigid loop J s (1 + T_f s) w = (kp + ki / s) e has its slowest pole at -0.55 rad/s
+#:             over the whole J range (1 % of a step in about 5.5 s; the crossover kp / J = 1.1-2.6 rad/s is
+#:             below the filter's corner 1 / T_f = 2 rad/s and far below the first flexible mode, 36 rad/s);
+#:             the previous kp = 1e-3, ki = 5e-4 left a pole at -0.12 to -0.25 rad/s: the mean speed wandered
+#:             +-1.3 % around the second setpoint for 18 s;
+#:   kp / t_filter = 4e-3 N m/rad: above 1 / T_f the filtered proportional term is a stiffness kp / T_f on the
+#:             crank, and a delay in the loop turns it into negative damping of the undamped flexible modes;
+#:             it is kept within a factor 2 of the smallest stiffness that gives this settling rate;
+#:   limit:    the paper's drive torque, 0.01 N m (the loop needs at most 2.3e-3 N m).
+SPEED_CONTROL_DEFAULTS = dict(kp=2e-3, ki=1e-3, t_filter=0.5, limit=0.01)
 #: The default setpoint profile [rad/s, s]: ramp to 4 rad/s over 5 s, hold, step to 5 rad/s at 20 s (why: see
 #: docs/cosimulation.md: the rod deflects 3-8 mm, 1-3 % of its length, far below where it fails).
 SETPOINT_PROFILE_DEFAULTS = dict(level_1=4.0, ramp_time=5.0, level_2=5.0, step_time=20.0)
