@@ -159,8 +159,10 @@ class CoSimulation:
 
     # ------------------------------------------------------------------ the run
     def run(self, t_end, step, scheme="gauss_seidel", t0=0.0, variable: Optional[VariableStep] = None,
-            progress: Optional[Callable[[float], None]] = None):
+            progress: Optional[Callable[[float], None]] = None, times: Optional[Sequence[float]] = None):
         """Run from ``t0`` to ``t_end`` with communication step ``step`` (the first step with ``variable``).
+        ``times``: instead of a uniform step, the communication points to step through (increasing, from t0
+        to t_end; e.g. the "time" column of a variable-step run, to replay its accepted steps).
         Returns a structured array with fields time and "slave.variable" of ``record``, one row per
         communication point. ``progress(fraction)`` is called after each step. Raises CoSimulationError."""
         if scheme not in SCHEMES:
@@ -172,13 +174,21 @@ class CoSimulation:
             raise ValueError(f"t_end must be > t0 = {t0!r}, got {t_end!r}")
         if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
             raise ValueError(f"step must be a finite number > 0, got {step!r}")
+        if times is not None:
+            times = np.asarray(times, dtype=float)
+            if variable is not None:
+                raise ValueError("times and variable exclude each other")
+            if not (times.ndim == 1 and times.size >= 2 and np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)
+                    and times[0] == t0 and times[-1] == t_end):
+                raise ValueError(f"times must be increasing finite communication points from t0 = {t0!r} to "
+                                 f"t_end = {t_end!r}")
         names = ["time"] + [f"{n}.{v}" for n, v in self.record]
         rows = [self._row(t0)]
         self.t = float(t0)
         stats = self.stats = {"steps": 0, "rejected": 0, "discarded": 0, "jumps": 0, "h_min_used": step,
                               "wall_time": 0.0}
         start = time.perf_counter()
-        n_fixed = max(1, int(round((t_end - t0) / step)))
+        n_fixed = max(1, int(round((t_end - t0) / step))) if times is None else times.size - 1
         k = 0
         h = min(step, t_end - t0)
         calm = 0
@@ -193,7 +203,8 @@ class CoSimulation:
             if variable is None:
                 if k >= n_fixed:
                     break
-                t_next = t0 + (k + 1) * (t_end - t0) / n_fixed          # no drift: each point from its index
+                t_next = (t0 + (k + 1) * (t_end - t0) / n_fixed if times is None   # no drift: from its index
+                          else float(times[k + 1]))
             else:
                 if self.t >= t_end - 1e-12 * max(1.0, abs(t_end)):
                     break
