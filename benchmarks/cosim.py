@@ -7,9 +7,12 @@
 
 Parts:
   default    the default experiment (SpeedController + SliderCrank at their defaults, 40 s) through the FMUs:
-             Gauss-Seidel and Jacobi at 1 ms and 10 ms; settling of the revolution-mean crank speed,
+             Gauss-Seidel and Jacobi at 1 ms, 1.6 ms (SliderCrank's DefaultExperiment step) and 10 ms; settling of the revolution-mean crank speed,
              vibration of the crank speed per second; docs/figures/cosim_slider_crank.png (Gauss-Seidel, 1 ms)
   agreement  the three masters (ours: Jacobi; fmpy's SSP runner; libcosim) over the default experiment
+  rho        the growth the issue reported (the user's gains, 1 ms, rho_inf 0.9/0.5/0): with the acceleration
+             jump of a held input at each step start (the fix) and without it, in the co-simulation and in
+             the linearised loop
   map        where the coupling breaks: steps x schemes x gains x motor inertia against the monolithic loop,
              with the linearised loop's growth rates; docs/figures/cosim_stability.png, cosim_stability.csv
   recovery   the variable step: a discard rolled back and retried, and a loop the fixed step loses
@@ -36,7 +39,7 @@ from ancf_model.cosim import (CoSimulationError, VariableStep, monolithic, revol
 from ancf_model.cosim.loops import SPIN_UP_LOOP, close  # noqa: E402
 from ancf_model.results import structured, write_csv  # noqa: E402
 
-PARTS = ("default", "agreement", "map", "recovery", "spinup", "bench")
+PARTS = ("default", "agreement", "rho", "map", "recovery", "spinup", "bench")
 SIGNALS = ("SliderCrank.crank_speed", "SliderCrank.crank_angle", "SpeedController.torque",
            "SliderCrank.rod_midpoint_deflection")
 T_DEFAULT = 40.0
@@ -94,7 +97,7 @@ def part_default(fmu_dir, out, log):
     log("== default experiment: SpeedController and SliderCrank at their defaults, 40 s, through the FMUs")
     results = {}
     for scheme in ("gauss_seidel", "jacobi"):
-        for step in (1e-3, 1e-2):
+        for step in (1e-3, 1.6e-3, 1e-2):
             try:
                 result, wall, _ = _run("fmu", scheme, step, T_DEFAULT, fmu_dir)
             except CoSimulationError as exc:
@@ -129,6 +132,46 @@ def part_agreement(fmu_dir, log, t_end=T_DEFAULT, step=1e-3):
             + ", ".join(f"{n.split('.')[1]} {d:.2g}" for n, d in diffs.items()) + f"   ({w:.1f} s wall, ours {wall:.1f} s)")
 
 
+def part_rho(log, t_end=10.0, step=1e-3):
+    """The user's loop of the issue (kp 0.01, ki 0.1, 20 ms filter, the 0.01 N m limit, a ramp to 3 rad/s),
+    Gauss-Seidel at 1 ms, in-process slaves, for rho_inf 0.9, 0.5, 0: the crank-speed vibration per second
+    with the library as it is (a held input's jump shifts the accelerations at the step start) and with that
+    shift switched off (the integrator as before the fix: the new torque enters through the equations of
+    the step, from accelerations that balance the old one); and the linearised loop's growth rate both ways."""
+    from ancf_model.cosim.linear import growth_rate, plant_modes
+    from ancf_model.cosim.loops import _split_plant
+    from ancf_model.integrators.generalized_alpha import GeneralizedAlpha
+    from ancf_model.mechanisms import slider_crank
+    log(f"== the rho_inf = 0.9 growth: the user's gains, Gauss-Seidel {step * 1e3:g} ms, {t_end:g} s, "
+        "ramp to 3 rad/s over 5 s")
+    user = dict(kp=0.01, ki=0.1, t_filter=0.02, speed_1=3.0, ramp_time=5.0, speed_2=3.0, step_time=5.0)
+    s = slider_crank(crank_torque="input", **_split_plant("SliderCrank", None)[0]).finalize()
+    modes = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
+    original = GeneralizedAlpha._input_jump
+    for fixed in (True, False):
+        if not fixed:
+            GeneralizedAlpha._input_jump = lambda self, state, X: None
+        try:
+            for rho in (0.9, 0.5, 0.0):
+                rate = growth_rate(modes, user["kp"], user["ki"], user["t_filter"], step, "gauss_seidel",
+                                   rho_inf=rho, load_jump=fixed)
+                cosim = speed_loop("SliderCrank", dict(rho_inf=rho), user)
+                what = "with the jump (now)" if fixed else "without it (before)"
+                try:
+                    r = cosim.run(t_end, step, scheme="gauss_seidel")
+                    vib = vibration(r["time"], r["SliderCrank.crank_speed"], window=0.02)
+                    log(f"  {what:20s} rho_inf {rho:3.1f}: crank-speed vibration per second "
+                        + " ".join(f"{v:.2g}" for v in vib) + f" rad/s; linear loop growth {rate[0]:+.3g} /s "
+                        f"({rate[1]:.0f} Hz)")
+                except CoSimulationError as exc:
+                    vib = vibration(exc.result["time"], exc.result["SliderCrank.crank_speed"], window=0.02)
+                    log(f"  {what:20s} rho_inf {rho:3.1f}: diverged at t = {exc.t:.3g} s; vibration per second "
+                        + " ".join(f"{v:.2g}" for v in vib) + f" rad/s; linear loop growth {rate[0]:+.3g} /s "
+                        f"({rate[1]:.0f} Hz)")
+        finally:
+            GeneralizedAlpha._input_jump = original
+
+
 def part_map(out, log, t_map):
     from ancf_model.cosim.study import CASES, boundaries, stability_figure, stability_map, theory_map
     log(f"== stability map: {t_map:g} s of the default profile, against the monolithic loop at h_max = 1e-4 s")
@@ -149,26 +192,42 @@ def part_map(out, log, t_map):
     stability_figure(out / "cosim_stability.png", records, theory, t_map)
     names = ("case", "scheme", "step", "status", "t_fail", "error", "growth", "frequency", "growth_rigid")
     th = {(r["case"], r["scheme"], r["step"]): r for r in theory}
-    with open(out / "cosim_stability.csv", "w") as f:
-        f.write(",".join(names) + "\n")
+    import csv
+    with open(out / "cosim_stability.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(names)
         for r in records:
             t = th[(r["case"], r["scheme"], r["step"])]
-            f.write(f"{r['case']},{r['scheme']},{r['step']!r},{r['status']},{r['t_fail']!r},{r['error']!r},"
-                    f"{t['growth']!r},{t['frequency']!r},{t['growth_rigid']!r}\n")
+            w.writerow([r["case"], r["scheme"], repr(r["step"]), r["status"], repr(r["t_fail"]), repr(r["error"]),
+                        repr(t["growth"]), repr(t["frequency"]), repr(t["growth_rigid"])])
     log(f"wrote {out / 'cosim_stability.png'}, {out / 'cosim_stability.csv'}")
+
+
+def replot_map(out, t_map):
+    import csv
+    from ancf_model.cosim.study import stability_figure
+    records, theory = [], []
+    with open(out / "cosim_stability.csv") as f:
+        for row in csv.DictReader(f):
+            key = dict(case=row["case"], scheme=row["scheme"], step=float(row["step"]))
+            records.append(dict(key, status=row["status"], t_fail=float(row["t_fail"]), error=float(row["error"])))
+            theory.append(dict(key, growth=float(row["growth"]), frequency=float(row["frequency"]),
+                               growth_rigid=float(row["growth_rigid"])))
+    stability_figure(out / "cosim_stability.png", records, theory, t_map)
+    print(f"wrote {out / 'cosim_stability.png'}")
 
 
 def part_recovery(fmu_dir, log):
     log("== variable step: discard, rollback, retry")
-    bang = dict(setpoint="input", kp=1.0, ki=0.0, t_filter=0.0, torque_limit=1000.0)
+    bang = dict(setpoint="input", kp=1.0, ki=0.0, t_filter=0.0, torque_limit=5000.0)
     cosim = speed_loop("SliderCrank", None, bang, backend="fmu", fmu_dir=fmu_dir)
     cosim.bounds = {}
     cosim.slaves["SpeedController"].set({"speed_setpoint": 1e6})
     try:
-        r = cosim.run(1.5e-3, 1e-3, scheme="gauss_seidel",
+        r = cosim.run(2e-3, 1e-3, scheme="gauss_seidel",
                       variable=VariableStep(h_min=1e-6, h_max=1e-3, rtol=1e9, grow_after=10 ** 9))
-        log(f"1000 N m bang from rest: {cosim.stats['discarded']} discard(s), steps {np.diff(r['time'])} s "
-            f"(SliderCrank's Newton fails at 1 ms, converges at 0.5 ms)")
+        log(f"5000 N m bang from rest: {cosim.stats['discarded']} discard(s), accepted steps {np.diff(r['time'])} s "
+            f"(SliderCrank's Newton fails on the second 1 ms step; both FMUs restored, retried as two 0.5 ms steps)")
     finally:
         close(cosim)
     user = dict(kp=0.01, ki=0.1, t_filter=0.02, torque_limit=1.0)
@@ -197,7 +256,10 @@ def part_spinup(out, log):
         f"t_filter {ctrl['t_filter']:g} s, limit {ctrl['torque_limit']:g} N m")
     cosim = speed_loop("SpinUp", plant, ctrl)
     result = cosim.run(30.0, 1e-2, scheme="gauss_seidel")
-    prescribed = Simulation(spin_up("simo", "D"), h_max=5e-3).run(30.0, 1e-2)
+    from ancf_model.cosim.loops import _split_plant
+    mech, integ = _split_plant("SpinUp", None)                 # the SpinUp FMU's defaults, prescribed motion
+    log(f"plant: SpinUp FMU defaults (model = auto): {mech}, {integ}")
+    prescribed = Simulation(spin_up("simo", **mech), **integ).run(30.0, 1e-2)
     mono = monolithic("SpinUp", 30.0, plant, ctrl, dt_out=1e-2)
     tip, tip_p = result["SpinUp.tip_transverse_deflection"], prescribed["tip_transverse_deflection"]
     t = result["time"]
@@ -214,7 +276,7 @@ def part_spinup(out, log):
         f"rad/s, at 30 s {result['SpinUp.hub_speed'][-1]:.4f} rad/s; torque: controlled max "
         f"{np.abs(result['SpeedController.torque']).max():.0f} N m, prescribed motion needs "
         f"{np.abs(prescribed['hub_drive_torque']).max():.0f} N m")
-    log(f"co-simulation vs monolithic loop (h_max 5 ms): max |tip difference| "
+    log(f"co-simulation vs monolithic loop (h_max {integ['h_max'] * 1e3:g} ms): max |tip difference| "
         f"{np.abs(tip - mono['SpinUp.tip_transverse_deflection']).max():.2g} m")
     ref = structured(["time", "SpinUp.hub_speed", "SpinUp.hub_angle", "SpinUp.tip_transverse_deflection",
                       "SpeedController.torque"], np.column_stack([prescribed["t"], prescribed["hub_speed"],
@@ -273,10 +335,15 @@ def main(argv=None):
     parser.add_argument("--out", default=str(ROOT / "docs" / "figures"))
     parser.add_argument("--only", action="append", choices=PARTS, default=None)
     parser.add_argument("--t-map", type=float, default=10.0, help="horizon of the stability map [s]")
+    parser.add_argument("--replot-map", action="store_true",
+                        help="only redraw cosim_stability.png from cosim_stability.csv (no runs)")
     args = parser.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     fmu_dir = Path(args.fmu_dir)
+    if args.replot_map:
+        replot_map(out, args.t_map)
+        return 0
     if not (fmu_dir / "SliderCrankSpeedControl.ssp").is_file():
         import build_fmu
         build_fmu.build(dest=fmu_dir, cross_check=False)
@@ -287,6 +354,8 @@ def main(argv=None):
         part_default(fmu_dir, out, log)
     if "agreement" in parts:
         part_agreement(fmu_dir, log)
+    if "rho" in parts:
+        part_rho(log)
     if "map" in parts:
         part_map(out, log, args.t_map)
     if "recovery" in parts:

@@ -96,7 +96,7 @@ def theory_map(steps=STEPS, cases=CASES, schemes=SCHEMES, n_angles=8, h_max=1e-3
     for label, plant, gains in cases:
         J = plant.get("motor_inertia", 0.0)
         if J not in modes:
-            modes[J] = slider_crank_modes(n_angles, motor_inertia=J)[1]
+            modes[J] = slider_crank_modes(n_angles, plant)[1]
         kw = dict(h_max=h_max, rho_inf=rho_inf)
         for scheme in schemes:
             for step in steps:
@@ -143,7 +143,8 @@ def stability_figure(path, records, theory, t_end):
             color = f"C{i}"
             for scheme, style in (("gauss_seidel", "-"), ("jacobi", "--")):
                 rows = [r for r in records if r["case"] == case and r["scheme"] == scheme]
-                ok = [(r["step"], r["error"]) for r in rows if r["status"] == "ok"]
+                ok = [(r["step"], r["error"]) for r in rows if r["status"] == "ok" and r["error"] > 0]   # 0: the
+                # step of the reference itself (Gauss-Seidel at 1e-4 s is the monolithic loop)
                 bad = [(r["step"], min(r["error"], 3.0) if math.isfinite(r["error"]) else 3.0) for r in rows
                        if r["status"] in ("diverged", "error > 100 %")]
                 if ok:
@@ -161,7 +162,7 @@ def stability_figure(path, records, theory, t_end):
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=7, loc="lower right")
     axes[0].set_ylabel("rms error of the crank speed vs monolithic")
-    fig.suptitle(f"Speed loop around SliderCrank (model B), {t_end:g} s of the default profile: x = the "
+    fig.suptitle(f"Speed loop around SliderCrank (FMU defaults: model B, rod 4 el), {t_end:g} s of the default profile: x = the "
                  f"co-simulation diverged (or error > 100 %); vertical lines: the linear loop grows e-fold "
                  f"within the run", fontsize=9)
     fig.tight_layout()
