@@ -161,8 +161,10 @@ def test_jacobi_is_the_loop_with_one_step_of_delay():
     h, n = 2e-3, 250
     cosim = speed_loop()
     got = cosim.run(n * h, h, scheme="jacobi")
+    from ancf_model.cosim.loops import _split_plant
     from ancf_model.mechanisms import slider_crank
-    sim = Simulation(slider_crank("B", crank_torque="input"), h_max=1e-3)
+    mech, integ = _split_plant("SliderCrank", None)           # the FMU's start values (model = auto)
+    sim = Simulation(slider_crank(crank_torque="input", **mech), **integ)
     c = PIController(**SPEED_CONTROL_DEFAULTS)
     law = speed_controller().setpoint
     held, speeds = 0.0, [0.0]
@@ -177,27 +179,38 @@ def test_jacobi_is_the_loop_with_one_step_of_delay():
 
 
 def test_a_rejected_step_and_its_retry_equal_the_smaller_step(dist):
-    """The variable step through the FMUs: a torque of 1000 N m on the crank from rest (a saturated bang)
-    makes SliderCrank discard a 1 ms step (Newton fails); the master restores both FMUs' states and retries
-    with 0.5 ms, which works. The result equals a run with 0.5 ms steps from the start."""
-    ctrl = dict(setpoint="input", kp=1.0, ki=0.0, t_filter=0.0, torque_limit=1000.0)
-
-    def run(step, variable):
-        cosim = speed_loop(controller=ctrl, backend="fmu", fmu_dir=dist)
+    """The variable step through the FMUs: a saturated bang of 5000 N m on the crank from rest makes
+    SliderCrank discard a step (Newton fails), and a 1 N m bang makes the coupled signals change by more
+    than the tolerance; each time the master restores both FMUs' states (the controller has stepped already:
+    Gauss-Seidel) and retries with half the step. Replaying the accepted steps from the start, with no
+    rejection, gives the same numbers: a rejected step leaves no trace."""
+    def loop(limit):
+        cosim = speed_loop(controller=dict(setpoint="input", kp=1.0, ki=0.0, t_filter=0.0, torque_limit=limit),
+                           backend="fmu", fmu_dir=dist)
         cosim.bounds = {}
         cosim.slaves["SpeedController"].set({"speed_setpoint": 1e6})
+        return cosim
+
+    for limit, rtol, kind in ((5000.0, 1e9, "discarded"), (1.0, 0.2, "rejected")):
+        cosim = loop(limit)
         try:
-            return cosim.run(1.5e-3, step, scheme="gauss_seidel", variable=variable), cosim.stats
+            retried = cosim.run(2e-3, 1e-3, scheme="gauss_seidel",
+                                variable=VariableStep(h_min=1e-6, h_max=1e-3, rtol=rtol, grow_after=10 ** 9))
+            stats = dict(cosim.stats)
         finally:
             for s in cosim.slaves.values():
                 s.close()
-
-    retried, stats = run(1e-3, VariableStep(h_min=1e-6, h_max=1e-3, rtol=1e9, grow_after=10 ** 9))
-    direct, _ = run(5e-4, None)
-    assert stats["discarded"] == 1 and stats["rejected"] == 1
-    assert np.allclose(np.diff(retried["time"]), 5e-4, rtol=1e-12)
-    for name in retried.dtype.names:         # equal but for the round-off of the time grid (0.5 ms + 0.5 ms ...)
-        assert np.allclose(retried[name], direct[name], rtol=1e-12, atol=1e-15), name
+        assert stats[kind] >= 1 and stats["rejected"] >= 1, stats
+        assert np.diff(retried["time"]).min() < 1e-3            # some steps were retried smaller
+        cosim = loop(limit)
+        try:
+            direct = cosim.run(2e-3, 1e-3, scheme="gauss_seidel", times=retried["time"])
+            assert cosim.stats["rejected"] == 0
+        finally:
+            for s in cosim.slaves.values():
+                s.close()
+        for name in retried.dtype.names:
+            assert np.array_equal(retried[name], direct[name]), (kind, name)
 
 
 def test_a_diverging_cosimulation_ends_with_a_message_and_finite_rows(dist, tmp_path):
@@ -262,13 +275,15 @@ def test_three_masters_agree(dist):
 
 
 # ----------------------------------------------------------------------------- the default loop
-@pytest.mark.parametrize("step", [1e-3, 1e-2])
+@pytest.mark.parametrize("step", [1e-3, 1.6e-3, 1e-2])
 def test_the_default_loop_settles_to_each_setpoint_and_stays_quiet(step):
-    """The SpeedController and SliderCrank at their defaults, Gauss-Seidel, the whole 40 s default experiment
-    (ramp to 4 rad/s over 5 s, 5 rad/s from 20 s): the crank speed averaged over a revolution (the inertia
-    changes with the angle, so the speed itself ripples within a revolution) is within 1 % of the setpoint
-    from 12 s after each change on; the vibration of the crank speed in the last 10 s is no larger than
-    1.5 times what it was 10-20 s (not growing); the torque stays inside the limit."""
+    """The SpeedController and SliderCrank at their defaults (SliderCrank: model = auto), Gauss-Seidel, the
+    whole 40 s default experiment (ramp to 4 rad/s over 5 s, 5 rad/s from 20 s), at 1 ms, SliderCrank's
+    DefaultExperiment step 1.6 ms and 10 ms: the crank speed averaged over a revolution (the inertia changes
+    with the angle, so the speed itself ripples within a revolution) is within 1 % of the setpoint from 8 s
+    after each change on (the rigid loop's slowest pole, -0.55 rad/s, takes 5.5 s from a 20 % error to 1 %);
+    the vibration of the crank speed in the last 10 s is no larger than 1.5 times what it was 10-20 s (not
+    growing); the torque stays inside the limit."""
     from ancf_model.control import SETPOINT_PROFILE_DEFAULTS as P
     result = speed_loop().run(40.0, step, scheme="gauss_seidel")
     t = result["time"]
@@ -278,10 +293,9 @@ def test_the_default_loop_settles_to_each_setpoint_and_stays_quiet(step):
     for (start, end), (settle, err) in zip(((P["ramp_time"], P["step_time"]), (P["step_time"], 40.0)),
                                            settling(t, sp, mean, ((P["ramp_time"], P["step_time"]),
                                                                    (P["step_time"], 40.0)))):
-        assert settle < 12.0 and err < 0.01, (start, settle, err)
-    vib = vibration(t, result["SliderCrank.crank_speed"]) if step < 5e-3 else None
-    if vib is not None:
-        assert vib[30:40].max() < 1.5 * vib[10:20].max(), vib
+        assert settle < 8.0 and err < 0.01, (start, settle, err)
+    vib = vibration(t, result["SliderCrank.crank_speed"])
+    assert vib[30:40].max() < 1.5 * vib[10:20].max(), vib
     torque = result["SpeedController.torque"]
     assert np.abs(torque).max() < SPEED_CONTROL_DEFAULTS["limit"]
     # the rod deflects visibly (~1-3 % of its 0.304 m) and stays far from what breaks the model
@@ -292,10 +306,11 @@ def test_the_spin_up_loop_tracks_eq56_and_deflects_as_the_prescribed_motion():
     """SpinUp (hub 40 kg m^2) driven by the SpeedController tracking the speed of Eq. 56 (Gauss-Seidel,
     10 ms): the hub reaches 6 rad/s within 0.1 %, and the tip deflection in the hub frame follows the
     prescribed-motion case within 10 % of its peak (the loop lags the profile a little: a larger peak)."""
-    from ancf_model.cosim.loops import SPIN_UP_LOOP
+    from ancf_model.cosim.loops import SPIN_UP_LOOP, _split_plant
     from ancf_model.mechanisms import spin_up
     result = speed_loop("SpinUp", SPIN_UP_LOOP["plant"], SPIN_UP_LOOP["controller"]).run(30.0, 1e-2)
-    prescribed = Simulation(spin_up("simo", "D"), h_max=5e-3).run(30.0, 1e-2)
+    mech, integ = _split_plant("SpinUp", None)                # the SpinUp FMU's defaults, prescribed motion
+    prescribed = Simulation(spin_up("simo", **mech), **integ).run(30.0, 1e-2)
     assert abs(result["SpinUp.hub_speed"][-1] - 6.0) < 6e-3
     tip, ref = result["SpinUp.tip_transverse_deflection"], prescribed["tip_transverse_deflection"]
     assert np.abs(tip - ref).max() < 0.1 * np.abs(ref).max()
@@ -317,12 +332,14 @@ def test_the_linearised_plant_has_the_rigid_slider_crank_inertia():
 
 
 def test_the_linear_loop_predicts_where_gauss_seidel_breaks():
-    """The user's gains (kp 0.01, ki 0.1, 20 ms filter) around the paper's slider-crank: the linearised
-    loop (model B at the dead centre, generalised-alpha as in the FMU) is stable with Gauss-Seidel at 1 ms
-    and grows at 2 ms; so does the co-simulation (the crank speed's vibration after 4 s against after 1 s)."""
+    """The user's gains (kp 0.01, ki 0.1, 20 ms filter) around the slider-crank at the FMU's defaults: the
+    linearised loop (at the dead centre, generalised-alpha as in the FMU) is stable with Gauss-Seidel at 1 ms
+    and grows at 2 ms; so does the co-simulation: at 1 ms the crank speed's vibration stays below 0.1 rad/s
+    (2.5 % of the 4 rad/s setpoint) over 5 s; at 2 ms it passes that, or the master reports divergence."""
     from ancf_model.cosim.linear import growth_rate, plant_modes
+    from ancf_model.cosim.loops import _split_plant
     from ancf_model.mechanisms import slider_crank
-    s = slider_crank("B", crank_torque="input").finalize()
+    s = slider_crank(crank_torque="input", **_split_plant("SliderCrank", None)[0]).finalize()
     modes = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
     user = dict(kp=0.01, ki=0.1, t_filter=0.02)
     rates = {h: growth_rate(modes, user["kp"], user["ki"], user["t_filter"], h, "gauss_seidel")[0] for h in (1e-3, 2e-3)}
@@ -335,4 +352,53 @@ def test_the_linear_loop_predicts_where_gauss_seidel_breaks():
             assert grows, exc
             continue
         vib = vibration(result["time"], result["SliderCrank.crank_speed"], window=0.02)
-        assert (vib[4] > 2 * vib[1]) == grows, (h, vib)
+        assert (vib.max() > 0.1) == grows, (h, vib)
+
+
+def test_the_rho_09_growth_came_from_the_step_start_after_an_input_change():
+    """The issue's loop (kp 0.01, ki 0.1, 20 ms filter, Gauss-Seidel at 1 ms) around the slider-crank at the
+    FMU's defaults, linearised at the dead centre: generalised-alpha started from accelerations that balance
+    the old torque (no shift at the new held torque: the integrator before ga_load_jump) makes the loop grow
+    at rho_inf = 0.9 and not at 0.5 or 0 (what the user saw: the growth at 0.9 only); with the shift (now)
+    it is stable at all three."""
+    from ancf_model.cosim.linear import growth_rate, plant_modes
+    from ancf_model.cosim.loops import _split_plant
+    from ancf_model.mechanisms import slider_crank
+    s = slider_crank(crank_torque="input", **_split_plant("SliderCrank", None)[0]).finalize()
+    modes = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
+
+    def rate(rho, jump):
+        return growth_rate(modes, 0.01, 0.1, 0.02, 1e-3, "gauss_seidel", rho_inf=rho, load_jump=jump)[0]
+
+    assert rate(0.9, False) > 1.0                       # e-fold in less than a second
+    for rho in (0.5, 0.0):
+        assert rate(rho, False) < 0
+    for rho in (0.9, 0.5, 0.0):
+        assert rate(rho, True) < 0
+
+
+def test_below_the_boundary_the_cosimulation_matches_the_monolithic_loop_and_above_it_diverges():
+    """The user's gains (kp 0.01, ki 0.1, 20 ms filter; 1 N m limit) with a 2.5e-3 kg m^2 motor, Gauss-Seidel,
+    10 s of the default profile. The rigid-crank estimate of a sampled PI loop (the linearised plant's rigid
+    mode alone) puts the boundary between 0.2 s and 0.5 s. Below it, at 10, 50 and 100 ms, the crank speed
+    is within 5 % rms of the monolithic loop (the PI law sampled at every 0.1 ms step) and the error grows
+    with the step; at 0.5 s the master reports divergence (CoSimulationError, rows finite) before 10 s."""
+    from ancf_model.cosim import finite_rows
+    from ancf_model.cosim.linear import growth_rate, plant_modes, rigid
+    from ancf_model.cosim.loops import _split_plant
+    from ancf_model.cosim.study import _error
+    from ancf_model.mechanisms import slider_crank
+    plant = {"motor_inertia": 2.5e-3}
+    ctrl = dict(kp=0.01, ki=0.1, t_filter=0.02, torque_limit=1.0)
+    s = slider_crank(crank_torque="input", **_split_plant("SliderCrank", plant)[0]).finalize()
+    modes = rigid(plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed"))
+    assert growth_rate(modes, 0.01, 0.1, 0.02, 0.2)[0] < 0 < growth_rate(modes, 0.01, 0.1, 0.02, 0.5)[0]
+    ref = monolithic("SliderCrank", 10.0, plant, ctrl, dt_out=1e-4, h_max=1e-4)
+    errors = []
+    for h in (1e-2, 5e-2, 1e-1):
+        errors.append(_error(speed_loop(plant=plant, controller=ctrl).run(10.0, h), ref))
+    assert max(errors) < 0.05 and errors == sorted(errors), errors
+    with pytest.raises(CoSimulationError) as exc:
+        speed_loop(plant=plant, controller=ctrl).run(10.0, 0.5)
+    assert "diverged" in str(exc.value) and exc.value.t < 10.0
+    assert len(finite_rows(exc.value.result)) == len(exc.value.result)
