@@ -9,6 +9,9 @@ Parts:
   default    the default experiment (SpeedController + SliderCrank at their defaults, 40 s) through the FMUs:
              Gauss-Seidel and Jacobi at 1 ms, 1.6 ms (SliderCrank's DefaultExperiment step) and 10 ms; settling of the revolution-mean crank speed,
              vibration of the crank speed per second; docs/figures/cosim_slider_crank.png (Gauss-Seidel, 1 ms)
+  long       the default loop for 200 s (the profile holds 5 rad/s from 20 s on), Gauss-Seidel and Jacobi at
+             1 ms, 1.6 ms and 10 ms, in-process slaves (the FMUs' numbers): the crank-speed vibration per 20 s;
+             Jacobi at 1.6 and 10 ms again with a little Rayleigh damping (beta = 2.5e-4 s on both links)
   agreement  the three masters (ours: Jacobi; fmpy's SSP runner; libcosim) over the default experiment
   rho        the growth the issue reported (the user's gains, 1 ms, rho_inf 0.9/0.5/0): with the acceleration
              jump of a held input at each step start (the fix) and without it, in the co-simulation and in
@@ -39,7 +42,7 @@ from ancf_model.cosim import (CoSimulationError, VariableStep, monolithic, revol
 from ancf_model.cosim.loops import SPIN_UP_LOOP, close  # noqa: E402
 from ancf_model.results import structured, write_csv  # noqa: E402
 
-PARTS = ("default", "agreement", "rho", "map", "recovery", "spinup", "bench")
+PARTS = ("default", "long", "agreement", "rho", "map", "recovery", "spinup", "bench")
 SIGNALS = ("SliderCrank.crank_speed", "SliderCrank.crank_angle", "SpeedController.torque",
            "SliderCrank.rod_midpoint_deflection")
 T_DEFAULT = 40.0
@@ -114,6 +117,27 @@ def part_default(fmu_dir, out, log):
                 title="SpeedController + SliderCrank at their defaults, Gauss-Seidel, 1 ms, 40 s (whole run)")
     log(f"wrote {out / 'cosim_slider_crank.png'}")
     return results
+
+
+def part_long(log, t_end=200.0, beta=2.5e-4):
+    log(f"== the default loop for {t_end:g} s: crank-speed vibration rms per second, largest in each 20 s "
+        "(in-process slaves; the FMUs give the same numbers)")
+    cases = [(scheme, step, None) for scheme in ("gauss_seidel", "jacobi") for step in (1e-3, 1.6e-3, 1e-2)]
+    cases += [("jacobi", step, beta) for step in (1.6e-3, 1e-2)]
+    for scheme, step, damping in cases:
+        plant = None if damping is None else dict(rod_damping=damping, crank_damping=damping)
+        start = time.perf_counter()
+        try:
+            r = speed_loop("SliderCrank", plant).run(t_end, step, scheme=scheme)
+        except CoSimulationError as exc:
+            log(f"  {scheme:12s} {step * 1e3:4.3g} ms{'' if damping is None else f', beta {damping:g} s'}: {exc}")
+            continue
+        v = vibration(r["time"], r["SliderCrank.crank_speed"])
+        blocks = [v[i:i + 20].max() for i in range(0, len(v), 20)]
+        rate = math.log(blocks[-1] / blocks[2]) / (t_end - 60.0)
+        log(f"  {scheme:12s} {step * 1e3:4.3g} ms{'' if damping is None else f', beta {damping:g} s':17s}: "
+            + " ".join(f"{b:.3g}" for b in blocks) + f" rad/s; mean growth 40-60 s -> last 20 s {rate:+.3g} /s "
+            f"({time.perf_counter() - start:.0f} s wall)")
 
 
 def part_agreement(fmu_dir, log, t_end=T_DEFAULT, step=1e-3):
@@ -352,6 +376,8 @@ def main(argv=None):
     start = time.perf_counter()
     if "default" in parts:
         part_default(fmu_dir, out, log)
+    if "long" in parts:
+        part_long(log)
     if "agreement" in parts:
         part_agreement(fmu_dir, log)
     if "rho" in parts:
