@@ -119,7 +119,7 @@ class SpeedControl(TimeLaw):
 #:   kp, ki, t_filter: the rigid loop J s (1 + T_f s) w = (kp + ki / s) e has its slowest pole at -0.55 rad/s
 #:             over the whole J range (1 % of a step in about 5.5 s; the crossover kp / J = 1.1-2.6 rad/s is
 #:             below the filter's corner 1 / T_f = 2 rad/s and far below the first flexible mode, 36 rad/s);
-#:             the previous kp = 1e-3, ki = 5e-4 left a pole at -0.12 to -0.25 rad/s: the mean speed wandered
+#:             the previous kp = 1e-3, ki = 5e-4 left a pole at -0.25 rad/s: the mean speed wandered
 #:             +-1.3 % around the second setpoint for 18 s;
 #:   kp / t_filter = 4e-3 N m/rad: above 1 / T_f the filtered proportional term is a stiffness kp / T_f on the
 #:             crank, and a delay in the loop turns it into negative damping of the undamped flexible modes;

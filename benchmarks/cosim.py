@@ -92,6 +92,7 @@ def loop_summary(result, log, label):
     log(f"    rod midpoint deflection, max |.| per hold: "
         + ", ".join(f"{1e3 * np.abs(defl[m]).max():.2f} mm" for m in hold)
         + f"; crank-speed vibration rms per second (s 10-20 / 30-40): {vib[10:20].max():.3f} / {vib[30:40].max():.3f} rad/s")
+    log("    crank-speed vibration rms per second, s 0-39 [rad/s]: " + " ".join(f"{v:.2g}" for v in vib))
     return settle, vib
 
 
