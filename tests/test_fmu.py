@@ -117,7 +117,7 @@ def test_source_hash():
 # ------------------------------------------------------------------- cross-check files
 def test_cross_check_layout(fmus):
     dest, _ = fmus
-    for name in build_fmu.FMUS:
+    for name in build_fmu.CROSS_CHECK:          # the mechanisms (the SpeedController has no cross-check files)
         opt = read_ref_opt_file(str(dest / f"{name}_ref.opt"))
         assert opt["StopTime"] == SHORT[name] and opt["StartTime"] == 0.0
         ref = read_csv(str(dest / f"{name}_ref.csv"))
