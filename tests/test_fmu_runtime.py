@@ -209,7 +209,7 @@ STATUS_CASES = {
     "set an output": ("SliderCrank", lambda i: (_step_mode(i), i.set(crank_angle=1.0)), FMI_ERROR,
                       ["crank_angle", "output"]),
     "unknown value reference": ("SliderCrank", lambda i: (_step_mode(i), i.fmu.setReal([999], [1.0])), FMI_ERROR,
-                                ["unknown value reference 999", "0..23"]),
+                                ["unknown value reference 999", "value references 0.."]),
     "unknown value reference (get)": ("SpinUp", lambda i: (_init(i), i.fmu.getReal([999])), FMI_ERROR,
                                       ["unknown value reference 999"]),
     "wrong type": ("SliderCrank", lambda i: (_init(i), i.fmu.setReal([i.vr["model"]], [1.0])), FMI_ERROR,
@@ -513,8 +513,11 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
     law every 10 ms, both sides of the cut at 0.7 s) with the torque's value and its slope given at each step
     (fmi2SetRealInputDerivatives), against the library run with the continuous torque law at the same
     internal step (the default configuration, model = auto: h_max = 1 ms). Measured: the rod midpoint
-    deflection is 0.082 % of its peak off over the 1.6 s (0.040 % for t <= 0.7 s); holding the torque over each
-    step instead costs 9.3 % (4.5 %).
+    deflection is 0.040 % of its peak off for t <= 0.7 s; holding the torque over each step instead costs 9.3 %
+    over the run. After the cut the FMU's step starts from accelerations consistent with the new torque
+    (ga_load_jump), while the library's torque law jumps inside its own step: the whole run is therefore
+    compared with a converged library run (h_max = 0.1 ms): the FMU with derivatives is 0.53 % off (crank
+    angle 0.033 %), closer than the library run at 1 ms (1.26 %, 0.052 %).
 
     (fmpy 0.3.32's simulate_fmu(set_input_derivatives=True) cannot drive an FMU that has not exactly 9
     continuous inputs: it assigns the derivatives to an array of 9, "ValueError: Can only assign sequence of
@@ -523,8 +526,9 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
     inp = read_csv(str(build_fmu.write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 0.01)))
     params, integ = build_fmu.fmu_parameters("SliderCrank")       # the FMU's default configuration
     lib = Simulation(slider_crank(**params), **integ).run(1.6, 0.01)
+    fine = Simulation(slider_crank(**params), **dict(integ, h_max=1e-4)).run(1.6, 0.01)
     outs = ("rod_midpoint_deflection", "crank_angle")
-    errors = {}
+    errors, runs = {}, {}
     for derivatives in (True, False):
         inst = Instance(paths["SliderCrank"], logging_on=False)
         rows = [inst.get(outs)]
@@ -539,14 +543,17 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
                 rows.append(inst.get(outs))
         finally:
             inst.close()
-        rows = np.array(rows)
+        rows = runs[derivatives] = np.array(rows)
         smooth = lib["t"] <= 0.7 + 1e-9
         errors[derivatives] = {n: (max_rel_error(rows[:, j], lib[n]),
                                    np.max(np.abs(rows[smooth, j] - lib[n][smooth])) / np.max(np.abs(lib[n])))
                                for j, n in enumerate(outs)}
     whole, smooth = errors[True]["rod_midpoint_deflection"]
-    assert whole < 1.5e-3 and smooth < 6e-4, errors
-    assert errors[True]["crank_angle"][0] < 1.5e-4, errors
+    assert smooth < 6e-4, errors
+    to_fine = max_rel_error(runs[True][:, 0], fine["rod_midpoint_deflection"])
+    assert to_fine < 1e-2 and to_fine < max_rel_error(lib["rod_midpoint_deflection"], fine["rod_midpoint_deflection"])
+    angle_to_fine = max_rel_error(runs[True][:, 1], fine["crank_angle"])
+    assert angle_to_fine < 1e-3 and angle_to_fine < max_rel_error(lib["crank_angle"], fine["crank_angle"]), errors
     assert errors[False]["rod_midpoint_deflection"][0] > 0.05, errors       # held: the 10 % of the issue
 
 

@@ -72,7 +72,7 @@ def built_fmus(log=None):
     start = time.time()
     tmp = dest.with_name(dest.name + ".part")
     try:
-        built = build_fmu.build(dest=tmp, cross_check=False, verbose=False, binary="ours")
+        built = build_fmu.build(names=tuple(paths), dest=tmp, cross_check=False, verbose=False, binary="ours")
     except Exception as exc:  # noqa: BLE001 - reported in every FMU row
         raise FmuUnavailable(f"building the FMUs failed: {type(exc).__name__}: {exc}") from exc
     dest.mkdir(parents=True, exist_ok=True)
