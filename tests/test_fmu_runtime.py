@@ -512,12 +512,13 @@ def _table_input(inp, t):
 def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp_path):
     """SliderCrank at a 10 ms communication step, driven by the cross-check input file (the paper's torque
     law every 10 ms, both sides of the cut at 0.7 s) with the torque's value and its slope given at each step
-    (fmi2SetRealInputDerivatives), against the library run with the continuous torque law (the default
-    configuration, model = auto: h_max = 1 ms) and against the same mesh converged in time (h_max / 4).
-    Before the cut the FMU follows the library run to 0.040 % of the rod deflection's peak. After it the FMU is
-    the more accurate of the two: it applies the cut as a load jump at the step start (consistent
-    accelerations), the library's continuous law meets it at a step end; measured against the time-converged
-    run: FMU 0.69 %, library at 1 ms 1.26 %. Holding the torque over each step instead costs 8.8 %.
+    (fmi2SetRealInputDerivatives), against the library run with the continuous torque law at the same
+    internal step (the default configuration, model = auto: h_max = 1 ms). Measured: the rod midpoint
+    deflection is 0.040 % of its peak off for t <= 0.7 s; holding the torque over each step instead costs 9.3 %
+    over the run. After the cut the FMU's step starts from accelerations consistent with the new torque
+    (ga_load_jump), while the library's torque law jumps inside its own step: the whole run is therefore
+    compared with a converged library run (h_max = 0.1 ms): the FMU with derivatives is 0.53 % off (crank
+    angle 0.033 %), closer than the library run at 1 ms (1.26 %, 0.052 %).
 
     (fmpy 0.3.32's simulate_fmu(set_input_derivatives=True) cannot drive an FMU that has not exactly 9
     continuous inputs: it assigns the derivatives to an array of 9, "ValueError: Can only assign sequence of
@@ -526,9 +527,9 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
     inp = read_csv(str(build_fmu.write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 0.01)))
     params, integ = build_fmu.fmu_parameters("SliderCrank")       # the FMU's default configuration
     lib = Simulation(slider_crank(**params), **integ).run(1.6, 0.01)
-    fine = Simulation(slider_crank(**params), **dict(integ, h_max=integ["h_max"] / 4)).run(1.6, 0.01)
+    fine = Simulation(slider_crank(**params), **dict(integ, h_max=1e-4)).run(1.6, 0.01)
     outs = ("rod_midpoint_deflection", "crank_angle")
-    errors = {}
+    errors, runs = {}, {}
     for derivatives in (True, False):
         inst = Instance(paths["SliderCrank"], logging_on=False)
         rows = [inst.get(outs)]
@@ -543,16 +544,17 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
                 rows.append(inst.get(outs))
         finally:
             inst.close()
-        rows = np.array(rows)
+        rows = runs[derivatives] = np.array(rows)
         smooth = lib["t"] <= 0.7 + 1e-9
-        errors[derivatives] = {n: (max_rel_error(rows[:, j], fine[n]),
+        errors[derivatives] = {n: (max_rel_error(rows[:, j], lib[n]),
                                    np.max(np.abs(rows[smooth, j] - lib[n][smooth])) / np.max(np.abs(lib[n])))
                                for j, n in enumerate(outs)}
     whole, smooth = errors[True]["rod_midpoint_deflection"]
-    library_whole = max_rel_error(lib["rod_midpoint_deflection"], fine["rod_midpoint_deflection"])
     assert smooth < 6e-4, errors
-    assert whole < min(1e-2, library_whole), (errors, library_whole)
-    assert errors[True]["crank_angle"][0] < 1.5e-3, errors
+    to_fine = max_rel_error(runs[True][:, 0], fine["rod_midpoint_deflection"])
+    assert to_fine < 1e-2 and to_fine < max_rel_error(lib["rod_midpoint_deflection"], fine["rod_midpoint_deflection"])
+    angle_to_fine = max_rel_error(runs[True][:, 1], fine["crank_angle"])
+    assert angle_to_fine < 1e-3 and angle_to_fine < max_rel_error(lib["crank_angle"], fine["crank_angle"]), errors
     assert errors[False]["rod_midpoint_deflection"][0] > 0.05, errors       # held: the 10 % of the issue
 
 
