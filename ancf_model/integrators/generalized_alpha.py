@@ -44,7 +44,8 @@ import numpy as np
 
 from ..compiled import assembly
 from ..compiled.jit import njit
-from ..compiled.layout import H_DAMPED, H_KL, H_KU, H_MASS, H_MCOL, H_MPTR, H_MVAL, H_NCTRL, H_NM, H_NZ, H_PERM
+from ..compiled.layout import (H_DAMPED, H_INPUTS, H_KL, H_KU, H_MASS, H_MCOL, H_MPTR, H_MVAL, H_NCTRL, H_NIN, H_NM,
+                               H_NZ, H_PERM)
 from ..drives import LAW_PARAMS
 from ..compiled.linalg import lu_factor, lu_solve
 from .base import Integrator, IntegratorState, StepResult
@@ -397,6 +398,29 @@ def ga_load_jump_entry(F, I, X, t, Q0):
 
 
 @njit
+def ga_input_jump(F, I, X, t, old):
+    """The inputs in F (their value at t: value + slope (t - time set)) differ from ``old``, those the
+    accelerations in X hold for: shift X by ``ga_load_jump`` (the applied loads with ``old`` against those
+    with F's). One call from Python; returns whether the inputs jumped."""
+    o, k = I[H_INPUTS], I[H_NIN]
+    same = True
+    for j in range(k):
+        b = o + 3 * j
+        if old[3 * j] + old[3 * j + 1] * (t - old[3 * j + 2]) != F[b] + F[b + 1] * (t - F[b + 2]):
+            same = False
+    if same:
+        return False
+    nz = I[H_NZ]
+    new = F[o:o + 3 * k].copy()
+    F[o:o + 3 * k] = old
+    Q0 = np.empty(nz)
+    assembly.applied_loads(F, I, assembly.views(F, I), assembly.work(I), X[:nz], t, Q0)
+    F[o:o + 3 * k] = new
+    ga_load_jump_entry(F, I, X, t, Q0)
+    return True
+
+
+@njit
 def applied_loads_entry(F, I, z, t, Q):
     assembly.applied_loads(F, I, assembly.views(F, I), assembly.work(I), z, t, Q)
 
@@ -583,16 +607,7 @@ class GeneralizedAlpha(Integrator):
         old = state.extra.get("inputs")
         if old is None or not model.input_names:
             return
-        new = model.input_array()
-        t = state.t
-        if np.array_equal(old[0::3] + old[1::3] * (t - old[2::3]), new[0::3] + new[1::3] * (t - new[2::3])):
-            return
-        F, I = model.F, model.I
-        Q0 = np.empty(self.system.n_reduced)
-        model.set_input_array(old)
-        applied_loads_entry(F, I, X[:Q0.size], t, Q0)
-        model.set_input_array(new)
-        ga_load_jump_entry(F, I, X, t, Q0)
+        ga_input_jump(model.F, model.I, X, state.t, old)
 
     # ------------------------------------------------------------ state <-> arrays
     @property
