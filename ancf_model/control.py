@@ -1,4 +1,5 @@
-"""Speed control: a sampled PI law with a first-order measurement filter, a torque limit and anti-windup.
+"""Speed control: a sampled PI law with a measurement filter (first-order stages in series), a torque limit
+and anti-windup.
 
 One law, two uses: ``PIController`` runs it on its own (the SpeedController FMU, the co-simulation
 master), and ``SpeedControl`` is the same law as a load magnitude inside a ``System``, sampled at the start
@@ -7,10 +8,16 @@ controller and the plant but the integrator's own step).
 
 At a sample, dt after the previous one, with setpoint r and measurement m:
 
-    y  <- y + (1 - exp(-dt/T_f)) (m - y)          first-order filter, exact for m held over dt (T_f = 0: y = m)
-    e   = r - y
+    y_1 <- y_1 + (1 - exp(-dt/T_f)) (m - y_1)     n = filter_order first-order stages in series, each
+    y_k <- y_k + (1 - exp(-dt/T_f)) (y_(k-1) - y_k)   exact for its input held over dt (T_f = 0: y_k = m)
+    e   = r - y_n
     I  <- I + dt e                                unless the command is saturated and e drives it further
     u   = clip(kp e + ki I, -limit, limit)        held until the next sample
+
+The filter is 1 / (1 + T_f s)^n. Why several stages (docs/cosimulation.md, "Controller laws tried for issue
+9"): the crank speed carries undamped flexible modes, and the command feeds power -Re(C e^(-j w tau)) |v|^2
+into a mode at w through the loop delay tau; one stage gives C ~ kp / (j w T_f) there, negative damping of
+every mode with w tau < pi; n stages give a phase lag n atan(w T_f) and a gain kp / (w T_f)^n.
 
 The state and parameters sit in one array (the layout of ``pi_sample``), so that the compiled step can
 keep them with the system's other data.
@@ -23,8 +30,10 @@ from .compiled.jit import njit
 from .drives import CONTROLLED, LAW_PARAMS, TimeLaw, as_law
 from .outputs import Output
 
-# slots of the controller array
-U, KP, KI, T_FILTER, LIMIT, FILTERED, INTEGRAL, T_LAST = range(8)
+# slots of the controller array: the filter's first stage in FILTERED, stages 2..n from STAGES on
+U, KP, KI, T_FILTER, LIMIT, FILTERED, INTEGRAL, T_LAST, FILTER_ORDER, STAGES = range(10)
+#: the largest filter_order (the array has LAW_PARAMS slots)
+MAX_FILTER_ORDER = LAW_PARAMS - STAGES + 1
 
 
 @njit
@@ -34,13 +43,18 @@ def pi_sample(p, setpoint, measured, t):
     if dt < 0.0:
         dt = 0.0
     tf = p[T_FILTER]
-    if p[T_LAST] != p[T_LAST]:
-        p[FILTERED] = measured                                   # the filter starts at the measurement
-    elif tf > 0.0:
-        p[FILTERED] += (1.0 - math.exp(-dt / tf)) * (measured - p[FILTERED])
-    else:
-        p[FILTERED] = measured
-    e = setpoint - p[FILTERED]
+    order = max(1, int(p[FILTER_ORDER]))
+    a = 1.0 if (p[T_LAST] != p[T_LAST] or tf <= 0.0) else 1.0 - math.exp(-dt / tf)
+    first = p[T_LAST] != p[T_LAST]                              # the filter starts at the measurement
+    y = measured
+    for k in range(order):
+        j = FILTERED if k == 0 else STAGES + k - 1
+        if first or tf <= 0.0:
+            p[j] = y
+        else:
+            p[j] += a * (y - p[j])
+        y = p[j]
+    e = setpoint - y
     limit = p[LIMIT]
     trial = p[KI] * (p[INTEGRAL] + dt * e) + p[KP] * e
     if abs(trial) <= limit or (trial > limit and e < 0.0) or (trial < -limit and e > 0.0):
@@ -51,7 +65,12 @@ def pi_sample(p, setpoint, measured, t):
     return p[U]
 
 
-def _check(kp, ki, t_filter, limit):
+def _check(kp, ki, t_filter, limit, filter_order=1):
+    if isinstance(filter_order, (float, np.floating)) and float(filter_order).is_integer():
+        filter_order = int(filter_order)
+    if not (isinstance(filter_order, (int, np.integer)) and not isinstance(filter_order, bool)
+            and 1 <= filter_order <= MAX_FILTER_ORDER):
+        raise ValueError(f"filter_order must be an integer in [1, {MAX_FILTER_ORDER}], got {filter_order!r}")
     for name, value, low in (("kp", kp, 0.0), ("ki", ki, 0.0), ("t_filter", t_filter, 0.0)):
         if not (isinstance(value, (int, float, np.integer, np.floating)) and math.isfinite(value) and value >= low):
             raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
@@ -59,10 +78,10 @@ def _check(kp, ki, t_filter, limit):
         raise ValueError(f"limit must be a number > 0 (inf for none), got {limit!r}")
 
 
-def controller_array(kp, ki, t_filter, limit):
-    _check(kp, ki, t_filter, limit)
+def controller_array(kp, ki, t_filter, limit, filter_order=1):
+    _check(kp, ki, t_filter, limit, filter_order)
     p = np.zeros(LAW_PARAMS)
-    p[[KP, KI, T_FILTER, LIMIT]] = kp, ki, t_filter, limit
+    p[[KP, KI, T_FILTER, LIMIT, FILTER_ORDER]] = kp, ki, t_filter, limit, int(filter_order)
     p[T_LAST] = np.nan
     return p
 
@@ -70,8 +89,8 @@ def controller_array(kp, ki, t_filter, limit):
 class PIController:
     """The PI law on its own: ``sample(setpoint, measured, t) -> command``; state in ``get_state``."""
 
-    def __init__(self, kp, ki, t_filter=0.0, limit=math.inf):
-        self.p = controller_array(kp, ki, t_filter, limit)
+    def __init__(self, kp, ki, t_filter=0.0, limit=math.inf, filter_order=1):
+        self.p = controller_array(kp, ki, t_filter, limit, filter_order)
 
     def sample(self, setpoint, measured, t):
         return float(pi_sample(self.p, float(setpoint), float(measured), float(t)))
@@ -94,12 +113,12 @@ class SpeedControl(TimeLaw):
     code = CONTROLLED
     mutable = True
 
-    def __init__(self, setpoint, measured, kp, ki, t_filter=0.0, limit=math.inf):
+    def __init__(self, setpoint, measured, kp, ki, t_filter=0.0, limit=math.inf, filter_order=1):
         if not isinstance(measured, Output):
             raise ValueError(f"measured must be an outputs.Output, got {type(measured).__name__}")
         self.setpoint = as_law(setpoint)
         self.measured = measured
-        self.p = controller_array(kp, ki, t_filter, limit)
+        self.p = controller_array(kp, ki, t_filter, limit, filter_order)
 
     def params(self):
         return self.p
@@ -114,18 +133,19 @@ class SpeedControl(TimeLaw):
 # ----------------------------------------------------------------------------- the controller on its own
 #: Default gains of the speed controller, for the slider-crank at the SliderCrank FMU's defaults (model = auto:
 #: model B, rod 4 elements without modes, crank 1 element, h_max 1 ms; no motor, no damping), from the
-#: linearised plant (docs/cosimulation.md, ``cosim.linear``): effective inertia J = 0.77-1.79e-3 kg m^2 over a
-#: revolution, flexible modes the crank speed carries at 5.7-7.4 Hz (rod), 23-25 Hz, 52-55 Hz, 94-112 Hz.
-#:   kp, ki, t_filter: the rigid loop J s (1 + T_f s) w = (kp + ki / s) e has its slowest pole at -0.55 rad/s
-#:             over the whole J range (1 % of a step in about 5.5 s; the crossover kp / J = 1.1-2.6 rad/s is
-#:             below the filter's corner 1 / T_f = 2 rad/s and far below the first flexible mode, 36 rad/s);
-#:             the previous kp = 1e-3, ki = 5e-4 left a pole at -0.25 rad/s: the mean speed wandered
-#:             +-1.3 % around the second setpoint for 18 s;
-#:   kp / t_filter = 4e-3 N m/rad: above 1 / T_f the filtered proportional term is a stiffness kp / T_f on the
-#:             crank, and a delay in the loop turns it into negative damping of the undamped flexible modes;
-#:             it is kept within a factor 2 of the smallest stiffness that gives this settling rate;
-#:   limit:    the paper's drive torque, 0.01 N m (the loop needs at most 2.3e-3 N m).
-SPEED_CONTROL_DEFAULTS = dict(kp=2e-3, ki=1e-3, t_filter=0.5, limit=0.01)
+#: linearised sampled loop (docs/cosimulation.md, ``cosim.linear``, benchmarks/cosim_laws.py): effective
+#: inertia J = 0.77-1.79e-3 kg m^2 over a revolution, undamped flexible modes the crank speed carries at
+#: 5.7-7.4 Hz (rod), 23-25 Hz, 52-55 Hz, 94-112 Hz and above.
+#:   kp, ki:   the rigid loop's crossover kp / J = 0.84-1.95 rad/s, integral corner ki / kp = 0.5 rad/s;
+#:   t_filter, filter_order: 5 stages of 80 ms (corner 12.5 rad/s; lag 5 atan(w T_f) = 19-44 degrees at the
+#:             crossover). At the first flexible mode (36-46 rad/s) the lag is 354-374 degrees, about a whole
+#:             turn, so the command damps that mode for any loop delay below about 75 degrees there (Jacobi
+#:             at 10 ms: 1.5 steps, 31-40 degrees); the gain there is kp / |1 + j w T_f|^5 = 1.9-5.7e-6
+#:             N m s/rad, and at the higher modes (>= 144 rad/s) below 1e-8, under what generalised-alpha's
+#:             numerical damping (rho_inf 0.9) takes out of them. One stage of 0.5 s (the previous default,
+#:             kp 2e-3, ki 1e-3) fed the modes: lag 90 degrees plus the delay; Jacobi grew at 1.6 and 10 ms;
+#:   limit:    the paper's drive torque, 0.01 N m.
+SPEED_CONTROL_DEFAULTS = dict(kp=1.5e-3, ki=7.5e-4, t_filter=0.08, filter_order=5, limit=0.01)
 #: The default setpoint profile [rad/s, s]: ramp to 4 rad/s over 5 s, hold, step to 5 rad/s at 20 s (why: see
 #: docs/cosimulation.md: the rod deflects 3-8 mm, 1-3 % of its length, far below where it fails).
 SETPOINT_PROFILE_DEFAULTS = dict(level_1=4.0, ramp_time=5.0, level_2=5.0, step_time=20.0)
@@ -154,11 +174,12 @@ class ControllerSystem:
     ``torque`` [N m]. ``setpoint``: None (the input) or a time law (``setpoint_law``)."""
 
     def __init__(self, kp=SPEED_CONTROL_DEFAULTS["kp"], ki=SPEED_CONTROL_DEFAULTS["ki"],
-                 t_filter=SPEED_CONTROL_DEFAULTS["t_filter"], limit=SPEED_CONTROL_DEFAULTS["limit"], setpoint=None):
+                 t_filter=SPEED_CONTROL_DEFAULTS["t_filter"], limit=SPEED_CONTROL_DEFAULTS["limit"], setpoint=None,
+                 filter_order=SPEED_CONTROL_DEFAULTS["filter_order"]):
         from .system import Signal
         self.name = "speed_controller"
-        self.gains = dict(kp=kp, ki=ki, t_filter=t_filter, limit=limit)
-        controller_array(kp, ki, t_filter, limit)                  # the checks
+        controller_array(kp, ki, t_filter, limit, filter_order)    # the checks
+        self.gains = dict(kp=kp, ki=ki, t_filter=t_filter, limit=limit, filter_order=int(filter_order))
         if setpoint is not None and not isinstance(setpoint, TimeLaw):
             setpoint = as_law(setpoint)
         self.setpoint = setpoint
@@ -248,6 +269,7 @@ class SampledController:
 
 def speed_controller(kp=SPEED_CONTROL_DEFAULTS["kp"], ki=SPEED_CONTROL_DEFAULTS["ki"],
                      t_filter=SPEED_CONTROL_DEFAULTS["t_filter"], limit=SPEED_CONTROL_DEFAULTS["limit"],
+                     filter_order=SPEED_CONTROL_DEFAULTS["filter_order"],
                      setpoint="profile", level_1=SETPOINT_PROFILE_DEFAULTS["level_1"],
                      ramp_time=SETPOINT_PROFILE_DEFAULTS["ramp_time"], level_2=SETPOINT_PROFILE_DEFAULTS["level_2"],
                      step_time=SETPOINT_PROFILE_DEFAULTS["step_time"], omega_s=6.0, T_s=15.0):
@@ -256,6 +278,6 @@ def speed_controller(kp=SPEED_CONTROL_DEFAULTS["kp"], ki=SPEED_CONTROL_DEFAULTS[
     with omega_s, T_s) or "input" (the speed_setpoint input)."""
     law = setpoint_law(setpoint, level_1=level_1, ramp_time=ramp_time, level_2=level_2, step_time=step_time,
                        omega_s=omega_s, T_s=T_s)
-    system = ControllerSystem(kp, ki, t_filter, limit, law)
+    system = ControllerSystem(kp, ki, t_filter, limit, law, filter_order)
     system.model_description["setpoint"] = setpoint
     return system

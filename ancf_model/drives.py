@@ -24,7 +24,7 @@ import numpy as np
 
 from .compiled.jit import njit
 
-LAW_PARAMS = 8
+LAW_PARAMS = 16     # a speed controller needs 9 + filter stages (control.py)
 
 CONSTANT, INPUT, CRANK_TORQUE, COSINE_RAMP, SPIN_UP, HELD_SPEED, PYTHON, CONTROLLED, RAMP_STEP, SPIN_UP_SPEED = range(10)
 

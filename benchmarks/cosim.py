@@ -169,7 +169,7 @@ def part_rho(log, t_end=10.0, step=1e-3):
     from ancf_model.mechanisms import slider_crank
     log(f"== the rho_inf = 0.9 growth: the user's gains, Gauss-Seidel {step * 1e3:g} ms, {t_end:g} s, "
         "ramp to 3 rad/s over 5 s")
-    user = dict(kp=0.01, ki=0.1, t_filter=0.02, speed_1=3.0, ramp_time=5.0, speed_2=3.0, step_time=5.0)
+    user = dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1, speed_1=3.0, ramp_time=5.0, speed_2=3.0, step_time=5.0)
     s = slider_crank(crank_torque="input", **_split_plant("SliderCrank", None)[0]).finalize()
     modes = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
     original = GeneralizedAlpha._input_jump
@@ -255,7 +255,7 @@ def part_recovery(fmu_dir, log):
             f"(SliderCrank's Newton fails on the second 1 ms step; both FMUs restored, retried as two 0.5 ms steps)")
     finally:
         close(cosim)
-    user = dict(kp=0.01, ki=0.1, t_filter=0.02, torque_limit=1.0)
+    user = dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1, torque_limit=1.0)
     for scheme in ("gauss_seidel", "jacobi"):
         for variable in (None, VariableStep(h_min=1e-5, h_max=1e-2, rtol=0.5),
                          VariableStep(h_min=1e-5, h_max=1e-2, rtol=1e9)):

@@ -13,9 +13,9 @@ The default gains close a stable loop around SliderCrank at its defaults.
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import AncfSlaveBase, real_input, real_output, real_param, str_param
-from ancf_model.control import (SETPOINT_PROFILE_DEFAULTS, SETPOINT_SOURCES, SPEED_CONTROL_DEFAULTS,
-                                SampledController, speed_controller)
+from ancf_fmu_base import AncfSlaveBase, int_param, real_input, real_output, real_param, str_param
+from ancf_model.control import (MAX_FILTER_ORDER, SETPOINT_PROFILE_DEFAULTS, SETPOINT_SOURCES,
+                                SPEED_CONTROL_DEFAULTS, SampledController, speed_controller)
 
 BUILD_DEFAULTS: dict = {}  # start-value overrides, written by build_fmu.py
 BUILD_EXPLICIT: tuple = ()  # names given at build time, written by build_fmu.py
@@ -28,7 +28,7 @@ class SpeedController(AncfSlaveBase):
     """Sampled PI speed controller with a measurement filter, a torque limit and anti-windup."""
 
     author = "cms-ancf-fmu"
-    description = ("PI speed controller (first-order filter on the measured speed, torque limit with "
+    description = ("PI speed controller (filter of first-order stages on the measured speed, torque limit with "
                    "conditional-integration anti-windup), sampled at every communication point. Its defaults "
                    "close the speed loop of the SliderCrank FMU at its defaults.")
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=40.0, step_size=1e-3)
@@ -39,8 +39,10 @@ class SpeedController(AncfSlaveBase):
     VARIABLES = (
         real_param("kp", _GAINS["kp"], "N.m.s/rad", "Proportional gain", min=0.0, nominal=_GAINS["kp"]),
         real_param("ki", _GAINS["ki"], "N.m/rad", "Integral gain", min=0.0, nominal=_GAINS["ki"]),
-        real_param("t_filter", _GAINS["t_filter"], "s", "Time constant of the first-order filter on the measured "
-                   "speed (0: no filter)", min=0.0, nominal=_GAINS["t_filter"]),
+        real_param("t_filter", _GAINS["t_filter"], "s", "Time constant of each first-order stage of the filter on "
+                   "the measured speed (0: no filter)", min=0.0, nominal=_GAINS["t_filter"]),
+        int_param("filter_order", _GAINS["filter_order"], "Number of first-order stages of the measurement filter, "
+                  "1 / (1 + t_filter s)^filter_order", min=1, max=MAX_FILTER_ORDER),
         real_param("torque_limit", _GAINS["limit"], "N.m", "Largest torque command (+-); the integral stops "
                    "while the command is limited (anti-windup)", kwarg="limit", positive=True,
                    nominal=_GAINS["limit"]),

@@ -26,6 +26,14 @@ def test_pi_law_integrates_filters_and_limits():
     f.sample(0.0, 0.0, 0.0)
     f.sample(0.0, 1.0, 0.5)                        # a unit step of the measurement, held for T_f
     assert math.isclose(f.p[5], 1.0 - math.exp(-1.0), rel_tol=1e-12)
+    n, T, dt = 4, 0.1, 1e-4                        # n stages: the step response of 1 / (1 + T s)^n
+    g = PIController(kp=1.0, ki=0.0, t_filter=T, filter_order=n)
+    g.sample(0.0, 0.0, 0.0)
+    for k in range(1, 2001):
+        g.sample(0.0, 1.0, k * dt)
+    x = 2000 * dt / T
+    assert math.isclose(-g.command, 1.0 - math.exp(-x) * sum(x ** k / math.factorial(k) for k in range(n)),
+                        rel_tol=2e-3)
     w = PIController(kp=1.0, ki=10.0, limit=0.5)
     for k in range(100):
         w.sample(1.0, 0.0, 0.01 * k)               # saturated for ~1 s
@@ -39,7 +47,7 @@ def test_monolithic_controller_equals_the_same_law_sampled_from_outside():
     """control.SpeedControl inside the integrator (sampled at each internal step) and PIController driving
     the torque input of the same slider-crank, sampled at the same instants from the crank-speed output,
     are one law: the trajectories agree to round-off."""
-    gains = dict(kp=0.01, ki=0.1, t_filter=0.02, limit=0.05)
+    gains = dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=3, limit=0.05)
     h = 1e-3
     mono = Simulation(slider_crank("B", motor_inertia=1e-5, speed_control=dict(setpoint=3.0, **gains)), h_max=h)
     assert mono.advance_to(0.3).success
@@ -112,3 +120,11 @@ def test_bad_control_and_motor_parameters():
         slider_crank("B", rod_damping=-0.1)
     with pytest.raises(ValueError, match="speed_control takes"):
         slider_crank("B", speed_control=dict(kp=1.0, ki=0.0, gain=3))
+
+
+@pytest.mark.parametrize("order", [0, 9, 2.5, "3", True])
+def test_a_bad_filter_order_is_rejected_with_its_range(order):
+    from ancf_model.control import MAX_FILTER_ORDER
+    with pytest.raises(ValueError) as exc:
+        PIController(kp=1.0, ki=0.0, t_filter=0.1, filter_order=order)
+    assert "filter_order" in str(exc.value) and f"[1, {MAX_FILTER_ORDER}]" in str(exc.value)

@@ -50,7 +50,7 @@ def test_the_monolithic_controller_is_a_zero_order_hold_of_its_samples():
     each step is the exact discrete loop w_k+1 = w_k + h u_k / J with u_k = PI(w_k), the same law run by
     hand (PIController): through the torque limit, to the setpoint in 10 s."""
     J, h = 0.5, 1e-3
-    gains = dict(kp=1.0, ki=0.5, t_filter=0.02, limit=0.3)
+    gains = dict(kp=1.0, ki=0.5, t_filter=0.02, filter_order=1, limit=0.3)
     sim = _rotor(J, 0.9, h, dict(setpoint=2.0, **gains))
     c = PIController(**gains)
     w = 0.0
@@ -126,6 +126,14 @@ def test_controller_fmu_rejects_bad_parameters_with_a_message(dist):
         assert exc.value.status == FMI_ERROR
         text = " ".join(inst.errors())
         assert "t_filter" in text and ">= 0" in text
+    finally:
+        inst.fmu.freeInstance()
+    inst = Instance(dist / "SpeedController.fmu", init=False)
+    try:
+        with pytest.raises(FMICallException):
+            inst.initialize({"filter_order": 9})
+        text = " ".join(inst.errors())
+        assert "filter_order" in text and "8" in text, text
     finally:
         inst.fmu.freeInstance()
 
@@ -220,7 +228,7 @@ def test_a_diverging_cosimulation_ends_with_a_message_and_finite_rows(dist, tmp_
     to the CSV) are all finite. (With the default 0.01 N m limit the same loop ends in a bounded limit
     cycle.)"""
     from ancf_model.cosim import finite_rows
-    cosim = speed_loop(controller=dict(kp=0.01, ki=0.1, t_filter=0.02, torque_limit=1.0), backend="fmu",
+    cosim = speed_loop(controller=dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1, torque_limit=1.0), backend="fmu",
                        fmu_dir=dist)
     try:
         with pytest.raises(CoSimulationError) as exc:
@@ -281,7 +289,7 @@ def test_the_default_loop_settles_to_each_setpoint_and_stays_quiet(step):
     whole 40 s default experiment (ramp to 4 rad/s over 5 s, 5 rad/s from 20 s), at 1 ms, SliderCrank's
     DefaultExperiment step 1.6 ms and 10 ms: the crank speed averaged over a revolution (the inertia changes
     with the angle, so the speed itself ripples within a revolution) is within 1 % of the setpoint from 8 s
-    after each change on (the rigid loop's slowest pole, -0.55 rad/s, takes 5.5 s from a 20 % error to 1 %);
+    after each change on (benchmarks/cosim.py measured 4.6 s);
     the vibration of the crank speed in the last 10 s is no larger than 1.5 times what it was 10-20 s (not
     growing); the torque stays inside the limit."""
     from ancf_model.control import SETPOINT_PROFILE_DEFAULTS as P
@@ -300,6 +308,35 @@ def test_the_default_loop_settles_to_each_setpoint_and_stays_quiet(step):
     assert np.abs(torque).max() < SPEED_CONTROL_DEFAULTS["limit"]
     # the rod deflects visibly (~1-3 % of its 0.304 m) and stays far from what breaks the model
     assert 1e-3 < np.abs(result["SliderCrank.rod_midpoint_deflection"][t > 5]).max() < 0.03
+
+
+def test_the_default_law_does_not_feed_the_flexible_modes_in_the_linear_loop():
+    """The linearised sampled loop around the slider-crank at its defaults (undamped), at 4 configurations of
+    a revolution: with the SpeedController's defaults (5 filter stages) no mode grows, Gauss-Seidel and
+    Jacobi at 1, 1.6 and 10 ms; the previous default (kp 2e-3, ki 1e-3, one stage of 0.5 s) grows with
+    Jacobi at 1.6 ms (what the 200 s co-simulation showed)."""
+    from ancf_model.cosim.linear import slider_crank_modes, worst_growth
+    D = SPEED_CONTROL_DEFAULTS
+    _, modes = slider_crank_modes(4)
+    for scheme in ("gauss_seidel", "jacobi"):
+        for h in (1e-3, 1.6e-3, 1e-2):
+            rate = worst_growth(modes, D["kp"], D["ki"], D["t_filter"], h, scheme, filter_order=D["filter_order"])
+            assert rate[0] < 0, (scheme, h, rate)
+    assert worst_growth(modes, 2e-3, 1e-3, 0.5, 1.6e-3, "jacobi", filter_order=1)[0] > 0.01
+
+
+@pytest.mark.parametrize("scheme, step", [("jacobi", 1.6e-3), ("jacobi", 1e-2), ("gauss_seidel", 1e-2)])
+def test_the_default_loop_does_not_grow_over_100_s(scheme, step):
+    """The default loop (in-process slaves, the FMUs' law) for 100 s: the crank speed's vibration per second
+    in 80-100 s is no larger than in 40-60 s (the 5 rad/s hold); the previous default law (one 0.5 s filter
+    stage) at Jacobi 10 ms grew by more than 20 % over the same 40 s."""
+    def growth(controller):
+        r = speed_loop(controller=controller).run(100.0, step, scheme=scheme)
+        v = vibration(r["time"], r["SliderCrank.crank_speed"])
+        return v[80:100].max() / v[40:60].max()
+    assert growth(None) < 1.0
+    if (scheme, step) == ("jacobi", 1e-2):
+        assert growth(dict(kp=2e-3, ki=1e-3, t_filter=0.5, filter_order=1)) > 1.2
 
 
 def test_the_spin_up_loop_tracks_eq56_and_deflects_as_the_prescribed_motion():
@@ -341,7 +378,7 @@ def test_the_linear_loop_predicts_where_gauss_seidel_breaks():
     from ancf_model.mechanisms import slider_crank
     s = slider_crank(crank_torque="input", **_split_plant("SliderCrank", None)[0]).finalize()
     modes = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
-    user = dict(kp=0.01, ki=0.1, t_filter=0.02)
+    user = dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1)
     rates = {h: growth_rate(modes, user["kp"], user["ki"], user["t_filter"], h, "gauss_seidel")[0] for h in (1e-3, 2e-3)}
     assert rates[1e-3] < 0 < rates[2e-3]
     for h, grows in ((1e-3, False), (2e-3, True)):
@@ -389,7 +426,7 @@ def test_below_the_boundary_the_cosimulation_matches_the_monolithic_loop_and_abo
     from ancf_model.cosim.study import _error
     from ancf_model.mechanisms import slider_crank
     plant = {"motor_inertia": 2.5e-3}
-    ctrl = dict(kp=0.01, ki=0.1, t_filter=0.02, torque_limit=1.0)
+    ctrl = dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1, torque_limit=1.0)
     s = slider_crank(crank_torque="input", **_split_plant("SliderCrank", plant)[0]).finalize()
     modes = rigid(plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed"))
     assert growth_rate(modes, 0.01, 0.1, 0.02, 0.2)[0] < 0 < growth_rate(modes, 0.01, 0.1, 0.02, 0.5)[0]

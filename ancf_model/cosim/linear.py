@@ -7,8 +7,8 @@ speed is measured (collocated), so b_i = c_i and the residue r_i = b_i c_i >= 0:
 is sum_i r_i s / (s^2 + 2 zeta_i w_i s + w_i^2), the rigid mode (w_0 = 0) giving 1 / (J_eff s) with
 J_eff = 1 / r_0. Rayleigh damping beta gives zeta_i = beta w_i / 2.
 
-The loop over one communication step H is a linear map of [modal states, held torque, filter, integral(,
-delayed command)], built exactly as the co-simulation runs: the PI law's sample (``control.pi_sample``
+The loop over one communication step H is a linear map of [modal states, held torque, integral, filter
+stages(, delayed command)], built exactly as the co-simulation runs: the PI law's sample (``control.pi_sample``
 without its limit) at the step start, the command held over the step and integrated by generalised-alpha
 (``rho_inf``, sub-steps <= h_max, the acceleration jump of a new held torque; ``integrator="ga"``) or
 exactly (zero-order hold of the continuous plant, ``integrator="exact"``). Schemes: "gauss_seidel" (the
@@ -67,10 +67,15 @@ def _exact_mode(w, zeta, b, H):
 
 
 def loop_map(modes, kp, ki, t_filter, H, scheme="gauss_seidel", h_max=1e-3, rho_inf=0.9, integrator="ga",
-             load_jump=True):
+             load_jump=True, filter_order=1, hf_fraction=0.0, t_hf=0.0, kd=0.0, t_d=0.0):
     """The matrix of the closed loop over one communication step (see the module docstring).
     ``load_jump=False``: generalised-alpha without the acceleration shift of a new held torque (the
-    integrator before that fix: the step starts from accelerations that balance the old torque)."""
+    integrator before that fix: the step starts from accelerations that balance the old torque).
+    ``filter_order``: the number of first-order stages of t_filter in series (``control.pi_sample``).
+    Laws the controller does not have, for the comparisons of benchmarks/cosim_laws.py: ``hf_fraction``,
+    ``t_hf``: the PI acts on (1 - hf_fraction) y + hf_fraction z, z the speed through a t_hf filter (0: the
+    speed itself; a lead-lag (1 + hf T_f s) / (1 + T_f s) for one stage); ``kd``, ``t_d``: the command
+    minus kd (m - z_d), z_d the speed m through a t_d filter (a filtered derivative)."""
     w, b, c, zeta = modes
     n = len(w)
     m = 4 if integrator == "ga" else 2                    # states per mode
@@ -78,22 +83,33 @@ def loop_map(modes, kp, ki, t_filter, H, scheme="gauss_seidel", h_max=1e-3, rho_
     delayed = scheme == "jacobi"
     if scheme not in ("gauss_seidel", "jacobi"):
         raise ValueError(f"scheme must be 'gauss_seidel' or 'jacobi', got {scheme!r}")
-    N = nx + 3 + delayed
-    iu, iy, ii, ip = nx, nx + 1, nx + 2, nx + 3
+    nf = int(filter_order)
+    N = nx + 4 + nf + delayed
+    iu, ii, iz, iw = nx, nx + 1, nx + 2, nx + 3
+    iys = list(range(nx + 4, nx + 4 + nf))
+    ip = nx + 4 + nf
     E = np.eye(N)
     alpha = 1.0 - math.exp(-H / t_filter) if t_filter > 0 else 1.0
     C = np.zeros(N)
     C[1:nx:m] = c                                          # the speed: sum c_i v_i
-    Y = (1 - alpha) * E[iy] + alpha * C                    # the sample: filter, integral, command (setpoint 0)
-    I = E[ii] - H * Y
-    U = -kp * Y + ki * I
-    applied = E[ip] if delayed else U
     J = np.eye(N)
+    Y = C
+    for k in iys:                                          # the sample: filter, integral, command (setpoint 0)
+        Y = (1 - alpha) * E[k] + alpha * Y
+        J[k] = Y
+    alpha_hf = 1.0 - math.exp(-H / t_hf) if t_hf > 0 else 1.0
+    Z = (1 - alpha_hf) * E[iz] + alpha_hf * C              # the fast filter of the high-frequency path
+    M = hf_fraction * Z + (1 - hf_fraction) * Y            # the measurement the PI acts on
+    I = E[ii] - H * M
+    alpha_d = 1.0 - math.exp(-H / t_d) if t_d > 0 else 1.0
+    D = (1 - alpha_d) * E[iw] + alpha_d * C                # the low-pass of the high-pass (derivative) path
+    U = -kp * M + ki * I - kd * (C - D)
+    applied = E[ip] if delayed else U
     if integrator == "ga" and load_jump:                   # the new held torque shifts a and abar
         for i in range(n):
             J[m * i + 2] += b[i] * (applied - E[iu])
             J[m * i + 3] += b[i] * (applied - E[iu])
-    J[iu], J[iy], J[ii] = applied, Y, I
+    J[iu], J[ii], J[iz], J[iw] = applied, I, Z, D
     if delayed:
         J[ip] = U
     S = np.eye(N)

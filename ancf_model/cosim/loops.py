@@ -42,7 +42,7 @@ SPEED_BOUND = 1e3
 #: kp / J = 2.3 rad/s on the 441 kg m^2, the filter's corner (3.3 rad/s) below the first flexible mode
 #: (10.8 rad/s with this hub), the PI zero at 0.3 rad/s; a 500 N m limit (the prescribed motion needs 322).
 SPIN_UP_LOOP = dict(plant=dict(hub_inertia=40.0),
-                    controller=dict(setpoint="spin_up", omega_s=6.0, T_s=15.0, kp=1000.0, ki=300.0, t_filter=0.3,
+                    controller=dict(setpoint="spin_up", omega_s=6.0, T_s=15.0, kp=1000.0, ki=300.0, t_filter=0.3, filter_order=1,
                                     torque_limit=500.0))
 
 

@@ -28,14 +28,14 @@ SCHEMES = ("gauss_seidel", "jacobi")
 MOTOR_INERTIA = 2.5e-3
 _D = SPEED_CONTROL_DEFAULTS
 CASES = (
-    ("default gains, no motor", {}, dict(kp=_D["kp"], ki=_D["ki"], t_filter=_D["t_filter"])),
-    ("10x gains, no motor", {}, dict(kp=10 * _D["kp"], ki=10 * _D["ki"], t_filter=_D["t_filter"])),
-    ("user's gains (20 ms filter), no motor", {}, dict(kp=0.01, ki=0.1, t_filter=0.02)),
+    ("default gains, no motor", {}, dict(kp=_D["kp"], ki=_D["ki"], t_filter=_D["t_filter"], filter_order=_D["filter_order"])),
+    ("10x gains, no motor", {}, dict(kp=10 * _D["kp"], ki=10 * _D["ki"], t_filter=_D["t_filter"], filter_order=_D["filter_order"])),
+    ("user's gains (20 ms filter), no motor", {}, dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1)),
     ("default gains, motor 2.5e-3", {"motor_inertia": MOTOR_INERTIA},
-     dict(kp=_D["kp"], ki=_D["ki"], t_filter=_D["t_filter"])),
+     dict(kp=_D["kp"], ki=_D["ki"], t_filter=_D["t_filter"], filter_order=_D["filter_order"])),
     ("10x gains, motor 2.5e-3", {"motor_inertia": MOTOR_INERTIA},
-     dict(kp=10 * _D["kp"], ki=10 * _D["ki"], t_filter=_D["t_filter"])),
-    ("user's gains (20 ms filter), motor 2.5e-3", {"motor_inertia": MOTOR_INERTIA}, dict(kp=0.01, ki=0.1, t_filter=0.02)),
+     dict(kp=10 * _D["kp"], ki=10 * _D["ki"], t_filter=_D["t_filter"], filter_order=_D["filter_order"])),
+    ("user's gains (20 ms filter), motor 2.5e-3", {"motor_inertia": MOTOR_INERTIA}, dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1)),
 )
 LIMIT = 1.0
 REFERENCE_STEP = 1e-4
@@ -97,7 +97,7 @@ def theory_map(steps=STEPS, cases=CASES, schemes=SCHEMES, n_angles=8, h_max=1e-3
         J = plant.get("motor_inertia", 0.0)
         if J not in modes:
             modes[J] = slider_crank_modes(n_angles, plant)[1]
-        kw = dict(h_max=h_max, rho_inf=rho_inf)
+        kw = dict(h_max=h_max, rho_inf=rho_inf, filter_order=gains.get("filter_order", 1))
         for scheme in schemes:
             for step in steps:
                 full = worst_growth(modes[J], gains["kp"], gains["ki"], gains["t_filter"], step, scheme, **kw)

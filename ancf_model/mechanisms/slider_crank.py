@@ -39,7 +39,7 @@ def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_mode
     the torque acts on the crank's slope at the pin.
     ``crank_damping``, ``rod_damping`` [s]: stiffness-proportional (Rayleigh) structural damping coefficient
     beta of each link (``FlexibleBeam``); 0 is the paper's undamped model.
-    ``speed_control``: None, or a dict(kp=, ki=, t_filter=, limit=, setpoint=) that replaces the torque by
+    ``speed_control``: None, or a dict(kp=, ki=, t_filter=, filter_order=, limit=, setpoint=) that replaces the torque by
     a PI speed controller on the measured crank speed (``control.SpeedControl``, sampled at every internal
     step: the monolithic form of a co-simulated speed loop); ``setpoint`` is a number, a time law, or "input"
     for an input ``speed_setpoint`` [rad/s].
@@ -74,9 +74,9 @@ def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_mode
                 raise ValueError(f"speed_control setpoint must be a number, a time law or 'input', got {setpoint!r}")
             s.add_input("speed_setpoint", "rad/s", "Crank speed setpoint of the PI controller")
             setpoint = "speed_setpoint"
-        unknown = set(options) - {"kp", "ki", "t_filter", "limit"}
+        unknown = set(options) - {"kp", "ki", "t_filter", "limit", "filter_order"}
         if unknown:
-            raise ValueError(f"speed_control takes kp, ki, t_filter, limit, setpoint; got {sorted(unknown)}")
+            raise ValueError(f"speed_control takes kp, ki, t_filter, filter_order, limit, setpoint; got {sorted(unknown)}")
         source = SpeedControl(setpoint, speed, **options)
     elif isinstance(crank_torque, str):
         if crank_torque != "input":

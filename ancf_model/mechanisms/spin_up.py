@@ -44,7 +44,7 @@ def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elemen
     midpoint_transverse_deflection (hub frame), hub_angle, hub_speed, hub_drive_torque.
 
     ``damping`` [s]: stiffness-proportional (Rayleigh) damping coefficient beta of the beam (0: the paper's).
-    ``speed_control`` (with drive = "torque"): None, or dict(kp=, ki=, t_filter=, limit=, setpoint=): a PI
+    ``speed_control`` (with drive = "torque"): None, or dict(kp=, ki=, t_filter=, filter_order=, limit=, setpoint=): a PI
     speed controller on the hub speed gives the hub torque (``control.SpeedControl``, sampled at every
     internal step: the monolithic form of a co-simulated loop); ``setpoint`` is a number, a time law,
     "profile" (the speed of Eq. 56 with omega_s, T_s) or "input" (an input ``speed_setpoint`` [rad/s])."""
@@ -89,9 +89,9 @@ def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elemen
             else:
                 raise ValueError(f"speed_control setpoint must be a number, a time law, 'profile' or 'input', "
                                  f"got {setpoint!r}")
-        unknown = set(options) - {"kp", "ki", "t_filter", "limit"}
+        unknown = set(options) - {"kp", "ki", "t_filter", "limit", "filter_order"}
         if unknown:
-            raise ValueError(f"speed_control takes kp, ki, t_filter, limit, setpoint; got {sorted(unknown)}")
+            raise ValueError(f"speed_control takes kp, ki, t_filter, filter_order, limit, setpoint; got {sorted(unknown)}")
         control = SpeedControl(setpoint, Velocity(hub, 0), **options)
         s.add_load(HubTorque(hub, control))
         driver = None
