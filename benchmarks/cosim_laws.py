@@ -5,6 +5,7 @@ tried for issue 9").
 
     python benchmarks/cosim_laws.py            # linear scans and the 200 s trials of filter stages
     python benchmarks/cosim_laws.py --linear   # the linear scans only
+    python benchmarks/cosim_laws.py --modes    # one flexible mode at a time (cosim_results_laws_modes.md)
 
 Cases: Gauss-Seidel (g) and Jacobi (j) at 1, 1.6, 10 ms; plant without motor (n) and with the study's motor
 inertia 2.5e-3 kg m^2 (m); the worst growth rate [1/s] over 8 configurations of a revolution @ its frequency
@@ -151,7 +152,27 @@ def part_trial(controller, cases=CASES, t_end=200.0, label=""):
             f"{st[0][0]:.2f} s, {st[1][0]:.2f} s ({time.perf_counter() - start:.0f} s wall)")
 
 
-if __name__ == "__main__":
+def part_modes():
+    """One mode at a time: the rigid mode and flexible mode i of the configuration at crank angle 0."""
+    _, plain = linear.slider_crank_modes(8)
+    w = plain[0][0]
+    log("== one flexible mode at a time (with the rigid mode), configuration at crank angle 0: growth rate [1/s]")
+    for scheme, H in (("jacobi", 1e-3), ("gauss_seidel", 1e-3), ("jacobi", 1e-2)):
+        for hf, thf in ((0.0, 0.0), (0.05, 0.0), (0.05, 0.01)):
+            cells = []
+            for i in range(1, 12):
+                sub = tuple(x[[0, i]] for x in plain[0])
+                r = linear.growth_rate(sub, 2e-3, 1e-3, 0.5, H, scheme, hf_fraction=hf, t_hf=thf)[0]
+                cells.append(f"{w[i] / (2 * math.pi):.0f} Hz {r:+.1e}")
+            log(f"  {scheme:12s} {H * 1e3:g} ms, hf {hf:g}, t_hf {thf:g} s: " + ", ".join(cells))
+
+
+if __name__ == "__main__" and "--modes" in sys.argv:
+    part_modes()
+    out = ROOT / "docs" / "figures" / "cosim_results_laws_modes.md"
+    out.write_text("# benchmarks/cosim_laws.py --modes results\n\n```\n" + "\n".join(LINES) + "\n```\n")
+    print(f"wrote {out}")
+elif __name__ == "__main__":
     part_linear()
     if "--linear" not in sys.argv:
         part_trial(dict(control.SPEED_CONTROL_DEFAULTS), label="the defaults: ")
