@@ -55,7 +55,15 @@ def stability_map(t_end=10.0, steps=STEPS, cases=CASES, schemes=SCHEMES, log=Non
     for label, plant, gains in cases:
         controller = dict(gains, torque_limit=LIMIT)
         start = time.perf_counter()
-        ref = monolithic("SliderCrank", t_end, plant, controller, dt_out=REFERENCE_STEP, h_max=REFERENCE_STEP)
+        try:
+            ref = monolithic("SliderCrank", t_end, plant, controller, dt_out=REFERENCE_STEP, h_max=REFERENCE_STEP)
+        except RuntimeError as exc:              # the law itself destabilises the plant: no reference
+            reason = f"monolithic loop failed: {exc}"
+            if log:
+                log(f"{label}: {reason}")
+            records += [dict(case=label, scheme=scheme, step=step, status=reason, t_fail=math.nan, error=math.nan,
+                             wall=0.0) for scheme in schemes for step in steps]
+            continue
         if log:
             log(f"{label}: reference {time.perf_counter() - start:.1f} s")
         for scheme in schemes:
