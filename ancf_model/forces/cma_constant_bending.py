@@ -15,6 +15,7 @@ import numpy as np
 
 from ..compiled.jit import njit
 from .base import ElasticForce
+from .cma_nonlinear_strain import bending_energy, constant_bending, mirror_upper, quadrature_points, slope
 
 
 @njit(inline='always')
@@ -22,31 +23,10 @@ def cma_constant_bending_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent,
     """Q = dU/de and K = d2U/de2 for one element; see forces.base for the signature."""
     nv = e.shape[0] // 2
     ng = w.shape[0]
-    b = EI / (l * l * l)
-    for A in range(nv):
-        s0 = 0.0
-        s1 = 0.0
-        for B in range(nv):
-            s0 += Kb[A, B] * e[2 * B]
-            s1 += Kb[A, B] * e[2 * B + 1]
-        Q[2 * A] = b * s0
-        Q[2 * A + 1] = b * s1
-    if tangent:
-        for A in range(nv):
-            for B in range(nv):
-                K[2 * A, 2 * B] = b * Kb[A, B]
-                K[2 * A, 2 * B + 1] = 0.0
-                K[2 * A + 1, 2 * B] = 0.0
-                K[2 * A + 1, 2 * B + 1] = b * Kb[A, B]
+    constant_bending(e, EI, l, Kb, Q, K, tangent)
     c = EA / l
     for g in range(ng):
-        rx = 0.0
-        ry = 0.0
-        for A in range(nv):
-            rx += N1[g, A] * e[2 * A]
-            ry += N1[g, A] * e[2 * A + 1]
-        rx /= l
-        ry /= l
+        rx, ry = slope(e, N1, g, l)
         s = np.sqrt(rx * rx + ry * ry)
         tx, ty = rx / s, ry / s
         f = EA * w[g] * (s - 1.0)                          # axial force times the weight
@@ -67,34 +47,18 @@ def cma_constant_bending_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent,
                         K[2 * A + 1, 2 * B] += nn * kxy
                     K[2 * A + 1, 2 * B + 1] += nn * kyy
     if tangent:
-        for i in range(2 * nv):
-            for j in range(i):
-                K[i, j] = K[j, i]
+        mirror_upper(K, 2 * nv)
 
 
 @njit
 def cma_constant_bending_energy(e, EA, EI, l, Ka, Kb, N1, N2, w):
     """U = 1/2 int EA (|r'| - 1)^2 dx + 1/2 e^T K_t e."""
-    nv = e.shape[0] // 2
     U = 0.0
     for g in range(w.shape[0]):
-        rx = 0.0
-        ry = 0.0
-        for A in range(nv):
-            rx += N1[g, A] * e[2 * A]
-            ry += N1[g, A] * e[2 * A + 1]
-        s = np.sqrt(rx * rx + ry * ry) / l
+        rx, ry = slope(e, N1, g, l)
+        s = np.sqrt(rx * rx + ry * ry)
         U += 0.5 * EA * l * w[g] * (s - 1.0) ** 2
-    bend = 0.0
-    for A in range(nv):
-        for B in range(nv):
-            bend += Kb[A, B] * (e[2 * A] * e[2 * B] + e[2 * A + 1] * e[2 * B + 1])
-    return U + 0.5 * EI / (l * l * l) * bend
-
-
-def quadrature_points(n_modes: int) -> int:
-    """Gauss points of the axial integral (as Model D's)."""
-    return 5 if n_modes == 0 else 6 + 3 * n_modes
+    return U + bending_energy(e, EI, l, Kb)
 
 
 class CmaConstantBending(ElasticForce):
@@ -102,4 +66,4 @@ class CmaConstantBending(ElasticForce):
     description = ("Continuum mechanics, stretch |r'| - 1 by Gauss quadrature, constant bending matrix (curvature "
                    "r''): a Model C variant after Takahashi, Shimizu & Suzuki 2005 (approximate, our reading)")
     code = 4
-    gauss_points = staticmethod(quadrature_points)
+    gauss_points = staticmethod(quadrature_points)    # the axial integral's points, as Model D's

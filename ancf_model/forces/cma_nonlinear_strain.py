@@ -37,10 +37,10 @@ def bending_part(e, Kb, b, A):
 
 
 @njit(inline='always')
-def cma_nonlinear_strain_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent, W):
-    """Q (Eq. 41, 48-50) and K = dQ/de for one element; see forces.base for the signature."""
+def constant_bending(e, EI, l, Kb, Q, K, tangent):
+    """Q = K_t e and K = K_t, the constant bending matrix (EI/l^3) [K_B K_E; K_E^T K_F] (Eq. 48-50): the
+    first terms of Q and K of every formulation with the curvature r'' (Eq. 47)."""
     nv = e.shape[0] // 2
-    ng = w.shape[0]
     b = EI / (l * l * l)
     for A in range(nv):
         Q[2 * A], Q[2 * A + 1] = bending_part(e, Kb, b, A)
@@ -51,6 +51,33 @@ def cma_nonlinear_strain_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent,
                 K[2 * A, 2 * B + 1] = 0.0
                 K[2 * A + 1, 2 * B] = 0.0
                 K[2 * A + 1, 2 * B + 1] = b * Kb[A, B]
+
+
+@njit(inline='always')
+def bending_energy(e, EI, l, Kb):
+    """1/2 e^T K_t e (Eq. 48-50)."""
+    nv = e.shape[0] // 2
+    bend = 0.0
+    for A in range(nv):
+        for B in range(nv):
+            bend += Kb[A, B] * (e[2 * A] * e[2 * B] + e[2 * A + 1] * e[2 * B + 1])
+    return 0.5 * EI / (l * l * l) * bend
+
+
+@njit(inline='always')
+def mirror_upper(K, n):
+    """K[i, j] = K[j, i] below the diagonal of the leading n x n block."""
+    for i in range(n):
+        for j in range(i):
+            K[i, j] = K[j, i]
+
+
+@njit(inline='always')
+def cma_nonlinear_strain_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent, W):
+    """Q (Eq. 41, 48-50) and K = dQ/de for one element; see forces.base for the signature."""
+    nv = e.shape[0] // 2
+    ng = w.shape[0]
+    constant_bending(e, EI, l, Kb, Q, K, tangent)
     c = EA / l
     for g in range(ng):
         rx, ry = slope(e, N1, g, l)                        # r' = S' e (Eq. 39)
@@ -69,9 +96,7 @@ def cma_nonlinear_strain_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent,
                         K[2 * A + 1, 2 * B] += c * w[g] * nn * ry * rx
                     K[2 * A + 1, 2 * B + 1] += c * (we * nn + w[g] * nn * ry * ry)
     if tangent:
-        for i in range(2 * nv):
-            for j in range(i):
-                K[i, j] = K[j, i]
+        mirror_upper(K, 2 * nv)
 
 
 @njit
@@ -83,11 +108,7 @@ def cma_nonlinear_strain_energy(e, EA, EI, l, Ka, Kb, N1, N2, w):
         rx, ry = slope(e, N1, g, l)
         eps = 0.5 * (rx * rx + ry * ry - 1.0)
         U += 0.5 * EA * l * w[g] * eps * eps
-    bend = 0.0
-    for A in range(nv):
-        for B in range(nv):
-            bend += Kb[A, B] * (e[2 * A] * e[2 * B] + e[2 * A + 1] * e[2 * B + 1])
-    return U + 0.5 * EI / (l * l * l) * bend
+    return U + bending_energy(e, EI, l, Kb)
 
 
 def quadrature_points(n_modes: int) -> int:
