@@ -314,11 +314,12 @@ def ga_spectral_radius(rho_inf, hw):
     return float(np.max(np.abs(np.linalg.eigvals(ga_amplification_matrix(rho_inf, hw)))))
 
 
-class _Oscillator:
-    """m x'' + k x = 0 with the system interface the integrators use (n_reduced, mass, forces, ...)."""
+class Oscillator:
+    """m x'' + k x = 0 with the system interface the integrators use (n_reduced, mass, forces, ...); also the
+    integrator tests' test double."""
     n_reduced, n_constraints, length_scale = 1, 0, 1.0
 
-    def __init__(self, omega):
+    def __init__(self, omega=1.0):
         self.mass = np.array([[1.0]])
         self.k = omega ** 2
 
@@ -343,7 +344,7 @@ def ga_decay(rho_inf, hw, n_steps=200, system=None):
     projection on that mode."""
     from .integrators import GeneralizedAlpha
     if system is None:
-        osc = _Oscillator(1.0)
+        osc = Oscillator(1.0)
         ga = GeneralizedAlpha(osc, rho_inf=rho_inf, h_max=hw, newton_tol=1e-13)
         state = ga.initial_state()
         h = hw

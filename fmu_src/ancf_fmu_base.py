@@ -355,10 +355,27 @@ class AncfSlaveBase(Fmi2Slave):
             tol = float(self._setup_tolerance)
         return dict(method=self.method, rho_inf=self.rho_inf, h_max=self.h_max, tol=tol)
 
+    #: model = "auto" (a slave that offers it): ``select(mechanism, accuracy)`` (selection.fmu_selection), the
+    #: selection's mechanism name for the mechanism kwargs, and the mesh kwargs of a selection
+    select = None
+
+    def _selection_name(self, mech: Dict[str, Any]) -> str:
+        raise NotImplementedError
+
+    def _selection_mesh(self, selection) -> Dict[str, Any]:
+        raise NotImplementedError
+
     def _configuration(self) -> Tuple[Dict[str, Any], Dict[str, Any]]:
-        """(mechanism kwargs, integrator kwargs) to build from; a slave with model = "auto" overrides it to fill
-        in what the selection chooses (raising FmiError when it cannot)."""
-        return self._library_kwargs(), self._integrator_kwargs()
+        """(mechanism kwargs, integrator kwargs) to build from; with model = "auto", what is not set is the
+        selection's for ``accuracy`` (FmiError naming ``accuracy`` when nothing measured meets it)."""
+        mech, integ = self._library_kwargs(), self._integrator_kwargs()
+        if self.select is None or mech.get("model") != "auto":
+            return mech, integ
+        try:
+            sel = type(self).select(self._selection_name(mech), self.accuracy)
+        except ValueError as exc:
+            raise FmiError(f"{self.modelName}: accuracy = {self.accuracy!r} is invalid: {exc}") from None
+        return self._auto(mech, integ, sel, self._selection_mesh(sel))
 
     def _auto(self, mech: Dict[str, Any], integ: Dict[str, Any], selection, mesh: Dict[str, Any]):
         """model = "auto": the kwargs with what is not set taken from ``selection`` (an

@@ -5,7 +5,7 @@ script with the imports below rewritten to per-FMU module names.
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import (AncfSlaveBase, FmiError, integrator_variables, int_param, real_input,
+from ancf_fmu_base import (AncfSlaveBase, integrator_variables, int_param, real_input,
                            real_output, real_param, str_param)
 from ancf_model.forces import FORMULATIONS
 from ancf_model.integrators import METHODS
@@ -90,13 +90,10 @@ class SliderCrank(AncfSlaveBase):
     BUILD_DEFAULTS = BUILD_DEFAULTS
     BUILD_EXPLICIT = BUILD_EXPLICIT
 
-    def _configuration(self):
-        mech, integ = super()._configuration()
-        if mech.get("model") != "auto":
-            return mech, integ
-        try:
-            sel = fmu_selection("slider-crank", self.accuracy)
-        except ValueError as exc:
-            raise FmiError(f"{self.modelName}: accuracy = {self.accuracy!r} is invalid: {exc}") from None
-        return self._auto(mech, integ, sel, {"rod_elements": sel.elements, "rod_modes": sel.modes,
-                                             "crank_elements": sel.crank_elements})
+    select = staticmethod(fmu_selection)
+
+    def _selection_name(self, mech):
+        return "slider-crank"
+
+    def _selection_mesh(self, sel):
+        return {"rod_elements": sel.elements, "rod_modes": sel.modes, "crank_elements": sel.crank_elements}

@@ -8,7 +8,7 @@ of them that keeps its start value takes the Wu & Haug value; one set to another
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import (AncfSlaveBase, FmiError, integrator_variables, int_param, real_input,
+from ancf_fmu_base import (AncfSlaveBase, integrator_variables, int_param, real_input,
                            real_output, real_param, str_param)
 from ancf_model.forces import FORMULATIONS
 from ancf_model.integrators import METHODS
@@ -101,12 +101,10 @@ class SpinUp(AncfSlaveBase):
     BUILD_DEFAULTS = BUILD_DEFAULTS
     BUILD_EXPLICIT = BUILD_EXPLICIT
 
-    def _configuration(self):
-        mech, integ = super()._configuration()
-        if mech.get("model") != "auto":
-            return mech, integ
-        try:
-            sel = fmu_selection(f"spin-up-{mech.get('case') or _CASE}", self.accuracy)
-        except ValueError as exc:
-            raise FmiError(f"{self.modelName}: accuracy = {self.accuracy!r} is invalid: {exc}") from None
-        return self._auto(mech, integ, sel, {"elements": sel.elements, "modes": sel.modes})
+    select = staticmethod(fmu_selection)
+
+    def _selection_name(self, mech):
+        return f"spin-up-{mech.get('case') or _CASE}"
+
+    def _selection_mesh(self, sel):
+        return {"elements": sel.elements, "modes": sel.modes}

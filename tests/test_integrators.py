@@ -5,28 +5,8 @@ from ancf_model.body import FlexibleBeam
 from ancf_model.integrators import GeneralizedAlpha, ScipyIVP, make_integrator
 from ancf_model.joints import Clamp
 from ancf_model.loads import PointForce
+from ancf_model.stability import Oscillator  # m x'' + k x = 0 with the integrators' system interface
 from ancf_model.system import System
-
-
-class Oscillator:
-    """A test double with the system interface the integrators use: m x'' + k x = 0."""
-    n_reduced, n_constraints, length_scale = 1, 0, 1.0
-
-    def __init__(self, omega=2.0):
-        self.mass = np.array([[1.0]])
-        self.k = omega**2
-
-    def finalize(self):
-        return self
-
-    def initial_state(self):
-        return np.array([1.0]), np.array([0.0])
-
-    def forces(self, z, v, t, tangent=True):
-        return -self.k * z, (np.array([[self.k]]) if tangent else None)
-
-    def accelerations(self, z, v, t, Q=None):
-        return -self.k * z, np.zeros(0)
 
 
 @pytest.mark.parametrize("rho_inf", [1.0, 0.8, 0.5, 0.0])
