@@ -391,7 +391,10 @@ def case_parameters(case: dict) -> dict:
     return out
 
 
-#: the flexible-body meshes and steps of the references (as studies.REFERENCES, the fine level)
+#: the flexible-body meshes and steps of the selection's references: the figures' earlier references, coarser
+#: than the work-precision study's (studies.REFERENCES; the slider-crank's changes by 0.36 % of its peak after
+#: the torque cut when its elements are halved, against 0.13 % for the study's), and cheap enough for the
+#: held-out cases the tests run
 _REFERENCE = {"slider-crank": dict(elements=32, h_max=6.25e-5, crank_elements=3),
               "four-bar": dict(elements=48, h_max=6.25e-5),
               "spin-up-simo": dict(elements=16, h_max=1e-3), "spin-up-wu": dict(elements=16, h_max=1e-3),
@@ -399,17 +402,10 @@ _REFERENCE = {"slider-crank": dict(elements=32, h_max=6.25e-5, crank_elements=3)
 
 
 def reference_run(mechanism: str, t_end=None, dt_out=None, **params):
-    """The converged reference of ``mechanism`` (its conventional model on the reference mesh and step) for
+    """The converged reference of ``mechanism`` (its conventional model on the ``_REFERENCE`` mesh and step) for
     the physical parameters ``params`` (e.g. another crank torque law): a structured result array."""
     from . import studies
-    spec = dict(_REFERENCE[mechanism])
-    try:                                        # the study's own settings, when it still has them
-        ref = studies.REFERENCES[mechanism]
-        spec.update(elements=ref["elements"][1], h_max=ref["h_max"])
-        if "crank_elements" in ref:
-            spec["crank_elements"] = ref["crank_elements"]
-    except (AttributeError, KeyError, TypeError, IndexError):
-        pass
+    spec = _REFERENCE[mechanism]
     mech = studies.mechanism(mechanism)
     extra = {"crank_elements": spec["crank_elements"]} if "crank_elements" in spec else {}
     result, _, record = studies.run(mechanism, mech.reference_model, t_end=t_end, dt_out=dt_out,
