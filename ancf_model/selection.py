@@ -339,7 +339,8 @@ def fmu_requirements(mechanism: str, records=None):
     case (the model's own accuracy over the range of loads or speeds) and, in the nominal case, the FMU's
     conditions (SliderCrank: the cross-check torque sampled and held over 1.6 ms and over 1 ms steps). The
     error of a held input grows with the speed of the motion (at twice the nominal torque, holding it over
-    1.6 ms costs 11 % whatever the model), so the FMU conditions are required at the nominal load only."""
+    1.6 ms costs at least 4.9 %, whatever the model), so the FMU conditions are required at the nominal
+    load only."""
     rows = table_records(mechanism) if records is None else records
     cases = sorted({r.get("case") or "" for r in rows if r.get("mechanism", mechanism) == mechanism}) or [""]
     return [(LIBRARY, c) for c in cases] + [(c, "") for c in FMU_CONDITIONS.get(mechanism, ())]

@@ -1000,32 +1000,14 @@ def write_docs(results, doc=DOC, png_dir=PNG_DIR):
 
     # ---------------------------------------------------------- 3b. elastica
     el = results["elastica"]
-    meshes = list(dict.fromkeys((r["formulation"], r["elements"], r["modes"]) for r in el))
-    fig, ax = plt.subplots(1, 1, figsize=(8, 4.8))
-    for key in meshes:
-        rows = sorted([r for r in el if (r["formulation"], r["elements"], r["modes"]) == key], key=lambda r: r["alpha"])
-        ok = [r for r in rows if r["status"] == "ok"]
-        lab = f"{rows[0]['model']} ({key[0]}), {key[1]} el, {key[2]} modes"
-        line, = ax.loglog([r["alpha"] for r in ok], [max(r["error"], 1e-7) for r in ok], "o-", label=lab, ms=4)
-        bad = [r for r in rows if r["status"] != "ok"]
-        if bad:
-            ax.loglog([r["alpha"] for r in bad], [1.0] * len(bad), "x", color=line.get_color(), ms=9)
-    for thr in (0.01, 0.1):
-        ax.axhline(thr, color="grey", ls=":", lw=1)
-    ax.set_xlabel("tip load P L^2 / EI")
-    ax.set_ylabel("tip displacement error against the elastica")
-    ax.set_title("Cantilever statics, coarse meshes (x at 100 %: Newton failed)", fontsize=10)
-    ax.legend(fontsize=7)
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(os.path.join(png_dir, "large_deformation.png"), dpi=110)
-    plt.close(fig)
+    plot_large_deformation(el, os.path.join(png_dir, "large_deformation.png"))
     alphas = sorted({r["alpha"] for r in el})
     rot = {r["alpha"]: r["tip_rotation"] for r in el}
     md += [f"![large deformation]({rel}/large_deformation.png)", "",
            "The paper's cantilever beam under a dead tip load P, statics (`static_tip`, load stepping), against the "
            "inextensible elastica EI theta'' = P cos(theta) (`elastica`, shooting to 1e-12; it reproduces the "
-           "classical tip deflections 0.3017 L at PL^2/EI = 1 and 0.8106 L at 10). The load at which each "
+           "classical tip deflections 0.3017 L at PL^2/EI = 1 and 0.8106 L at 10). In the chart the dashed curves lie on "
+           "solid ones: A (1 element, 2 modes) on E (1 element), and C on D of the same mesh. The load at which each "
            "coarse mesh's tip error passes 1 % and 10 % (P L^2/EI, with the exact tip rotation in degrees):", "",
            "| model | mesh | 1 % | 10 % | failures |", "|---|---|---|---|---|"]
 
@@ -1148,6 +1130,41 @@ def write_docs(results, doc=DOC, png_dir=PNG_DIR):
     with open(doc, "w") as f:
         f.write("\n".join(md))
     return doc
+
+
+#: line and marker of a formulation in the large-deformation chart: the dashed ones (A, C) lie on a solid
+#: one (A with modes on E of the same mesh, C on D) and are drawn smaller and on top, so both stay visible
+_ELASTICA_STYLE = {("pinned_frame", False): ("-", "o", 6), ("pinned_frame", True): ("--", "^", 4),
+                   ("cma_average_strain", False): ("-", "s", 6), ("cma_average_strain", True): ("-", "s", 6),
+                   ("cma_nonlinear_strain", True): ("-", "o", 6), ("cma_takahashi_shimizu", True): ("--", "^", 4)}
+
+
+def plot_large_deformation(el, path):
+    """The chart of ``large_deformation_study``'s records: tip error against the load, per mesh."""
+    plt = _plt()
+    meshes = list(dict.fromkeys((r["formulation"], r["elements"], r["modes"]) for r in el))
+    fig, ax = plt.subplots(1, 1, figsize=(8, 4.8))
+    for key in meshes:
+        rows = sorted([r for r in el if (r["formulation"], r["elements"], r["modes"]) == key], key=lambda r: r["alpha"])
+        ok = [r for r in rows if r["status"] == "ok"]
+        ls, marker, ms = _ELASTICA_STYLE.get((key[0], key[2] > 0), ("-", "o", 6))
+        lab = f"{rows[0]['model']} ({key[0]}), {key[1]} el, {key[2]} modes"
+        line, = ax.loglog([r["alpha"] for r in ok], [max(r["error"], 1e-7) for r in ok], ls=ls, marker=marker,
+                          label=lab, ms=ms, zorder=3 if ls == "--" else 2)
+        bad = [r for r in rows if r["status"] != "ok"]
+        if bad:
+            ax.loglog([r["alpha"] for r in bad], [1.0] * len(bad), "x", color=line.get_color(), ms=9)
+    for thr in (0.01, 0.1):
+        ax.axhline(thr, color="grey", ls=":", lw=1)
+    ax.set_xlabel("tip load P L^2 / EI")
+    ax.set_ylabel("tip displacement error against the elastica")
+    ax.set_title("Cantilever statics, coarse meshes (x at 100 %: Newton failed; dashed: on a solid curve)",
+                 fontsize=10)
+    ax.legend(fontsize=7)
+    ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
 
 
 def main(argv=None):
