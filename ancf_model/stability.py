@@ -22,6 +22,7 @@ PNGs in docs/stability/ (``python -m ancf_model.stability``; about 10 minutes he
 """
 from __future__ import annotations
 
+import functools
 import math
 import os
 import time
@@ -30,6 +31,7 @@ import numpy as np
 
 from . import studies
 from .mechanisms import cantilever, slider_crank
+from .integrators.generalized_alpha import ga_parameters
 from .simulation import Simulation
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -96,6 +98,7 @@ def amplification(method, y):
     return float(abs(1 + z * b @ np.linalg.solve(np.eye(b.size) - z * A, np.ones(b.size))))
 
 
+@functools.lru_cache(maxsize=None)
 def imaginary_stability_limit(method, n_steps=2000, growth=10.0):
     """The largest h omega at which ``n_steps`` steps on an undamped oscillation grow its amplitude by less
     than ``growth``: the first y with |R(iy)|^n_steps > growth. Central difference: 2 (exact, for any
@@ -279,15 +282,6 @@ def adaptive_step_check(mechanism="slider-crank", model="B", method="DOP853", to
 
 
 # ================================================================ 2. generalised-alpha
-def ga_parameters(rho_inf):
-    r = float(rho_inf)
-    am = (2 * r - 1) / (r + 1)
-    af = r / (r + 1)
-    gamma = 0.5 - am + af
-    beta = 0.25 * (gamma + 0.5) ** 2
-    return am, af, gamma, beta
-
-
 def ga_amplification_matrix(rho_inf, hw):
     """One step of the generalised-alpha method (Arnold-Bruls form, the library's parameters) on the undamped
     oscillator x'' = -w^2 x, as the linear map of (h w x, h v, h^2 abar) (dimensionless). Derived from the
@@ -413,7 +407,7 @@ def ga_step_study(models=("A", "B", "C", "D", "E"), steps=(2e-3, 5e-3, 1e-2, 2e-
                 result, sim, rec = studies.run(name, model, h_max=h, rho_inf=rho, dt_out=max(h, 1e-3), **params)
                 c = sim.integrator.counters
                 rec.update(rho_inf=rho, steps=c["steps"], newton_per_step=c["newton_iterations"] / max(c["steps"], 1),
-                           jacobians=c["factorizations"], axial_hw=np.nan,
+                           jacobians=c["factorizations"],
                            error=studies.relative_error(result, ref, out) if result is not None else np.nan)
                 rec["reason"] = "" if rec["status"] == "ok" else rec["status"]
                 rec.pop("snapshots", None)
@@ -422,31 +416,6 @@ def ga_step_study(models=("A", "B", "C", "D", "E"), steps=(2e-3, 5e-3, 1e-2, 2e-
                     log(f"ga {model} rho {rho} h {h:g}: {rec['status'][:80]} error {rec['error']:.3g} "
                         f"newton/step {rec['newton_per_step']:.2f}")
     return records
-
-
-def axial_ringing(model="D", h=2e-3, rho_infs=(1.0, 0.9, 0.5), t_end=1.0, **params):
-    """The slider-crank rod's axial strain (chord length / rod length - 1) over time for each rho_inf at
-    step h: the torque cut at 0.7 s gives the unresolved axial modes energy; rho_inf = 1 keeps it. Returns
-    {rho_inf: (t, strain, status)}."""
-    out = {}
-    for rho in rho_infs:
-        system = slider_crank(model, **params)
-        sim = Simulation(system, h_max=h, rho_inf=rho)
-        rod = system.body("rod")
-        L = rod.length
-        ts, strain, status = [0.0], [0.0], "ok"
-        n = int(round(t_end / h))
-        for k in range(1, n + 1):
-            res = sim.advance_to(k * h)
-            if not res.success:
-                status = f"failed: {res.message}"
-                break
-            q = system.full(sim.state.z)
-            a, b = rod.position(q[rod.system_slice], 0.0), rod.position(q[rod.system_slice], L)
-            ts.append(sim.t)
-            strain.append(float(np.hypot(*(np.asarray(b) - np.asarray(a))) / L - 1.0))
-        out[rho] = (np.array(ts), np.array(strain), status)
-    return out
 
 
 # ================================================================ 3. strain and large deformation
@@ -481,7 +450,7 @@ def elastica(alpha, n=2001):
     from scipy.integrate import solve_ivp
     from scipy.optimize import brentq
 
-    def shoot(k0, dense=False):
+    def shoot(k0):
         sol = solve_ivp(lambda s, y: [y[1], alpha * math.cos(y[0]), math.cos(y[0]), math.sin(y[0])],
                         (0.0, 1.0), [0.0, k0, 0.0, 0.0], rtol=1e-12, atol=1e-14, method="DOP853")
         return sol.y[:, -1]
@@ -569,12 +538,12 @@ def spin_strain_study(speeds=(2.0, 6.0, 15.0, 30.0, 60.0, 100.0, 150.0, 200.0), 
         dt_out = 0.05
         ref, _, rec = studies.run(name, "D", t_end=t_end, dt_out=dt_out, h_max=h, elements=16, modes=0, omega_s=w)
         strain = p["density"] * w * w * p["length"] ** 2 / (2 * p["E"])
-        fine, _, _ = studies.run(name, "D", t_end=t_end, dt_out=dt_out, h_max=h, elements=32, modes=0, omega_s=w)
-        check = {o: (studies.relative_error(ref, fine, o) if ref is not None and fine is not None else np.nan)
-                 for o in ("tip_longitudinal_deflection", "tip_transverse_deflection")}
         if ref is None:
             records.append(dict(speed=w, strain=strain, model="reference", status=rec["status"], reason=rec["status"]))
             continue
+        fine, _, _ = studies.run(name, "D", t_end=t_end, dt_out=dt_out, h_max=h, elements=32, modes=0, omega_s=w)
+        check = {o: (studies.relative_error(ref, fine, o) if fine is not None else np.nan)
+                 for o in ("tip_longitudinal_deflection", "tip_transverse_deflection")}
         for model, n_el, k in models:
             result, sim, rec = studies.run(name, model, t_end=t_end, dt_out=dt_out, h_max=h, elements=n_el, modes=k,
                                            omega_s=w)
@@ -640,9 +609,8 @@ def chord_strain_diagnostic(cases=(("B", 1, 2), ("C", 1, 2), ("B", 2, 2)), t_end
                 arc = float(np.sum(np.hypot(*np.diff(P, axis=0).T)))
                 d = float(np.hypot(*(P[-1] - P[0])))
                 best = (sim.t, w, (d - L) / L, (arc - L) / L)
-        EA = rod.EA if hasattr(rod, "EA") else 5e7 * 7.854e-5
         out.append(dict(model=model, elements=n_el, modes=k, t=best[0], deflection=best[1], chord_strain=best[2],
-                        arc_strain=best[3], shortening=best[3] - best[2], EA=EA))
+                        arc_strain=best[3], shortening=best[3] - best[2]))
     return out
 
 
@@ -1015,8 +983,7 @@ def write_docs(results, doc=DOC, png_dir=PNG_DIR):
         if c is None or c[0] == "<=":
             return _fmt_cross(c)
         return f"{c[1]:.3g} ({math.degrees(-np.interp(c[1], alphas, [rot[a] for a in alphas])):.0f} deg)"
-    for key in meshes:
-        rows = sorted([r for r in el if (r["formulation"], r["elements"], r["modes"]) == key], key=lambda r: r["alpha"])
+    for key, rows in _by_mesh(el):
         c = crossings([r["alpha"] for r in rows], [r["error"] for r in rows])
         fl = "; ".join(f"{r['alpha']:g}: {r['reason'][:50]}" for r in rows if r["status"] != "ok") or "-"
         md.append(f"| {rows[0]['model']} ({key[0]}) | {key[1]} el, {key[2]} modes | {with_rot(c[0.01])} | "
@@ -1139,13 +1106,18 @@ _ELASTICA_STYLE = {("pinned_frame", False): ("-", "o", 6), ("pinned_frame", True
                    ("cma_nonlinear_strain", True): ("-", "o", 6), ("cma_takahashi_shimizu", True): ("--", "^", 4)}
 
 
+def _by_mesh(el):
+    """``large_deformation_study``'s records per mesh: ((formulation, elements, modes), records by load)."""
+    for key in dict.fromkeys((r["formulation"], r["elements"], r["modes"]) for r in el):
+        yield key, sorted([r for r in el if (r["formulation"], r["elements"], r["modes"]) == key],
+                          key=lambda r: r["alpha"])
+
+
 def plot_large_deformation(el, path):
     """The chart of ``large_deformation_study``'s records: tip error against the load, per mesh."""
     plt = _plt()
-    meshes = list(dict.fromkeys((r["formulation"], r["elements"], r["modes"]) for r in el))
     fig, ax = plt.subplots(1, 1, figsize=(8, 4.8))
-    for key in meshes:
-        rows = sorted([r for r in el if (r["formulation"], r["elements"], r["modes"]) == key], key=lambda r: r["alpha"])
+    for key, rows in _by_mesh(el):
         ok = [r for r in rows if r["status"] == "ok"]
         ls, marker, ms = _ELASTICA_STYLE.get((key[0], key[2] > 0), ("-", "o", 6))
         lab = f"{rows[0]['model']} ({key[0]}), {key[1]} el, {key[2]} modes"

@@ -339,7 +339,7 @@ class System:
         """The compiled outputs' table (OI, OF) and, for Python outputs, (position, function)."""
         if getattr(self, "_output_tables", None) is None:
             model = self.compiled
-            rows, ints, floats, python = [], [], [], []
+            rows, python = [], []
             ni, nf = 0, 0
             for k, (f, _) in enumerate(self._outputs.values()):
                 if isinstance(f, Output):

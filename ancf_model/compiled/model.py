@@ -193,10 +193,6 @@ class CompiledModel:
         o = self._inputs_offset
         return self.F[o:o + 3 * len(self.input_names)].copy()
 
-    def set_input_array(self, values):
-        o = self._inputs_offset
-        self.F[o:o + 3 * len(self.input_names)] = values
-
     def readback(self):
         """Copy the controllers' state, which the compiled step advances in F, back to their objects."""
         for control, off in zip(self.controllers, self._controller_offsets):

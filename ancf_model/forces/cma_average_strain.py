@@ -13,6 +13,7 @@ import numpy as np
 
 from ..compiled.jit import njit
 from .base import ElasticForce
+from .cma_nonlinear_strain import bending_energy
 
 
 @njit(inline='always')
@@ -60,14 +61,9 @@ def cma_average_strain_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent, W
 @njit
 def cma_average_strain_energy(e, EA, EI, l, Ka, Kb, N1, N2, w):
     """1/2 EA l eps^2 + 1/2 e^T K_t e (the energy Model B approximates)."""
-    nv = e.shape[0] // 2
     px, py = e[4] - e[0], e[5] - e[1]
     eps = (np.sqrt(px * px + py * py) - l) / l
-    bend = 0.0
-    for A in range(nv):
-        for B in range(nv):
-            bend += Kb[A, B] * (e[2 * A] * e[2 * B] + e[2 * A + 1] * e[2 * B + 1])
-    return 0.5 * EA * l * eps * eps + 0.5 * EI / (l * l * l) * bend
+    return 0.5 * EA * l * eps * eps + bending_energy(e, EI, l, Kb)
 
 
 class CmaAverageStrain(ElasticForce):

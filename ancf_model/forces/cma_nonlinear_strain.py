@@ -8,7 +8,6 @@ evaluated by Gauss quadrature without the constant-strain shortcut of Eq. 42; be
 |r''| of Eq. 47, so Q_t = (EI/l^3)[K_B K_E; K_E^T K_F] e (Eq. 48-50). The model is conservative:
 U = 1/2 int EA eps^2 dx + 1/2 e^T K_t e.
 """
-import numpy as np
 
 from ..compiled.jit import njit
 from .base import ElasticForce
@@ -102,7 +101,6 @@ def cma_nonlinear_strain_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent,
 @njit
 def cma_nonlinear_strain_energy(e, EA, EI, l, Ka, Kb, N1, N2, w):
     """U = 1/2 int EA eps^2 dx + 1/2 e^T K_t e."""
-    nv = e.shape[0] // 2
     U = 0.0
     for g in range(w.shape[0]):
         rx, ry = slope(e, N1, g, l)

@@ -20,21 +20,15 @@ import numpy as np
 
 from ..compiled.jit import njit
 from .base import ElasticForce
+from .cma_nonlinear_strain import mirror_upper, slope
 
 
 @njit(inline='always')
 def centre_line_derivatives(e, N1, N2, g, l):
     """r' = S' e / l and r'' = S'' e / l^2 at Gauss point g: (r'_x, r'_y, r''_x, r''_y)."""
-    r1x = 0.0
-    r1y = 0.0
-    r2x = 0.0
-    r2y = 0.0
-    for A in range(e.shape[0] // 2):
-        r1x += N1[g, A] * e[2 * A]
-        r1y += N1[g, A] * e[2 * A + 1]
-        r2x += N2[g, A] * e[2 * A]
-        r2y += N2[g, A] * e[2 * A + 1]
-    return r1x / l, r1y / l, r2x / (l * l), r2y / (l * l)
+    r1x, r1y = slope(e, N1, g, l)
+    r2x, r2y = slope(e, N2, g, l * l)
+    return r1x, r1y, r2x, r2y
 
 
 @njit(inline='always')
@@ -103,9 +97,7 @@ def cma_takahashi_shimizu_element(e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent
                     K[2 * A + 1, 2 * B] += p * pxy - q
                 K[2 * A + 1, 2 * B + 1] += p * pyy
     if tangent:
-        for i in range(nd):
-            for j in range(i):
-                K[i, j] = K[j, i]
+        mirror_upper(K, nd)
 
 
 @njit

@@ -344,17 +344,8 @@ def ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, Q0, Q1, A, piv, rhs
     if m:
         assembly.constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, False, False)
     n = nz + m
-    for i in range(n):
-        for j in range(n):
-            A[i, j] = 0.0
-    for i in range(nz):
-        for j in range(nz):
-            A[pos[i], pos[j]] = mass[i, j]
-    for r in range(m):
-        for j in range(nz):
-            A[pos[nz + r], pos[j]] = G[r, j]
-            A[pos[j], pos[nz + r]] = G[r, j]
-    if not lu_factor(A, piv, kl, ku):
+    # [M G^T; G 0]: the iteration matrix with c_abar = 1 and no K, D, H terms (s = gh = 0)
+    if not ga_iteration_matrix(mass, mass, mass, H, G, 1.0, 0.0, 0.0, A, piv, pos, False, False, kl, ku):
         return False                  # no consistent acceleration (cannot happen for a system that runs)
     for i in range(nz):
         rhs[pos[i]] = Q1[i]
@@ -387,7 +378,6 @@ def ga_load_jump_undo(dx, a, abar, a_prev, lam):
 def ga_load_jump_entry(F, I, X, t, Q0):
     """``ga_load_jump`` on the packed state X (for calls from Python)."""
     nz, m = I[H_NZ], I[H_NM]
-    n = nz + m
     work = ga_work(F, I)
     V, Wk = work[21], work[22]
     Q1, A, piv, rhs, xp, dx = work[24], work[25], work[26], work[27], work[28], work[29]
@@ -547,6 +537,17 @@ MESSAGES = {DIVERGED: "Newton iteration diverged", MAX_ITERATIONS: "Newton itera
             EVALUATION: "the model could not be evaluated"}
 
 
+def ga_parameters(rho_inf):
+    """(alpha_m, alpha_f, gamma, beta) of the generalised-alpha method for the spectral radius rho_inf at
+    infinite frequency (Chung & Hulbert): second order, the high frequencies damped to rho_inf."""
+    r = float(rho_inf)
+    am = (2 * r - 1) / (r + 1)
+    af = r / (r + 1)
+    gamma = 0.5 - am + af
+    beta = 0.25 * (gamma + 0.5) ** 2
+    return am, af, gamma, beta
+
+
 class GeneralizedAlpha(Integrator):
     name = "generalized_alpha"
 
@@ -565,12 +566,8 @@ class GeneralizedAlpha(Integrator):
             raise ValueError(f"newton_tol must be a finite number > 0, got {newton_tol!r}")
         if not (np.isfinite(refresh_rate) and 0 < refresh_rate < 1):
             raise ValueError(f"refresh_rate must be in (0, 1), got {refresh_rate!r}")
-        r = float(rho_inf)
-        self.rho_inf = r
-        self.alpha_m = (2 * r - 1) / (r + 1)
-        self.alpha_f = r / (r + 1)
-        self.gamma = 0.5 - self.alpha_m + self.alpha_f
-        self.beta = 0.25 * (self.gamma + 0.5) ** 2
+        self.rho_inf = float(rho_inf)
+        self.alpha_m, self.alpha_f, self.gamma, self.beta = ga_parameters(rho_inf)
         self.tol, self.adaptive = float(tol), bool(adaptive)
         self.newton_tol, self.max_iterations = float(newton_tol), int(max_iterations)
         self.jacobian, self.refresh_rate = jacobian, float(refresh_rate)
