@@ -407,7 +407,10 @@ class AncfSlaveBase(Fmi2Slave):
                            + "; ".join(problems))
 
     def _key(self):
-        return (tuple(self._library_kwargs().items()), tuple(self._integrator_kwargs().items()), self._t0)
+        """What the built model depends on: the value of every parameter (also those that reach the library
+        only through the selection, such as ``accuracy``), the start time and fmi2SetupExperiment's tolerance."""
+        return (tuple(getattr(self, v.name) for v in self.VARIABLES if v.kind == "parameter"), self._t0,
+                self._setup_tolerance)
 
     def _changed_parameters(self) -> str:
         changed = [f"{v.name}={getattr(self, v.name)!r}" for v in self.VARIABLES
@@ -421,7 +424,6 @@ class AncfSlaveBase(Fmi2Slave):
         key = self._key()
         if self._sim is None or key != self._sim_key:
             mech, integ = self._configuration()
-            self._integ_in_use = integ
             try:
                 system = type(self).make_system(**mech)
                 sim = type(self).Simulation(system, t0=self._t0, **integ)
@@ -429,7 +431,7 @@ class AncfSlaveBase(Fmi2Slave):
                 raise FmiError(f"{self.modelName}: invalid parameters: {exc} (parameters changed from their "
                                f"start values: {self._changed_parameters()})") from None
             self._bind(sim)
-            self._sim, self._sim_key = sim, key
+            self._sim, self._sim_key, self._integ_in_use = sim, key, integ
         sim = self._sim
         if final:
             described = getattr(sim.system, "model_description", None) or {}
@@ -440,11 +442,8 @@ class AncfSlaveBase(Fmi2Slave):
                         setattr(self, var.name, var.type(var.in_use(described)))
                     except (KeyError, TypeError, ValueError):
                         unknown.append(var.name)     # the library did not say: keep the value
-            for name in ("method", "rho_inf", "h_max"):     # the values in use (model = "auto" chooses them)
-                if name in self._by_name and name in self._integ_in_use:
-                    setattr(self, name, self._by_name[name].type(self._integ_in_use[name]))
-            if "tol" in self._by_name:
-                self.tol = float(self._integrator_kwargs()["tol"])
+            for name, value in self._integ_in_use.items():  # the values in use (model = "auto" chooses some)
+                setattr(self, name, self._by_name[name].type(value))
             self._sim_key = self._key()
             if unknown:
                 self.log(f"{self.modelName}: the library does not report the values in use of {unknown}; "

@@ -131,9 +131,10 @@ def lockstep(inst, sim, outputs, h, n, fmu_input, lib_input, law):
         assert np.all(np.abs(np.subtract(got, ref)) <= 1e-9 * np.maximum(1.0, np.abs(ref))), (t, got, ref)
 
 
-def fmu_default(name, variable):
-    """The start value the FMU declares for ``variable`` (its defaults can differ from the library's)."""
-    return next(v.start for v in build_fmu.slave_class(name).VARIABLES if v.name == variable)
+def fmpy_command():
+    """The fmpy command line of this Python (its console script, else ``python -m fmpy``)."""
+    fmpy_exe = Path(sys.executable).with_name("fmpy")
+    return [str(fmpy_exe)] if fmpy_exe.exists() else [sys.executable, "-m", "fmpy"]
 
 
 def lib_sim(name, mech=None, **integ):
@@ -204,6 +205,6 @@ def max_rel_error(y, y_ref):
 
 
 __all__ = ["ROOT", "build_fmu", "SHORT", "FMI_OK", "FMI_WARNING", "FMI_DISCARD", "FMI_ERROR", "FMI_FATAL", "SC_OUT",
-           "SU_OUT", "built_fmus", "unzipped", "Instance", "torque", "lockstep", "fmu_default", "lib_sim",
+           "SU_OUT", "built_fmus", "unzipped", "Instance", "torque", "lockstep", "fmpy_command", "lib_sim",
            "c_compiler", "compile_c_host", "scrubbed_env", "c_host_args", "parse_c_host", "max_rel_error",
            "slider_crank", "spin_up", "Simulation", "math", "shutil"]

@@ -18,8 +18,8 @@ from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.util import read_csv, read_ref_opt_file, validate_result  # noqa: E402
 
 from fmu_support import (ROOT, SC_OUT, SHORT, SU_OUT, Instance, build_fmu, built_fmus, c_compiler,  # noqa: E402
-                         c_host_args, compile_c_host, lib_sim, lockstep, max_rel_error, parse_c_host,
-                         scrubbed_env, slider_crank, spin_up, Simulation, torque)
+                         c_host_args, compile_c_host, fmpy_command, lib_sim, lockstep, max_rel_error, parse_c_host,
+                         scrubbed_env, torque)
 
 
 @pytest.fixture(scope="session")
@@ -161,9 +161,7 @@ def test_fmpy_simulate_cli_matches_reference(fmus, tmp_path, name):
     0.25 ms), SpinUp 1.1e-5 (the FMU steps 1 ms, the reference h_max/4 = 2.5 ms)."""
     dest, paths = fmus
     out = tmp_path / f"{name}_out.csv"
-    fmpy_exe = Path(sys.executable).with_name("fmpy")
-    cmd = [str(fmpy_exe)] if fmpy_exe.exists() else [sys.executable, "-m", "fmpy"]
-    cmd += ["simulate", str(paths[name]), "--input-file", str(dest / f"{name}_in.csv"),
+    cmd = fmpy_command() + ["simulate", str(paths[name]), "--input-file", str(dest / f"{name}_in.csv"),
             "--output-file", str(out), "--stop-time", str(SHORT[name]), "--output-interval", "0.001"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stdout + proc.stderr

@@ -2,7 +2,6 @@
 them, through fmpy, against an independent converged reference; ``accuracy`` chooses another configuration,
 and one that no measured configuration meets is an FMI error naming it."""
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +12,7 @@ from fmpy import read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 
-from fmu_support import FMI_ERROR, Instance, build_fmu, built_fmus, max_rel_error  # noqa: E402
+from fmu_support import FMI_ERROR, Instance, build_fmu, built_fmus, fmpy_command, max_rel_error  # noqa: E402
 from ancf_model import selection  # noqa: E402
 
 #: the outputs the stated accuracy covers (the crank speed and slider velocity carry the links' unresolved
@@ -51,8 +50,7 @@ def test_slider_crank_defaults_meet_3_percent_through_fmpy_simulate(fmus, tmp_pa
     md = read_model_description(str(paths["SliderCrank"]))
     assert float(md.defaultExperiment.stepSize) == 1.6e-3
     inp = build_fmu.write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 1.6e-3)
-    fmpy_exe = Path(sys.executable).with_name("fmpy")
-    base = [str(fmpy_exe)] if fmpy_exe.exists() else [sys.executable, "-m", "fmpy"]
+    base = fmpy_command()
     for interval in (None, 1e-3):
         out = tmp_path / f"sc_{interval}.csv"
         cmd = base + ["simulate", str(paths["SliderCrank"]), "--input-file", str(inp), "--output-file", str(out)]
@@ -76,8 +74,28 @@ def test_spin_up_defaults_meet_3_percent_through_fmpy(fmus):
     for interval, stop in ((None, 30.0), (1e-3, 15.0)):
         result = simulate_fmu(str(paths["SpinUp"]), stop_time=stop, output_interval=interval)
         ref = reference[reference["t"] <= stop + 1e-9]
-        errors = {o: max_rel_error(np.interp(ref["t"], result["time"], result[o]), ref[o]) for o in SU_STATED}
+        errors = _errors(result, ref, SU_STATED)
         assert max(errors.values()) < 0.03, (interval, errors)
+
+
+def test_accuracy_set_after_an_output_read_in_initialization_mode_is_the_one_used(fmus):
+    """A host that reads an output in initialization mode (which builds the model with the accuracy set so
+    far, 0.03) and then sets accuracy = 0.06 gets the configuration chosen for 0.06."""
+    _, paths = fmus
+    chosen = selection.fmu_selection("slider-crank", 0.06)
+    default = selection.fmu_selection("slider-crank", 0.03)
+    assert (chosen.elements, chosen.h_max) != (default.elements, default.h_max)
+    inst = Instance(paths["SliderCrank"], init=False)
+    try:
+        inst.fmu.setupExperiment(startTime=0.0)
+        inst.fmu.enterInitializationMode()
+        inst.get(["rod_midpoint_deflection"])
+        inst.set(accuracy=0.06)
+        inst.fmu.exitInitializationMode()
+        in_use = (inst.fmu.getInteger([inst.vr["rod_elements"]])[0], inst.get(["h_max"])[0])
+        assert in_use == (chosen.elements, chosen.h_max), in_use
+    finally:
+        inst.close()
 
 
 def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):

@@ -11,13 +11,11 @@
 * the fallback to pythonfmu's binary when there is no C compiler.
 """
 import concurrent.futures
-import json
 import os
 import shutil
 import subprocess
 import sys
 import textwrap
-import warnings
 import zipfile
 from pathlib import Path
 
@@ -31,7 +29,7 @@ from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated  # noqa:
 from fmpy.util import read_csv  # noqa: E402
 
 from fmu_support import (ROOT, FMI_DISCARD, FMI_ERROR, FMI_FATAL, FMI_OK, SC_OUT, SU_OUT, Instance,  # noqa: E402
-                         Simulation, build_fmu, built_fmus, c_compiler, c_host_args, compile_c_host, lib_sim,
+                         Simulation, build_fmu, built_fmus, c_compiler, c_host_args, compile_c_host,
                          max_rel_error, scrubbed_env, slider_crank, spin_up, unzipped)
 from ancf_model.mechanisms import SPIN_UP_CASES  # noqa: E402
 from ancf_model import selection  # noqa: E402
@@ -549,8 +547,7 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
         errors[derivatives] = {n: (max_rel_error(rows[:, j], lib[n]),
                                    np.max(np.abs(rows[smooth, j] - lib[n][smooth])) / np.max(np.abs(lib[n])))
                                for j, n in enumerate(outs)}
-    whole, smooth = errors[True]["rod_midpoint_deflection"]
-    assert smooth < 6e-4, errors
+    assert errors[True]["rod_midpoint_deflection"][1] < 6e-4, errors
     to_fine = max_rel_error(runs[True][:, 0], fine["rod_midpoint_deflection"])
     assert to_fine < 1e-2 and to_fine < max_rel_error(lib["rod_midpoint_deflection"], fine["rod_midpoint_deflection"])
     angle_to_fine = max_rel_error(runs[True][:, 1], fine["crank_angle"])
