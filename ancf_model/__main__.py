@@ -214,7 +214,7 @@ def _study_progress(name):
 
 def cmd_study(args):
     from .mechanisms import MECHANISMS
-    from .study import level_table, run_study
+    from .study import run_study
     from .study.executors import DaskUnavailable, check_scheduler
     from .study.report import pct
     models = "".join(dict.fromkeys(args.models.upper()))
@@ -252,7 +252,7 @@ def cmd_study(args):
               f"unavailable: listed with their reason); {summary['wall_time']:.0f} s wall on {summary['where']} "
               f"(load {summary['load'][0]:.2f} -> {summary['load'][1]:.2f})")
         peer = any(r["code"] == "exudyn" for r in rows)
-        for entry in level_table(rows):
+        for entry in summary["levels"]:
             a, b = entry["ours"], entry["exudyn"]
             line = f"  error <= {100 * entry['level']:g} %: ours " + (
                 "none" if a is None else f"{a['label']}, {a['cpu_time']:.4g} s ({pct(a['error'])} %)")
@@ -330,8 +330,7 @@ def cmd_cosim(args):
         except CoSimulationError as exc:
             result, message, code = exc.result, str(exc), 1
         finally:
-            for slave in cosim.slaves.values():
-                slave.close()
+            cosim.close()
         stats = cosim.stats
     wall = time.time() - start
     if message:

@@ -231,16 +231,10 @@ class RampStep(TimeLaw):
         return [self.level_1, self.ramp_time, self.level_2, self.step_time]
 
 
-class SpinUpSpeed(TimeLaw):
-    """The hub speed of Eq. 56 as a value (a speed setpoint): d/dt of ``SpinUpProfile``."""
+class SpinUpSpeed(SpinUpProfile):
+    """The hub speed of Eq. 56 as a value (a speed setpoint): d/dt of ``SpinUpProfile`` (its parameters and
+    checks)."""
     code = SPIN_UP_SPEED
-
-    def __init__(self, omega_s, T_s):
-        SpinUpProfile(omega_s, T_s)          # the same checks
-        self.omega_s, self.T_s = float(omega_s), float(T_s)
-
-    def params(self):
-        return [self.omega_s, self.T_s]
 
 
 class HeldSpeedDrive(TimeLaw):

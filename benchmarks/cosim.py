@@ -26,7 +26,6 @@ Results go to stdout and docs/figures/cosim_results.md.
 """
 import argparse
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -39,8 +38,8 @@ sys.path.insert(0, str(ROOT))
 from ancf_model.control import SETPOINT_PROFILE_DEFAULTS, speed_controller  # noqa: E402
 from ancf_model.cosim import (CoSimulationError, VariableStep, monolithic, revolution_mean, settling,  # noqa: E402
                               speed_loop, vibration)
-from ancf_model.cosim.loops import SPIN_UP_LOOP, close  # noqa: E402
-from ancf_model.results import structured, write_csv  # noqa: E402
+from ancf_model.cosim.loops import SPIN_UP_LOOP  # noqa: E402
+from ancf_model.results import structured  # noqa: E402
 
 PARTS = ("default", "long", "agreement", "rho", "map", "recovery", "spinup", "bench")
 SIGNALS = ("SliderCrank.crank_speed", "SliderCrank.crank_angle", "SpeedController.torque",
@@ -72,7 +71,7 @@ def _run(backend, scheme, step, t_end, fmu_dir, plant=None, controller=None, var
         result = cosim.run(t_end, step, scheme=scheme, variable=variable)
         return result, time.perf_counter() - start, cosim.stats
     finally:
-        close(cosim)
+        cosim.close()
 
 
 def loop_summary(result, log, label):
@@ -254,7 +253,7 @@ def part_recovery(fmu_dir, log):
         log(f"5000 N m bang from rest: {cosim.stats['discarded']} discard(s), accepted steps {np.diff(r['time'])} s "
             f"(SliderCrank's Newton fails on the second 1 ms step; both FMUs restored, retried as two 0.5 ms steps)")
     finally:
-        close(cosim)
+        cosim.close()
     user = dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1, torque_limit=1.0)
     for scheme in ("gauss_seidel", "jacobi"):
         for variable in (None, VariableStep(h_min=1e-5, h_max=1e-2, rtol=0.5),
@@ -330,9 +329,8 @@ def part_bench(fmu_dir, log, t_end=10.0, step=1e-3):
     from ancf_model.cosim.others import run_libcosim, run_ssp
     log(f"== wall time of {t_end:g} s of the default loop at {step * 1e3:g} ms (one process, warm caches)")
     rows = []
-    info = {}
     start = time.perf_counter()
-    monolithic("SliderCrank", t_end, dt_out=step, info=info)
+    monolithic("SliderCrank", t_end, dt_out=step)
     rows.append(("monolithic (the law inside the integrator)", time.perf_counter() - start))
     for backend in ("fmu", "library"):
         for scheme in ("gauss_seidel", "jacobi"):

@@ -76,13 +76,6 @@ def stage_loop_map(modes, kp, ki, stages, H, scheme, h_max=1e-3, rho_inf=0.9):
     return S @ J
 
 
-def _rate(M, H):
-    lam = np.linalg.eigvals(M)
-    lam = np.delete(lam, np.argmin(np.abs(lam - 1.0)))
-    k = int(np.argmax(np.abs(lam)))
-    return float(np.log(abs(lam[k])) / H), float(abs(np.angle(lam[k])) / (2 * math.pi * H))
-
-
 def table(label, sets, rate):
     cells = []
     for name, modes_list in sets:
@@ -113,7 +106,7 @@ def part_linear():
                   ((1e-3, 5e-4), (0.1,) * 4), ((1e-3, 5e-4), (0.05,) * 4), ((2e-3, 1e-3), (0.5, 0.05, 0.05, 0.05)),
                   ((1e-3, 5e-4), (0.05,) * 6)):
         table(f"stages {st} kp {g[0]:g} ki {g[1]:g}", sets,
-              lambda mm, H, s: _rate(stage_loop_map(mm, g[0], g[1], st, H, s), H))
+              lambda mm, H, s: linear.map_growth_rate(stage_loop_map(mm, g[0], g[1], st, H, s), H))
     log("  n equal stages of T (cosim.linear, filter_order = n), ki = kp / 2: worst growth over the 12 cases; the "
         "slowest pole of the rigid loop (rigid mode only, Gauss-Seidel 1 ms)")
     for n in (4, 5, 6):

@@ -65,8 +65,8 @@ def test_the_monolithic_controller_is_a_zero_order_hold_of_its_samples():
 # ----------------------------------------------------------------------------- the controller FMU
 from fmu_support import FMI_ERROR, Instance, built_fmus  # noqa: E402
 
-from ancf_model.control import SPEED_CONTROL_DEFAULTS, SampledController, speed_controller  # noqa: E402
-from ancf_model.cosim import (CoSimulation, CoSimulationError, VariableStep, monolithic, revolution_mean,  # noqa: E402
+from ancf_model.control import SPEED_CONTROL_DEFAULTS, speed_controller  # noqa: E402
+from ancf_model.cosim import (CoSimulationError, VariableStep, monolithic, revolution_mean,  # noqa: E402
                               settling, speed_loop, vibration)
 
 
@@ -156,8 +156,7 @@ def test_gauss_seidel_at_the_internal_step_is_the_monolithic_loop(dist):
         try:
             got = _columns(cosim.run(t_end, 1e-3, scheme="gauss_seidel"))
         finally:
-            for s in cosim.slaves.values():
-                s.close()
+            cosim.close()
         assert np.abs(mono).max(axis=0).min() > 0
         assert np.allclose(got, mono, rtol=1e-12, atol=1e-15 * np.abs(mono).max()), backend
 
@@ -206,8 +205,7 @@ def test_a_rejected_step_and_its_retry_equal_the_smaller_step(dist):
                                 variable=VariableStep(h_min=1e-6, h_max=1e-3, rtol=rtol, grow_after=10 ** 9))
             stats = dict(cosim.stats)
         finally:
-            for s in cosim.slaves.values():
-                s.close()
+            cosim.close()
         assert stats[kind] >= 1 and stats["rejected"] >= 1, stats
         assert np.diff(retried["time"]).min() < 1e-3            # some steps were retried smaller
         cosim = loop(limit)
@@ -215,8 +213,7 @@ def test_a_rejected_step_and_its_retry_equal_the_smaller_step(dist):
             direct = cosim.run(2e-3, 1e-3, scheme="gauss_seidel", times=retried["time"])
             assert cosim.stats["rejected"] == 0
         finally:
-            for s in cosim.slaves.values():
-                s.close()
+            cosim.close()
         for name in retried.dtype.names:
             assert np.array_equal(retried[name], direct[name]), (kind, name)
 
@@ -234,8 +231,7 @@ def test_a_diverging_cosimulation_ends_with_a_message_and_finite_rows(dist, tmp_
         with pytest.raises(CoSimulationError) as exc:
             cosim.run(10.0, 0.01, scheme="jacobi")
     finally:
-        for s in cosim.slaves.values():
-            s.close()
+        cosim.close()
     text = str(exc.value)
     assert "SliderCrank discarded" in text and "Newton" in text
     rows = exc.value.result
@@ -269,8 +265,7 @@ def test_three_masters_agree(dist):
     try:
         ours = cosim.run(t_end, h, scheme="jacobi")
     finally:
-        for s in cosim.slaves.values():
-            s.close()
+        cosim.close()
     other = {"libcosim": run_libcosim(dist, t_end, h), "ssp": run_ssp(dist / "SliderCrankSpeedControl.ssp", t_end, h)}
     for name, tol in (("libcosim", 1e-12), ("ssp", 1e-4)):
         got = other[name]
@@ -280,6 +275,31 @@ def test_three_masters_agree(dist):
             scale = np.abs(ours[column]).max()
             assert scale > 0
             assert np.abs(got[column] - ours[column]).max() <= tol * scale, (name, column)
+
+
+def test_every_master_drives_the_spin_up_hub_by_the_torque(dist):
+    """The spin-up loop needs SpinUp's drive = "torque" (its default, "profile", prescribes Eq. 56 and
+    ignores the torque input): libcosim and our Jacobi master on the FMUs run the same loop (identical to
+    round-off), the hub then lags Eq. 56 measurably, and a conflicting drive is refused."""
+    from ancf_model.cosim.loops import SPIN_UP_LOOP, loop_plant
+    from ancf_model.cosim.others import run_libcosim
+    from ancf_model.drives import SpinUpSpeed
+    t_end, h = 1.0, 1e-2
+    cosim = speed_loop("SpinUp", SPIN_UP_LOOP["plant"], SPIN_UP_LOOP["controller"], backend="fmu", fmu_dir=dist)
+    try:
+        ours = cosim.run(t_end, h, scheme="jacobi")
+    finally:
+        cosim.close()
+    other = run_libcosim(dist, t_end, h, "SpinUp", SPIN_UP_LOOP["plant"], SPIN_UP_LOOP["controller"])
+    for column in ("SpinUp.hub_speed", "SpeedController.torque", "SpinUp.tip_transverse_deflection"):
+        scale = np.abs(ours[column]).max()
+        assert scale > 0
+        assert np.abs(other[column] - ours[column]).max() <= 1e-12 * scale, column
+    eq56 = SpinUpSpeed(SPIN_UP_LOOP["controller"]["omega_s"], SPIN_UP_LOOP["controller"]["T_s"])
+    lag = eq56(t_end) - ours["SpinUp.hub_speed"][-1]
+    assert lag > 1e-3 * eq56(t_end), lag
+    with pytest.raises(ValueError, match="drive must be 'torque'"):
+        loop_plant("SpinUp", dict(drive="profile"))
 
 
 # ----------------------------------------------------------------------------- the default loop

@@ -21,6 +21,7 @@ import math
 import numpy as np
 
 from ..control import speed_controller
+from ..integrators.generalized_alpha import ga_parameters
 
 
 def plant_modes(system, z, input_name, output_name, damping=0.0):
@@ -49,9 +50,7 @@ def plant_modes(system, z, input_name, output_name, damping=0.0):
 
 def _ga_mode(w, zeta, b, h, rho):
     """One generalised-alpha step of q'' + 2 zeta w q' + w^2 q = b u (u held): x1 = P x + p u, x = [q, v, a, abar]."""
-    am, af = (2 * rho - 1) / (rho + 1), rho / (rho + 1)     # as GeneralizedAlpha
-    gam = 0.5 - am + af
-    bet = 0.25 * (gam + 0.5) ** 2
+    am, af, gam, bet = ga_parameters(rho)
     L = np.array([[1, 0, 0, -h * h * bet], [0, 1, 0, -h * gam], [0, 0, -(1 - af), 1 - am], [w * w, 2 * zeta * w, 1, 0]])
     R = np.array([[1, h, 0, h * h * (0.5 - bet)], [0, 1, 0, h * (1 - gam)], [0, 0, af, -am], [0, 0, 0, 0]])
     Li = np.linalg.inv(L)
@@ -130,7 +129,12 @@ def loop_map(modes, kp, ki, t_filter, H, scheme="gauss_seidel", h_max=1e-3, rho_
 def growth_rate(modes, kp, ki, t_filter, H, scheme="gauss_seidel", **kw):
     """(largest ln|lambda| / H of the loop [1/s], frequency of that eigenvalue [Hz]): the rigid mode's
     angle (lambda = 1: the loop does not feed the angle back) left out."""
-    lam = np.linalg.eigvals(loop_map(modes, kp, ki, t_filter, H, scheme, **kw))
+    return map_growth_rate(loop_map(modes, kp, ki, t_filter, H, scheme, **kw), H)
+
+
+def map_growth_rate(M, H):
+    """``growth_rate`` of a loop's matrix M over one communication step H."""
+    lam = np.linalg.eigvals(M)
     lam = np.delete(lam, np.argmin(np.abs(lam - 1.0)))
     k = int(np.argmax(np.abs(lam)))
     return float(np.log(abs(lam[k])) / H), float(abs(np.angle(lam[k])) / (2 * math.pi * H))

@@ -10,14 +10,12 @@ slider-crank changes with the angle, so even a perfect speed loop of finite band
 within a revolution, while its integral action drives the mean to the setpoint), ``settling`` and
 ``vibration`` (the crank speed's high-frequency content, per second).
 """
-import functools
 import math
 import os
-from typing import Dict, Optional
 
 import numpy as np
 
-from ..control import SPEED_CONTROL_DEFAULTS, SampledController, speed_controller
+from ..control import SampledController, speed_controller
 from ..mechanisms import slider_crank, spin_up
 from ..results import structured
 from ..simulation import Simulation
@@ -30,9 +28,11 @@ _INTEGRATOR = ("method", "rho_inf", "h_max", "tol")
 #: the FMUs' default accuracy (fmu_src/slidercrank_fmu.py, spinup_fmu.py: model = "auto", accuracy = 0.03)
 FMU_ACCURACY = 0.03
 _SELECTION = {"SliderCrank": "slider-crank", "SpinUp": "spin-up-simo"}
+#: per plant FMU: the measured speed, the torque input, and the plant parameters a speed loop needs (SpinUp's
+#: hub must follow the torque, not Eq. 56)
 LOOPS = {
-    "SliderCrank": dict(speed="crank_speed", torque="crank_torque"),
-    "SpinUp": dict(speed="hub_speed", torque="hub_torque"),
+    "SliderCrank": dict(speed="crank_speed", torque="crank_torque", plant={}),
+    "SpinUp": dict(speed="hub_speed", torque="hub_torque", plant=dict(drive="torque")),
 }
 #: a speed beyond this is divergence [rad/s]
 SPEED_BOUND = 1e3
@@ -46,19 +46,14 @@ SPIN_UP_LOOP = dict(plant=dict(hub_inertia=40.0),
                                     torque_limit=500.0))
 
 
-@functools.lru_cache(maxsize=None)
-def _selection(name, accuracy):
-    from ..selection import fmu_selection
-    return fmu_selection(_SELECTION[name], accuracy)
-
-
 def plant_defaults(name, model="auto", accuracy=FMU_ACCURACY):
     """The library keywords of the SliderCrank or SpinUp FMU at its start values: with model = "auto" the
     configuration ``selection.fmu_selection`` picks for ``accuracy`` (the model letter, formulation, mesh and
     integrator; at the FMUs' defaults the slider-crank is model B with the rod 4 elements without modes, the
     crank 1 element, h_max = 1 ms), with a model letter that model's mesh and the selection's integrator
     (the FMUs' start values of method, rho_inf, h_max)."""
-    sel = _selection(name, accuracy)
+    from ..selection import fmu_selection
+    sel = fmu_selection(_SELECTION[name], accuracy)
     integ = dict(method=sel.method, rho_inf=sel.rho_inf, h_max=sel.h_max)
     if model != "auto":
         return dict(model=model, **integ)
@@ -78,6 +73,19 @@ def _split_plant(name, plant):
     return p, integ
 
 
+def loop_plant(plant_name, plant):
+    """``plant`` (FMU parameter names) with the parameters the loop needs (``LOOPS``): every master and
+    backend runs the plant with them; a conflicting value is a ValueError."""
+    if plant_name not in LOOPS:
+        raise ValueError(f"plant must be one of {list(LOOPS)}, got {plant_name!r}")
+    params = dict(plant or {})
+    for name, value in LOOPS[plant_name]["plant"].items():
+        if params.get(name, value) != value:
+            raise ValueError(f"{name} must be {value!r} in a speed loop around {plant_name}, got {params[name]!r}")
+        params[name] = value
+    return params
+
+
 def controller_kwargs(controller):
     return {_CONTROLLER_KW.get(k, k): v for k, v in (controller or {}).items()}
 
@@ -87,7 +95,6 @@ def _plant_system(name, mech, torque="input", speed_control=None):
         if speed_control is not None:
             return slider_crank(speed_control=speed_control, **mech)
         return slider_crank(crank_torque=torque, **mech)
-    mech = {"drive": "torque", **mech}
     if speed_control is not None:
         return spin_up(speed_control=speed_control, **mech)
     return spin_up(**mech)
@@ -99,13 +106,10 @@ def speed_loop(plant_name="SliderCrank", plant=None, controller=None, backend="l
     this process) or "fmu" (``fmu_dir``/SliderCrank.fmu or SpinUp.fmu and SpeedController.fmu through
     fmpy). Gauss-Seidel order: the controller first (it samples the plant's speed at t; its command drives
     the plant over the same step). Returns a ``CoSimulation``."""
-    if plant_name not in LOOPS:
-        raise ValueError(f"plant must be one of {list(LOOPS)}, got {plant_name!r}")
+    plant = loop_plant(plant_name, plant)
     loop = LOOPS[plant_name]
     if backend == "library":
         mech, integ = _split_plant(plant_name, plant)
-        if plant_name == "SpinUp":
-            mech.pop("drive", None)
         sim = Simulation(_plant_system(plant_name, mech), **integ)
         plant_slave = LibrarySlave(sim, {loop["torque"]: loop["torque"]},
                                    {n: n for n in sim.system.output_names}, {loop["speed"]: 5.0, loop["torque"]: 0.01})
@@ -113,10 +117,7 @@ def speed_loop(plant_name="SliderCrank", plant=None, controller=None, backend="l
         ctrl_slave = LibrarySlave(ctrl, {"speed_setpoint": "speed_setpoint", "measured_speed": "measured_speed"},
                                   {"torque": "torque"}, {"torque": 0.01})
     elif backend == "fmu":
-        plant_params = dict(plant or {})
-        if plant_name == "SpinUp":
-            plant_params.setdefault("drive", "torque")
-        plant_slave = FmuSlave(os.path.join(fmu_dir, f"{plant_name}.fmu"), plant_name, plant_params)
+        plant_slave = FmuSlave(os.path.join(fmu_dir, f"{plant_name}.fmu"), plant_name, plant)
         try:
             ctrl_slave = FmuSlave(os.path.join(fmu_dir, "SpeedController.fmu"), "SpeedController",
                                   dict(controller or {}))
@@ -133,24 +134,16 @@ def speed_loop(plant_name="SliderCrank", plant=None, controller=None, backend="l
                         bounds={(plant_name, loop["speed"]): SPEED_BOUND})
 
 
-def close(cosim):
-    for s in cosim.slaves.values():
-        s.close()
-
-
 def monolithic(plant_name="SliderCrank", t_end=10.0, plant=None, controller=None, dt_out=None, h_max=None,
-               progress=None, info=None):
+               progress=None):
     """The monolithic reference of ``speed_loop``: the controller's law (``control.SpeedControl``) sampled at
     the start of every internal step of the plant's integrator (h_max: the plant's unless given).
     Returns a structured array with the co-simulation's field names (time, SpeedController.torque,
-    plant.outputs). ``info``: a dict that receives the CPU time of the run ("cpu_time")."""
-    from ..control import speed_controller as _controller
-    mech, integ = _split_plant(plant_name, plant)
+    plant.outputs)."""
+    mech, integ = _split_plant(plant_name, loop_plant(plant_name, plant))
     if h_max is not None:
         integ["h_max"] = h_max
-    if plant_name == "SpinUp":
-        mech.pop("drive", None)
-    c = _controller(**controller_kwargs(controller))
+    c = speed_controller(**controller_kwargs(controller))
     if c.setpoint is None:
         raise ValueError("the monolithic reference needs a setpoint law (controller setpoint 'profile' or "
                          "'spin_up'), not the speed_setpoint input")
@@ -161,8 +154,6 @@ def monolithic(plant_name="SliderCrank", t_end=10.0, plant=None, controller=None
     names = ["time", "SpeedController.torque"] + [f"{plant_name}.{n}" for n in system.output_names
                                                    if n != "control_torque"]
     cols = [out["t"], out[torque]] + [out[n] for n in system.output_names if n != "control_torque"]
-    if info is not None:
-        info["cpu_time"] = sim.cpu_time
     return structured(names, np.column_stack(cols))
 
 

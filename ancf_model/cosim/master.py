@@ -22,7 +22,7 @@ rows up to the last good communication point.
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable, Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Callable, Dict, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -115,6 +115,11 @@ class CoSimulation:
         self.bounds = dict(bounds or {})
         self.t = 0.0
         self.stats = {}
+
+    def close(self):
+        """Close every slave (an FMU slave terminates and frees its instance)."""
+        for s in self.slaves.values():
+            s.close()
 
     # ------------------------------------------------------------------ one step
     def _coupled(self):

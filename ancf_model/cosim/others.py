@@ -26,7 +26,6 @@ def run_ssp(ssp_path, t_end, step):
         raise RuntimeError(f"fmpy's SSP runner returned {len(raw)} steps, expected {n}")
     names = ["time"] + [f for f in raw.dtype.names if f != "time"]
     rows = np.zeros((n + 1, len(names)))
-    rows[0, 1:] = 0.0
     for j, f in enumerate(names[1:], start=1):
         rows[1:, j] = raw[f][:n]
     rows[:, 0] = np.arange(n + 1) * step
@@ -43,8 +42,9 @@ def run_libcosim(fmu_dir, t_end, step, plant="SliderCrank", plant_parameters=Non
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
-    from .loops import LOOPS
+    from .loops import LOOPS, loop_plant
 
+    plant_parameters = loop_plant(plant, plant_parameters)
     log_output_level(CosimLogLevel.ERROR)
     step_ns = int(round(step * 1e9))
     if abs(step_ns - step * 1e9) > 1e-6 * step * 1e9:

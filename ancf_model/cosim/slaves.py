@@ -8,7 +8,7 @@ it was), ``get_state()``/``set_state(state)`` (a complete snapshot: restoring it
 the same numbers), ``nominal(name)`` (a typical magnitude) and ``last_message()``.
 """
 import math
-from typing import Dict, Optional, Sequence
+from typing import Dict, Optional
 
 
 class LibrarySlave:
@@ -167,7 +167,3 @@ class FmuSlave:
         finally:
             fmu.freeInstance()
 
-
-def close_all(slaves: Sequence[object]):
-    for s in slaves:
-        s.close()
