@@ -406,6 +406,12 @@ def package_version() -> str:
         return m.group(1) if m else "0"
 
 
+def pretty_xml(root) -> bytes:
+    """The element tree ``root`` as indented UTF-8 XML, without blank lines."""
+    xml = parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
+    return b"\n".join(line for line in xml.splitlines() if line.strip()) + b"\n"
+
+
 def fix_model_description(xml_text: str, attributes: Dict[str, Dict[str, str]], binary: str,
                           initial_dependencies: Optional[Dict[str, Sequence[str]]] = None) -> bytes:
     """The modelDescription.xml of an FMU with ``binary`` ("ours" or "pythonfmu") from pythonfmu's XML."""
@@ -487,8 +493,7 @@ def fix_model_description(xml_text: str, attributes: Dict[str, Dict[str, str]], 
         extra = [index_of[n] for n in (initial_dependencies or {}).get(by_index[index], ())]
         deps = sorted(set(parameters) | set(extra))
         ET.SubElement(init_node, "Unknown", index=str(index), dependencies=" ".join(map(str, deps)))
-    xml = parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
-    return b"\n".join(line for line in xml.splitlines() if line.strip()) + b"\n"
+    return pretty_xml(root)
 
 
 # ----------------------------------------------------------------------------- build
@@ -801,8 +806,7 @@ def system_structure(fmus: Dict[str, Path], connections=SSP_CONNECTIONS, name: s
         u = ET.SubElement(unit_node, c + "Unit", name=unit)
         ET.SubElement(u, c + "BaseUnit", {k: str(v) for k, v in UNITS[unit].items()})
     ET.SubElement(root, d + "DefaultExperiment", startTime="0.0", stopTime=repr(float(stop_time)))
-    xml = parseString(ET.tostring(root, encoding="UTF-8")).toprettyxml(indent="  ", encoding="UTF-8")
-    return b"\n".join(line for line in xml.splitlines() if line.strip()) + b"\n"
+    return pretty_xml(root)
 
 
 def check_ssd(ssd: bytes):

@@ -130,6 +130,30 @@ class SpeedControl(TimeLaw):
         self.p[:] = state
 
 
+def speed_control_load(system, options, measured, description, default_setpoint=0.0, named=None):
+    """The ``SpeedControl`` of a mechanism's ``speed_control`` option (a dict of kp, ki, t_filter,
+    filter_order, limit and setpoint) on ``measured``. The setpoint is a number, a time law, "input" (adds the
+    system input speed_setpoint, described by ``description``) or a name of ``named`` (name -> a function
+    returning the law, e.g. the spin-up's "profile")."""
+    options = dict(options)
+    setpoint = options.pop("setpoint", default_setpoint)
+    named = named or {}
+    if isinstance(setpoint, str):
+        if setpoint == "input":
+            system.add_input("speed_setpoint", "rad/s", description)
+            setpoint = "speed_setpoint"
+        elif setpoint in named:
+            setpoint = named[setpoint]()
+        else:
+            names = "".join(f", {n!r}" for n in named)
+            raise ValueError(f"speed_control setpoint must be a number, a time law{names} or 'input', "
+                             f"got {setpoint!r}")
+    unknown = set(options) - {"kp", "ki", "t_filter", "limit", "filter_order"}
+    if unknown:
+        raise ValueError(f"speed_control takes kp, ki, t_filter, filter_order, limit, setpoint; got {sorted(unknown)}")
+    return SpeedControl(setpoint, measured, **options)
+
+
 # ----------------------------------------------------------------------------- the controller on its own
 #: Default gains of the speed controller, for the slider-crank at the SliderCrank FMU's defaults (model = auto:
 #: model B, rod 4 elements without modes, crank 1 element, h_max 1 ms; no motor, no damping), from the

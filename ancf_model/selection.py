@@ -30,6 +30,7 @@ FMU bundles ``selection.py`` and ``selection_table.py`` and not the study code.
 from __future__ import annotations
 
 import csv
+import functools
 import math
 import os
 from dataclasses import dataclass, field
@@ -67,7 +68,6 @@ _LETTER = {"cma_average_strain": "B", "cma_takahashi_shimizu": "C", "cma_nonline
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
-STUDY_DIR = os.path.join(ROOT, "docs", "studies")        # the work-precision study's CSVs
 OWN_DIR = os.path.join(ROOT, "docs", "selection")        # generate_records' CSVs
 TABLE_MODULE = os.path.join(HERE, "selection_table.py")
 
@@ -118,12 +118,8 @@ def study_file(mechanism: str, study_dir: Optional[str] = None) -> Optional[str]
     """The CSV of ``mechanism`` in ``study_dir`` (default docs/selection: the rows of ``generate_records``, every
     configuration in three load cases). The work-precision study's CSVs (docs/studies) hold one case per
     configuration and one row per configuration (not per output), so they are charts, not selection data."""
-    dirs = [study_dir] if study_dir else [OWN_DIR]
-    for d in dirs:
-        path = os.path.join(d, f"{mechanism}.csv")
-        if os.path.isfile(path):
-            return path
-    return None
+    path = os.path.join(study_dir or OWN_DIR, f"{mechanism}.csv")
+    return path if os.path.isfile(path) else None
 
 
 def table_records(mechanism: str) -> List[dict]:
@@ -149,7 +145,7 @@ def table_records(mechanism: str) -> List[dict]:
 
 
 # ------------------------------------------------------------------------------- selection
-@dataclass
+@dataclass(frozen=True)
 class Selection:
     """The cheapest configuration meeting ``tolerance`` on ``outputs`` under ``conditions``."""
     mechanism: str
@@ -349,9 +345,22 @@ def fmu_requirements(mechanism: str, records=None):
 def fmu_selection(mechanism: str, accuracy: float, records=None) -> Selection:
     """The configuration an FMU's ``model = "auto"`` uses: ``select_model`` on the mechanism's converged
     outputs under ``fmu_requirements``, with the reserve ``safety = 1.25`` (our reference and exudyn's
-    differ by 0.56 % of the rod deflection's peak after the torque cut)."""
+    differ by 0.56 % of the rod deflection's peak after the torque cut). From the generated table
+    (``records`` None) it is computed once per (mechanism, accuracy): an FMU asks at import and at every
+    instantiation."""
+    if records is None and isinstance(accuracy, (int, float)):
+        return _table_fmu_selection(mechanism, accuracy)
+    return _fmu_selection(mechanism, accuracy, records)
+
+
+def _fmu_selection(mechanism, accuracy, records):
     return select_model(mechanism, OUTPUTS[mechanism], accuracy, records=records,
                         require=fmu_requirements(mechanism, records), safety=1.25, name="accuracy")
+
+
+@functools.lru_cache(maxsize=None)
+def _table_fmu_selection(mechanism, accuracy):
+    return _fmu_selection(mechanism, accuracy, None)
 
 
 # ------------------------------------------------------------------------------- generating rows
@@ -618,8 +627,7 @@ def main(argv=None) -> int:
     g.add_argument("--out", default=OWN_DIR)
     g.add_argument("--repeats", type=int, default=3)
     t = sub.add_parser("table", help="write ancf_model/selection_table.py from the CSVs")
-    t.add_argument("--study-dir", default=None, help="directory of <mechanism>.csv (default: docs/studies, "
-                                                      "else docs/selection)")
+    t.add_argument("--study-dir", default=None, help="directory of <mechanism>.csv (default: docs/selection)")
     s = sub.add_parser("select", help="print the cheapest configuration meeting a tolerance")
     s.add_argument("mechanism")
     s.add_argument("output", nargs="+")

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from ancf_model.results import structured
-from ancf_model.study import (COLUMNS, Config, cheapest, convergence, final_error, ours, pareto_front, read_rows,
+from ancf_model.study import (COLUMNS, cheapest, convergence, final_error, ours, pareto_front, read_rows,
                               relative_error, run, run_study, steady_mean_change)
 from ancf_model.study.configs import quick_sweep
+from ancf_model.study.work_precision import exudyn_installed
 from ancf_model.study.tasks import execute
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -28,12 +29,6 @@ def quick_configs(with_peer=True):
     configs = quick_sweep("cantilever", with_fmu=False, with_peer=with_peer)
     configs.append(ours("cantilever", "E", method="DOP853", tol=1e-8, cpu_budget=1e-3, t_end=1.0, dt_out=0.05))
     return configs
-
-
-def _peer():
-    """exudyn installed? (found, not imported: the study's workers choose exudyn's fast module themselves)"""
-    import importlib.util
-    return importlib.util.find_spec("exudyn") is not None
 
 
 # ---------------------------------------------------------------------------------------------- error measures
@@ -98,7 +93,7 @@ def test_reference_convergence_reports_the_changes_of_refinement():
 @pytest.fixture(scope="module")
 def quick_study(tmp_path_factory):
     out = tmp_path_factory.mktemp("study")
-    rows, summary = run_study("cantilever", configs=quick_configs(with_peer=_peer()), quick=True, out_dir=str(out),
+    rows, summary = run_study("cantilever", configs=quick_configs(with_peer=exudyn_installed()), quick=True, out_dir=str(out),
                               scheduler="serial")
     return out, rows, summary
 
@@ -110,7 +105,7 @@ def test_reduced_study_writes_csv_and_chart_with_a_pareto_front(quick_study):
         header = next(csv.reader(f))
     assert set(REQUIRED) <= set(header) and tuple(header) == COLUMNS
     back = read_rows(csv_path)
-    assert len(back) == len(rows) == len(quick_configs(with_peer=_peer()))
+    assert len(back) == len(rows) == len(quick_configs(with_peer=exudyn_installed()))
     assert png_path.stat().st_size > 20_000 and (out / "cantilever.md").stat().st_size > 500
     front = [r for r in back if r["pareto"] and r["group"] == "ours"]
     assert front, "the Pareto set of our runs is empty"
@@ -130,7 +125,7 @@ def test_failed_runs_are_rows_with_their_reason(quick_study):
     assert "CPU budget" in aborted[0]["reason"] and math.isnan(aborted[0]["error"])
 
 
-@pytest.mark.skipif(not _peer(), reason="exudyn is not installed (pip install -e \".[peers]\"): no peer rows")
+@pytest.mark.skipif(not exudyn_installed(), reason="exudyn is not installed (pip install -e \".[peers]\"): no peer rows")
 def test_peer_rows_on_the_same_chart(quick_study):
     _, rows, summary = quick_study
     peer = [r for r in rows if r["code"] == "exudyn"]
@@ -183,7 +178,7 @@ def test_fmu_rows_say_why_when_the_fmus_are_missing():
 # ---------------------------------------------------------------------------------------------- scale
 def test_dask_local_cluster_gives_the_rows_of_a_serial_run():
     pytest.importorskip("distributed", reason="dask.distributed is not installed (pip install -e \".[scale]\")")
-    configs = [c for c in quick_configs(with_peer=_peer()) if c.method == "generalized_alpha"][::2]
+    configs = [c for c in quick_configs(with_peer=exudyn_installed()) if c.method == "generalized_alpha"][::2]
     kw = dict(configs=configs, quick=True, write=False, with_convergence=False)
     serial, _ = run_study("cantilever", scheduler="serial", **kw)
     dask, summary = run_study("cantilever", scheduler="dask", workers=2, **kw)

@@ -8,7 +8,7 @@ M(t) = 0.01 (1 - exp(-t/0.167)) N m for t <= 0.7 s and 0 after.
 import numpy as np
 
 from ..body import Hub
-from ..control import SpeedControl
+from ..control import speed_control_load
 from ..drives import as_law, crank_torque_law
 from ..joints import HubClamp, Pin, Revolute, Slider
 from ..loads import HubTorque, NodalTorque
@@ -67,17 +67,7 @@ def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_mode
     if speed_control is not None:
         if crank_torque is not None:
             raise ValueError("give crank_torque or speed_control, not both")
-        options = dict(speed_control)
-        setpoint = options.pop("setpoint", 0.0)
-        if isinstance(setpoint, str):
-            if setpoint != "input":
-                raise ValueError(f"speed_control setpoint must be a number, a time law or 'input', got {setpoint!r}")
-            s.add_input("speed_setpoint", "rad/s", "Crank speed setpoint of the PI controller")
-            setpoint = "speed_setpoint"
-        unknown = set(options) - {"kp", "ki", "t_filter", "limit", "filter_order"}
-        if unknown:
-            raise ValueError(f"speed_control takes kp, ki, t_filter, filter_order, limit, setpoint; got {sorted(unknown)}")
-        source = SpeedControl(setpoint, speed, **options)
+        source = speed_control_load(s, speed_control, speed, "Crank speed setpoint of the PI controller")
     elif isinstance(crank_torque, str):
         if crank_torque != "input":
             raise ValueError(f"crank_torque must be None, a number, a function of t or 'input', got {crank_torque!r}")

@@ -13,7 +13,7 @@ input torque on a hub of inertia ``hub_inertia`` ("torque").
 import numpy as np
 
 from ..body import Hub
-from ..control import SpeedControl
+from ..control import speed_control_load
 from ..drives import HeldSpeedDrive, SpinUpProfile, SpinUpSpeed
 from ..joints import HubClamp, PrescribedRotation
 from ..loads import HubTorque
@@ -78,21 +78,8 @@ def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elemen
         s.add_input("hub_speed", "rad/s", "Prescribed hub angular speed, held over each step")
         driver = s.add_joint(PrescribedRotation(hub, HeldSpeedDrive("hub_speed")))
     elif speed_control is not None:
-        options = dict(speed_control)
-        setpoint = options.pop("setpoint", "profile")
-        if isinstance(setpoint, str):
-            if setpoint == "input":
-                s.add_input("speed_setpoint", "rad/s", "Hub speed setpoint of the PI controller")
-                setpoint = "speed_setpoint"
-            elif setpoint == "profile":
-                setpoint = SpinUpSpeed(p["omega_s"], p["T_s"])
-            else:
-                raise ValueError(f"speed_control setpoint must be a number, a time law, 'profile' or 'input', "
-                                 f"got {setpoint!r}")
-        unknown = set(options) - {"kp", "ki", "t_filter", "limit", "filter_order"}
-        if unknown:
-            raise ValueError(f"speed_control takes kp, ki, t_filter, filter_order, limit, setpoint; got {sorted(unknown)}")
-        control = SpeedControl(setpoint, Velocity(hub, 0), **options)
+        control = speed_control_load(s, speed_control, Velocity(hub, 0), "Hub speed setpoint of the PI controller",
+                                     "profile", {"profile": lambda: SpinUpSpeed(p["omega_s"], p["T_s"])})
         s.add_load(HubTorque(hub, control))
         driver = None
     else:

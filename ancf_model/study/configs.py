@@ -185,7 +185,6 @@ QUICK_SPAN = {"slider-crank": (0.05, 0.005), "four-bar": (0.05, 0.005), "spin-up
 
 def sweep(name, quick=False, cpu_budget=10.0, with_fmu=True, with_peer=True):
     """The configurations of the study of ``name`` (see the module docstring)."""
-    mech = mechanism(name)
     s = SWEEPS[name]
     if quick:
         return quick_sweep(name, with_fmu=with_fmu, with_peer=with_peer)

@@ -21,14 +21,13 @@ script, next to the package) into the cache directory, keyed by the hash of the 
 and the build script; without the build script or a C compiler the FMU rows say so in their reason.
 """
 import hashlib
-import math
 import sys
 import time
 from dataclasses import replace
 from pathlib import Path
 
 from ..compiled.jit import SOURCE_HASH, cache_root
-from ..drives import crank_torque_law
+from ..drives import SpinUpSpeed, crank_torque_law
 from ..results import structured
 from .configs import default_crank, paper_mesh
 
@@ -83,15 +82,6 @@ def built_fmus(log=None):
     if log is not None:
         log(f"  built in {time.time() - start:.0f} s")
     return paths
-
-
-def spin_up_speed(omega_s, T_s):
-    """The hub speed of Eq. 56 (the derivative of the profile angle)."""
-    def speed(t):
-        if t < T_s:
-            return omega_s / T_s * (t - T_s / (2 * math.pi) * math.sin(2 * math.pi * t / T_s))
-        return omega_s
-    return speed
 
 
 _UNZIPPED = {}
@@ -154,7 +144,7 @@ def fmu_setup(cfg):
         return name, params, None, None
     params["drive"] = "speed"
     data = SPIN_UP_CASES[case]
-    return name, params, "hub_speed_command", spin_up_speed(data["omega_s"], data["T_s"])
+    return name, params, "hub_speed_command", SpinUpSpeed(data["omega_s"], data["T_s"])
 
 
 def run_fmu(cfg, path, clock=time.thread_time):

@@ -17,7 +17,6 @@ reference's specification, span, output interval and the hash of the package's s
 any change of the library's code computes them again.
 """
 import json
-import time
 from dataclasses import asdict, dataclass, field
 
 import numpy as np

@@ -26,7 +26,7 @@ from .configs import SWEEPS, sweep
 from .errors import final_error, relative_error
 from .executors import executor
 from .pareto import cheapest, pareto_front
-from .references import SMOOTH_UNTIL, cached_reference, convergence
+from .references import SMOOTH_UNTIL, convergence
 from .single import mechanism
 from .table import write_rows
 from .tasks import execute, execute_reference
