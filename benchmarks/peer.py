@@ -20,7 +20,8 @@ come to it: that is the uncertainty of the reference as a judge of 1 % and 0.1 %
 Timing (wall clock, ``time.perf_counter``):
   * ours: ``Simulation(system, h_max=h, rho_inf=0.9)`` + ``.run(t_end, dt_out)``: the integrator set-up and
     initial accelerations, every step, the time laws (Python functions of the library), and the outputs
-    at every dt_out. Building the ``System`` is not counted.
+    at every dt_out. Building the ``System`` and its compiled model (``system.compiled``, the flat arrays the
+    kernels read: the counterpart of exudyn's ``Assemble``) is not counted.
   * exudyn: ``MainSolverImplicitSecondOrder.SolveSystem`` only (``ancf_model.peers.exudyn_cable``): the
     solver set-up and initial accelerations, every step, the user functions of the crank torque and the
     prescribed hub angle, and the sensors every dt_out. Building and ``Assemble`` are not counted.
@@ -190,10 +191,12 @@ def cached_reference(name, t_end, dt_out, refresh=False, log=print):
 
 # ---------------------------------------------------------------------------------------------- runs
 def run_ours(name, cfg, t_end, dt_out):
-    """Build (untimed), then time Simulation(...) + run(...). Returns (result, wall, row fields)."""
+    """Build the system and its compiled model (untimed, as exudyn's Assemble), then time Simulation(...) +
+    run(...). Returns (result, wall, row fields)."""
     mech = MECHANISMS[name]
     extra = dict(crank_elements=cfg.crank) if cfg.crank else {}
     system = mech(model=cfg.model, **mech.mesh_overrides(cfg.elements, cfg.modes), **extra)
+    system.compiled
     start = time.perf_counter()
     sim = Simulation(system, h_max=cfg.h, rho_inf=0.9, newton_tol=cfg.newton)
     result = sim.run(t_end, dt_out)
