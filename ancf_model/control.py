@@ -39,17 +39,18 @@ MAX_FILTER_ORDER = LAW_PARAMS - STAGES + 1
 @njit
 def pi_sample(p, setpoint, measured, t):
     """Take a sample at time t (the first sample, or a repeated time, only re-evaluates the command)."""
-    dt = t - p[T_LAST] if p[T_LAST] == p[T_LAST] else 0.0        # NaN: no sample yet
+    first = p[T_LAST] != p[T_LAST]                              # NaN: no sample yet
+    dt = 0.0 if first else t - p[T_LAST]
     if dt < 0.0:
         dt = 0.0
     tf = p[T_FILTER]
     order = max(1, int(p[FILTER_ORDER]))
-    a = 1.0 if (p[T_LAST] != p[T_LAST] or tf <= 0.0) else 1.0 - math.exp(-dt / tf)
-    first = p[T_LAST] != p[T_LAST]                              # the filter starts at the measurement
+    hold = first or tf <= 0.0                                   # the filter starts at (or is) the measurement
+    a = 0.0 if hold else 1.0 - math.exp(-dt / tf)
     y = measured
     for k in range(order):
         j = FILTERED if k == 0 else STAGES + k - 1
-        if first or tf <= 0.0:
+        if hold:
             p[j] = y
         else:
             p[j] += a * (y - p[j])

@@ -17,7 +17,7 @@ study CSV's configuration columns (``study.table.COLUMNS``).
 ``quick`` is a reduced sweep on a short span, for the tests.
 """
 import math
-from dataclasses import asdict, dataclass, fields, replace
+from dataclasses import dataclass, fields, replace
 from itertools import product
 
 from ..mechanisms import MECHANISMS, MODEL_FORMULATION
@@ -242,10 +242,6 @@ def _unique(configs):
             seen.add(c.key)
             out.append(c)
     return out
-
-
-def as_dict(cfg):
-    return asdict(cfg)
 
 
 __all__ = ["Config", "Sweep", "SWEEPS", "sweep", "quick_sweep", "ours", "peer", "paper_mesh", "default_crank",

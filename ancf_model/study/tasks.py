@@ -110,13 +110,14 @@ def run_fmu(cfg, fmu_paths):
         if kind not in _WARMED:
             fmu.warm(path, cfg)
             _WARMED.add(kind)
-        wall = time.perf_counter()
+        start = time.perf_counter()
         result, info = fmu.run_fmu(cfg, path, CLOCK)
+        wall = time.perf_counter() - start
     except Exception as exc:  # noqa: BLE001 - an FMU error is a row with its reason
         return _record(cfg, status="failed", reason=f"{type(exc).__name__}: {exc}")
-    system = _build(replace(cfg, interface="library"))
+    system = _build(cfg)                        # the coordinate counts of the FMU's model (not timed)
     return _record(cfg, result=result if info["status"] == "ok" else None, status=info["status"],
-                   reason=info["reason"], cpu_time=info["cpu_time"], wall_time=time.perf_counter() - wall,
+                   reason=info["reason"], cpu_time=info["cpu_time"], wall_time=wall,
                    steps=info["steps"], coordinates=system.n_coordinates, reduced=system.n_reduced,
                    multipliers=system.n_constraints)
 

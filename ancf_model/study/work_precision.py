@@ -35,10 +35,6 @@ LEVELS = (0.03, 0.01, 0.001)
 DEFAULT_OUT = os.path.join("docs", "studies")
 
 
-def _stem(name):
-    return name
-
-
 def exudyn_installed():
     return importlib.util.find_spec("exudyn") is not None
 
@@ -220,7 +216,7 @@ def write_outputs(name, rows, summary, out_dir):
     from .chart import work_precision_chart
     from .report import write_summary
     os.makedirs(out_dir, exist_ok=True)
-    stem = os.path.join(out_dir, _stem(name))
+    stem = os.path.join(out_dir, name)
     write_rows(stem + ".csv", rows)
     with open(stem + ".json", "w") as f:
         json.dump({k: summary[k] for k in META_KEYS}, f, indent=1, default=_jsonable)
@@ -240,7 +236,7 @@ def replot(name, out_dir=DEFAULT_OUT):
     Returns (rows, summary)."""
     from .table import read_rows
     mechanism(name)
-    stem = os.path.join(out_dir, _stem(name))
+    stem = os.path.join(out_dir, name)
     if not (os.path.isfile(stem + ".csv") and os.path.isfile(stem + ".json")):
         raise ValueError(f"no study of {name} in {out_dir} ({stem}.csv and .json): run it first")
     rows = read_rows(stem + ".csv")
