@@ -29,6 +29,7 @@ import numpy as np
 from .compiled.jit import njit
 from .drives import CONTROLLED, LAW_PARAMS, TimeLaw, as_law
 from .outputs import Output
+from .signals import HeldInputs, Signal
 
 # slots of the controller array: the filter's first stage in FILTERED, stages 2..n from STAGES on
 U, KP, KI, T_FILTER, LIMIT, FILTERED, INTEGRAL, T_LAST, FILTER_ORDER, STAGES = range(10)
@@ -201,7 +202,6 @@ class ControllerSystem:
     def __init__(self, kp=SPEED_CONTROL_DEFAULTS["kp"], ki=SPEED_CONTROL_DEFAULTS["ki"],
                  t_filter=SPEED_CONTROL_DEFAULTS["t_filter"], limit=SPEED_CONTROL_DEFAULTS["limit"], setpoint=None,
                  filter_order=SPEED_CONTROL_DEFAULTS["filter_order"]):
-        from .system import Signal
         self.name = "speed_controller"
         controller_array(kp, ki, t_filter, limit, filter_order)    # the checks
         self.gains = dict(kp=kp, ki=ki, t_filter=t_filter, limit=limit, filter_order=int(filter_order))
@@ -235,25 +235,19 @@ class SampledController:
         self.system = system
         self.controller = PIController(**system.gains)
         self._t = float(t0)
-        self.values = {name: 0.0 for name in system.input_names}
-        self.slopes = {name: 0.0 for name in system.input_names}
-        self.times = {name: float(t0) for name in system.input_names}
+        self.held_inputs = HeldInputs()
+        for name in system.input_names:
+            self.held_inputs.add(name, 0.0, t0)
 
     @property
     def t(self):
         return self._t
 
     def set_input(self, name, value, derivative=0.0):
-        if name not in self.values:
-            raise ValueError(f"unknown input {name!r}; inputs are {list(self.values)}")
-        value, derivative = float(value), float(derivative)
-        if not (math.isfinite(value) and math.isfinite(derivative)):
-            raise ValueError(f"input {name!r} and its derivative must be finite, got {value!r}, {derivative!r}")
-        self.values[name], self.slopes[name], self.times[name] = value, derivative, self._t
+        self.held_inputs.set(name, value, derivative, self._t)
 
     def input_value(self, name, t=None):
-        t = self._t if t is None else t
-        return self.values[name] + self.slopes[name] * (t - self.times[name])
+        return self.held_inputs.value(name, self._t if t is None else t)
 
     def _setpoint(self, t):
         law = self.system.setpoint
@@ -273,15 +267,13 @@ class SampledController:
         return {"torque": self.controller.command}
 
     def get_state(self):
-        return (self._t, self.controller.get_state(), dict(self.values), dict(self.slopes), dict(self.times))
+        return (self._t, self.controller.get_state(), *self.held_inputs.get_state())
 
     def set_state(self, state):
-        t, p, values, slopes, times = state
+        t, p, *inputs = state
         self._t = float(t)
         self.controller.set_state(p)
-        self.values.update(values)
-        self.slopes.update(slopes)
-        self.times.update(times)
+        self.held_inputs.set_state(inputs)
 
     def serialize_state(self, state=None) -> bytes:
         import pickle

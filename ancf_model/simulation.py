@@ -44,17 +44,7 @@ class Simulation:
 
     def set_input(self, name, value, derivative=0.0):
         """Set input ``name`` to ``value`` at the current time, with slope ``derivative`` [unit/s] from now on."""
-        system = self.system
-        if name not in system.inputs:
-            raise ValueError(f"unknown input {name!r}; inputs are {list(system.input_names)}")
-        value, derivative = float(value), float(derivative)
-        if not np.isfinite(value):
-            raise ValueError(f"input {name!r} must be finite, got {value!r}")
-        if not np.isfinite(derivative):
-            raise ValueError(f"the derivative of input {name!r} must be finite, got {derivative!r}")
-        system.inputs[name] = value
-        system.input_slopes[name] = derivative
-        system.input_times[name] = self.state.t
+        self.system.held_inputs.set(name, value, derivative, self.state.t)
 
     def input_value(self, name, t=None):
         """The value input ``name`` has at time t (default: now)."""
@@ -93,17 +83,13 @@ class Simulation:
 
     def get_state(self):
         s = self.system
-        return (self.state.copy(), s.aux_state(), (dict(s.inputs), dict(s.input_slopes), dict(s.input_times)),
-                dict(self._last))
+        return self.state.copy(), s.aux_state(), s.held_inputs.get_state(), dict(self._last)
 
     def set_state(self, saved):
         state, aux, inputs, last = saved
         self.state = state.copy()
         self.system.set_aux_state(aux)
-        values, slopes, times = inputs
-        self.system.inputs.update(values)
-        self.system.input_slopes.update(slopes)
-        self.system.input_times.update(times)
+        self.system.held_inputs.set_state(inputs)
         self._last = dict(last)
 
     def serialize_state(self, state=None) -> bytes:

@@ -11,8 +11,6 @@ symmetric. The remaining joints are constraints with Lagrange multipliers (Eq. 5
 assembled over elements straight into the reduced vector and matrix (no dense matrix of the whole
 mechanism is formed in the hot loop).
 """
-from dataclasses import dataclass
-
 import numpy as np
 
 from .body import FlexibleBeam
@@ -20,13 +18,7 @@ from .compiled import assembly
 from .compiled.linalg import solve_dense
 from .compiled.model import CompiledModel
 from .outputs import Output
-
-
-@dataclass(frozen=True)
-class Signal:
-    name: str
-    unit: str
-    description: str
+from .signals import HeldInputs, Signal
 
 
 class System:
@@ -36,9 +28,7 @@ class System:
     def __init__(self, name="system"):
         self.name = name
         self.bodies, self.joints, self.loads = [], [], []
-        self.inputs = {}            # input name -> current value
-        self.input_slopes = {}      # input name -> du/dt (the input is u + du/dt (t - t_set))
-        self.input_times = {}       # input name -> t_set
+        self.held_inputs = HeldInputs()
         self.input_signals, self.output_signals = {}, {}
         self._outputs = {}
         self.drives = []
@@ -68,9 +58,7 @@ class System:
 
     def add_input(self, name, unit="", description="", default=0.0):
         self._check_open()
-        self.inputs[name] = float(default)
-        self.input_slopes[name] = 0.0
-        self.input_times[name] = 0.0
+        self.held_inputs.add(name, default)
         self.input_signals[name] = Signal(name, unit, description)
 
     def add_output(self, name, function, unit="", description="", unwrap=False):
@@ -83,6 +71,21 @@ class System:
         self._output_tables = None
         if self._model is not None and isinstance(function, Output) and function.law is not None:
             self._model = None  # a new time law: rebuild the arrays on next use
+
+    @property
+    def inputs(self):
+        """Input name -> current value (``held_inputs.values``)."""
+        return self.held_inputs.values
+
+    @property
+    def input_slopes(self):
+        """Input name -> du/dt: the input is u + du/dt (t - t_set)."""
+        return self.held_inputs.slopes
+
+    @property
+    def input_times(self):
+        """Input name -> t_set."""
+        return self.held_inputs.times
 
     @property
     def input_names(self):
@@ -301,7 +304,7 @@ class System:
     # ---------------------------------------------------------------- drives, outputs
     def input_value(self, name, t):
         """The value of input ``name`` at time t: u + du/dt (t - t_set)."""
-        return self.inputs[name] + self.input_slopes[name] * (t - self.input_times[name])
+        return self.held_inputs.value(name, t)
 
     def begin_interval(self, t):
         """Start an interval at t (drives take their inputs). True if a prescribed velocity jumps."""

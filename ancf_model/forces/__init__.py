@@ -1,10 +1,8 @@
 """Elastic-force formulations (one per file) behind the contract of ``forces.base``.
 
-``element_force`` and ``element_energy`` dispatch on a formulation's ``code`` to its kernel; the system
-assembly and the batch methods of every formulation call them.
+``element_force`` and ``element_energy`` dispatch on a formulation's ``code`` to its kernel (the system
+assembly calls them); a formulation's batch methods call its own kernels.
 """
-import numpy as np
-
 from ..compiled.jit import njit
 from .base import ElasticForce, scratch_size
 from .cma_average_strain import CmaAverageStrain, cma_average_strain_element, cma_average_strain_energy
@@ -53,23 +51,6 @@ def element_energy(code, e, EA, EI, l, Ka, Kb, N1, N2, w):
     if code == 3:
         return cma_nonlinear_strain_energy(e, EA, EI, l, Ka, Kb, N1, N2, w)
     return cma_constant_bending_energy(e, EA, EI, l, Ka, Kb, N1, N2, w)
-
-
-@njit
-def element_batch(code, e, EA, EI, l, Ka, Kb, N1, N2, w, Q, K, tangent):
-    """Rows of e (n_el, n_dof) -> Q (n_el, n_dof) and, if ``tangent``, K (n_el, n_dof, n_dof)."""
-    W = np.empty(8 * e.shape[1] + 16)
-    for n in range(e.shape[0]):
-        if tangent:
-            element_force(code, e[n], EA, EI, l, Ka, Kb, N1, N2, w, Q[n], K[n], True, W)
-        else:
-            element_force(code, e[n], EA, EI, l, Ka, Kb, N1, N2, w, Q[n], K[0], False, W)
-
-
-@njit
-def energy_batch(code, e, EA, EI, l, Ka, Kb, N1, N2, w, U):
-    for n in range(e.shape[0]):
-        U[n] = element_energy(code, e[n], EA, EI, l, Ka, Kb, N1, N2, w)
 
 
 __all__ = ["ElasticForce", "FORMULATIONS", "formulation", "PinnedFrame", "CmaAverageStrain",

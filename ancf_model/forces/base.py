@@ -12,8 +12,10 @@ element kernel, in the formulation's own file, with one signature for all of the
 weights ``w`` on [0, 1]. The kernel writes the elastic forces Q = dU/de (Eq. 23) into ``Q`` and, if
 ``tangent``, K = dQ/de into ``K`` (n_dof, n_dof); ``W`` is scratch space (``scratch_size``). The sizes
 come from ``e`` and ``w``: the matrices may be larger (padded), only their leading blocks are read. An energy
-kernel with the same data returns U. The same kernels serve the batch methods below, the system
-assembly and the compiled time step: there is no second copy of any formula.
+kernel with the same data returns U. A formulation class names its two kernels (``element_kernel``,
+``energy_kernel``); the same kernels serve the batch methods below, and ``forces.element_force`` /
+``element_energy`` dispatch to them in the system assembly and the compiled time step: there is no second
+copy of any formula.
 
 Batch methods of a formulation object (``e`` of shape (n_el, n_dof)):
 
@@ -44,6 +46,9 @@ class ElasticForce:
     description = ""
     conservative = True
     code = -1
+    #: the formulation's compiled kernels (its module's; see the module docstring)
+    element_kernel = None
+    energy_kernel = None
 
     def __init__(self, element: BeamElement, youngs_modulus: float, area: float, second_moment: float):
         _check_positive("youngs_modulus", youngs_modulus)
@@ -76,20 +81,19 @@ class ElasticForce:
         return e
 
     def force_and_tangent(self, e, tangent=True):
-        from . import element_batch  # the dispatching kernel (forces/__init__.py)
         e = self._batch(e)
         Q = np.empty(e.shape)
         K = np.empty((e.shape[0], self.ndof, self.ndof)) if tangent else np.empty((1, 1, 1))
-        element_batch(self.code, e, self.EA, self.EI, self.l, self.Ka, self.Kb, self.N1, self.N2, self.w,
-                      Q, K, bool(tangent))
+        W = np.empty(scratch_size(self.nv))
+        for n in range(e.shape[0]):
+            self.element_kernel(e[n], self.EA, self.EI, self.l, self.Ka, self.Kb, self.N1, self.N2, self.w, Q[n],
+                                K[n] if tangent else K[0], bool(tangent), W)
         return Q, (K if tangent else None)
 
     def force(self, e):
         return self.force_and_tangent(e, tangent=False)[0]
 
     def strain_energy(self, e):
-        from . import energy_batch
         e = self._batch(e)
-        U = np.empty(e.shape[0])
-        energy_batch(self.code, e, self.EA, self.EI, self.l, self.Ka, self.Kb, self.N1, self.N2, self.w, U)
-        return U
+        return np.array([self.energy_kernel(x, self.EA, self.EI, self.l, self.Ka, self.Kb, self.N1, self.N2, self.w)
+                         for x in e], dtype=float)

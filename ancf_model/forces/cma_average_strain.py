@@ -71,3 +71,5 @@ class CmaAverageStrain(ElasticForce):
     description = "Continuum mechanics, average axial strain (d - l)/l, curvature |r''| (Eq. 42-51; Model B)"
     conservative = False
     code = 1
+    element_kernel = staticmethod(cma_average_strain_element)
+    energy_kernel = staticmethod(cma_average_strain_energy)

@@ -66,4 +66,6 @@ class CmaConstantBending(ElasticForce):
     description = ("Continuum mechanics, stretch |r'| - 1 by Gauss quadrature, constant bending matrix (curvature "
                    "r''): a Model C variant after Takahashi, Shimizu & Suzuki 2005 (approximate, our reading)")
     code = 4
+    element_kernel = staticmethod(cma_constant_bending_element)
+    energy_kernel = staticmethod(cma_constant_bending_energy)
     gauss_points = staticmethod(quadrature_points)    # the axial integral's points, as Model D's

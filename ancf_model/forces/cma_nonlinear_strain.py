@@ -118,4 +118,6 @@ class CmaNonlinearStrain(ElasticForce):
     name = "cma_nonlinear_strain"
     description = "Continuum mechanics, Green-Lagrange axial strain by Gauss quadrature, curvature |r''| (Eq. 39-41, 47-49; Model D)"
     code = 3
+    element_kernel = staticmethod(cma_nonlinear_strain_element)
+    energy_kernel = staticmethod(cma_nonlinear_strain_energy)
     gauss_points = staticmethod(quadrature_points)

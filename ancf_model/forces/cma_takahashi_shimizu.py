@@ -116,3 +116,5 @@ class CmaTakahashiShimizu(ElasticForce):
     name = "cma_takahashi_shimizu"
     description = "Continuum mechanics, stretch |r'| - 1 and exact curvature (r' x r'')/|r'|^3 (after ref. [5], approximate; Model C)"
     code = 2
+    element_kernel = staticmethod(cma_takahashi_shimizu_element)
+    energy_kernel = staticmethod(cma_takahashi_shimizu_energy)

@@ -184,3 +184,5 @@ class PinnedFrame(ElasticForce):
     name = "pinned_frame"
     description = "Pinned frame through both nodes, linear strain in the frame (Eq. 16-27; Models A, E)"
     code = 0
+    element_kernel = staticmethod(pinned_frame_element)
+    energy_kernel = staticmethod(pinned_frame_energy)
