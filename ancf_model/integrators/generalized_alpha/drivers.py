@@ -1,0 +1,173 @@
+"""The compiled drivers: a whole ``advance`` interval (``ga_advance``) or a grid of output times
+(``ga_run``) in one call, the scratch arrays they share (``ga_work``), and the entries the Python driver
+calls (the load jump of a changed input, the applied loads)."""
+import math
+
+import numpy as np
+
+from ...compiled import assembly
+from ...compiled.jit import njit
+from ...compiled.layout import H_DAMPED, H_INPUTS, H_NCTRL, H_NIN, H_NM, H_NZ
+from ...drives import LAW_PARAMS
+from .method import (OK, H_MIN, O_HMAX, O_HMIN, O_ADAPTIVE, O_HFIXED, S_T, S_HPREV, S_HASPREV,
+                    S_LUVALID, S_HNEXT, S_ERR, S_FAILT, S_FAILH, C_REJECTED)
+from .newton import ga_next_step
+from .step import ga_load_jump, ga_load_jump_undo, ga_step
+
+
+@njit
+def ga_load_jump_entry(F, I, X, t, Q0):
+    """``ga_load_jump`` on the packed state X (for calls from Python)."""
+    nz, m = I[H_NZ], I[H_NM]
+    work = ga_work(F, I)
+    V, Wk = work[21], work[22]
+    Q1, A, piv, rhs, xp, dx = work[24], work[25], work[26], work[27], work[28], work[29]
+    z, v, a = X[0:nz], X[nz:2 * nz], X[2 * nz:3 * nz]
+    lam, abar, a_prev = X[3 * nz:3 * nz + m], X[3 * nz + m:4 * nz + m], X[4 * nz + m:5 * nz + m]
+    return ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, Q0, Q1, A, piv, rhs, xp, dx,
+                        np.empty(m), np.zeros((m, nz)), np.zeros((nz, nz)), np.empty(m), np.empty(m))
+
+
+@njit
+def ga_input_jump(F, I, X, t, old):
+    """The inputs in F (their value at t: value + slope (t - time set)) differ from ``old``, those the
+    accelerations in X hold for: shift X by ``ga_load_jump`` (the applied loads with ``old`` against those
+    with F's). One call from Python; returns whether the inputs jumped."""
+    o, k = I[H_INPUTS], I[H_NIN]
+    same = True
+    for j in range(k):
+        b = o + 3 * j
+        if old[3 * j] + old[3 * j + 1] * (t - old[3 * j + 2]) != F[b] + F[b + 1] * (t - F[b + 2]):
+            same = False
+    if same:
+        return False
+    nz = I[H_NZ]
+    new = F[o:o + 3 * k].copy()
+    F[o:o + 3 * k] = old
+    Q0 = np.empty(nz)
+    assembly.applied_loads(F, I, assembly.views(F, I), assembly.work(I), X[:nz], t, Q0)
+    F[o:o + 3 * k] = new
+    ga_load_jump_entry(F, I, X, t, Q0)
+    return True
+
+
+@njit
+def applied_loads_entry(F, I, z, t, Q):
+    assembly.applied_loads(F, I, assembly.views(F, I), assembly.work(I), z, t, Q)
+
+
+@njit
+def ga_work(F, I):
+    """The scratch arrays of ``ga_step`` for this system (allocated once per call from Python)."""
+    nz, m = I[H_NZ], I[H_NM]
+    n = nz + m
+    return (np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz),
+            np.empty(nz), np.empty(nz), np.empty(nz), np.empty(m), np.empty(m),
+            np.empty(nz), np.empty((nz, nz)), np.empty((nz, nz)), np.zeros((nz, nz)),
+            np.zeros((m, nz)), np.empty(m), np.empty(m), np.empty(m),
+            np.empty(n), np.empty(n), np.empty(n), assembly.views(F, I), assembly.work(I),
+            np.empty((max(1, I[H_NCTRL]), LAW_PARAMS)),
+            np.empty(nz), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(nz))
+
+
+@njit
+def ga_advance(F, I, X, LU, piv, scal, cnt, opts, t_target):
+    """Advance the state (X = [z, v, a, lambda, abar, a_prev], scal) to t_target in compiled code.
+    On failure X and scal[S_T] hold the last good state, scal[S_FAILT], scal[S_FAILH] where it failed."""
+    return ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, ga_work(F, I))
+
+
+@njit
+def ga_run(F, I, OI, OF, X, LU, piv, scal, cnt, opts, times, out):
+    """``ga_advance`` to each of ``times`` in turn, writing every compiled output (tables OI, OF) there into
+    the rows of ``out``. Returns (status, number of times reached)."""
+    nz, m = I[H_NZ], I[H_NM]
+    work = ga_work(F, I)
+    for k in range(times.shape[0]):
+        status = ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, times[k], work)
+        if status != OK:
+            return status, k
+        assembly.outputs(F, I, OI, OF, X[0:nz], X[nz:2 * nz], scal[S_T], X[3 * nz:3 * nz + m], out[k])
+    return OK, times.shape[0]
+
+
+@njit
+def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
+    nz, m = I[H_NZ], I[H_NM]
+    z = X[0:nz]
+    v = X[nz:2 * nz]
+    a = X[2 * nz:3 * nz]
+    lam = X[3 * nz:3 * nz + m]
+    abar = X[3 * nz + m:4 * nz + m]
+    a_prev = X[4 * nz + m:5 * nz + m]
+    (z1, v1, ab1, a1, a_const, pz, pv, pab, plam, lam1, Q, K, D, H, G, C, Ct, gam, rhs, xp, dx, V, Wk, csave,
+     jQ1, jA, jpiv, jrhs, jxp, jdx, jQ0) = work
+    controlled = I[H_NCTRL] > 0
+    damped = I[H_DAMPED] != 0
+    adaptive = opts[O_ADAPTIVE] != 0.0
+    h_max, h_min = opts[O_HMAX], opts[O_HMIN]
+    h = min(scal[S_HNEXT], h_max) if adaptive else h_max
+    single = opts[O_HFIXED] > 0.0
+    if single:
+        h = opts[O_HFIXED]
+    while scal[S_T] < t_target or single:
+        t = scal[S_T]
+        last = True
+        if single:
+            h_try = h
+        elif adaptive:
+            last = t + h >= t_target - 1e-12 * max(1.0, abs(t_target))
+            h_try = t_target - t if last else h
+        else:
+            remaining = t_target - t
+            steps = max(1, int(math.ceil(remaining / h_max - 1e-9)))
+            h_try = remaining / steps
+            last = steps == 1
+        jumped = False
+        if controlled:          # sampled controllers: their commands are held over the step
+            assembly.applied_loads(F, I, V, Wk, z, t, jQ0)
+            assembly.sample_controllers(F, I, V, Wk, z, v, lam, t, csave)
+            jumped = ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, jQ0, jQ1, jA, jpiv, jrhs, jxp, jdx,
+                                  C, G, H, Ct, gam)
+        status = ga_step(F, I, t, h_try, z, v, a, lam, abar, a_prev, scal[S_HASPREV] != 0.0, scal[S_HPREV],
+                         LU, piv, scal, cnt, opts, z1, v1, ab1, lam1, a1, a_const, pz, pv, pab, plam, Q, K, D, H,
+                         G, C, Ct, gam, rhs, xp, dx, damped, V, Wk)
+        accepted = status == OK
+        if adaptive and not single:
+            accepted, h_new = ga_next_step(h_try, scal[S_ERR], status == OK, h_max)
+        if accepted:
+            for i in range(nz):
+                a_prev[i] = a[i]
+                z[i] = z1[i]
+                v[i] = v1[i]
+                a[i] = a1[i]
+                abar[i] = ab1[i]
+            for k in range(m):
+                lam[k] = lam1[k]
+            scal[S_HPREV] = h_try
+            scal[S_HASPREV] = 1.0
+            scal[S_T] = t_target if (last and not single) else t + h_try
+            if adaptive and not single:
+                if not last:
+                    h = h_new
+                scal[S_HNEXT] = h
+            if single:
+                return OK
+            continue
+        cnt[C_REJECTED] += 1
+        scal[S_FAILT] = t + h_try
+        scal[S_FAILH] = h_try
+        if controlled:
+            assembly.restore_controllers(F, I, csave)
+            if jumped:
+                ga_load_jump_undo(jdx, a, abar, a_prev, lam)
+        if status != OK:
+            scal[S_LUVALID] = 0.0
+        if not adaptive or single:
+            return status
+        h = h_new
+        if h < h_min:
+            scal[S_FAILH] = h
+            return H_MIN if status == OK else -status  # -status: h_min reached because of that status
+    return OK

@@ -1,0 +1,156 @@
+"""The compiled pieces of one generalised-alpha step (``step.ga_step`` strings them together; the Python
+driver calls the same ones): predictor, iteration matrix, Newton correction and its undo, the verdict on
+an iteration, the local error estimate and the adaptive step control."""
+import math
+
+import numpy as np
+
+from ...compiled.jit import njit
+from ...compiled.linalg import lu_factor, lu_solve
+from .method import (CONTINUE, CONVERGED, GROWING, REJECT)
+
+
+@njit(inline='always')
+def ga_predict(h, am, bet, gam, z, v, a, abar, a_prev, has_prev, h_prev, z1, v1, ab1):
+    """Predictor: a1 extrapolated linearly from the last two steps (a1 = a0 on a first step), then
+    abar1, z1, v1 from the recurrences."""
+    s = bet * h * h
+    for i in range(z.shape[0]):
+        a_pred = a[i] + (h / h_prev) * (a[i] - a_prev[i]) if has_prev else a[i]
+        ab1[i] = (a_pred - am * abar[i]) / (1.0 - am)
+        z1[i] = z[i] + h * v[i] + h * h * (0.5 - bet) * abar[i] + s * ab1[i]
+        v1[i] = v[i] + h * (1.0 - gam) * abar[i] + h * gam * ab1[i]
+
+
+@njit
+def ga_iteration_matrix(mass, K, D, H, G, c_abar, s, gh, S, piv, pos, damped, constrained, kl, ku):
+    """S = [M c_abar + s (K + H) + gh D, G^T; G, 0] (s = beta h^2, gh = gamma h), its rows and columns
+    in the band-narrowing order ``pos`` (natural index i sits at pos[i]), LU-factored in place.
+    Returns False if singular or not finite."""
+    nz = mass.shape[0]
+    m = S.shape[0] - nz
+    for i in range(nz):
+        pi = pos[i]
+        for j in range(nz):
+            x = c_abar * mass[i, j] + s * K[i, j]
+            if constrained:
+                x += s * H[i, j]
+            if damped:
+                x += gh * D[i, j]
+            S[pi, pos[j]] = x
+    for r in range(m):
+        pr = pos[nz + r]
+        for j in range(nz):
+            S[pr, pos[j]] = G[r, j]
+            S[pos[j], pr] = G[r, j]
+        for c in range(m):
+            S[pr, pos[nz + c]] = 0.0
+    return lu_factor(S, piv, kl, ku)
+
+
+@njit(inline='always')
+def ga_correction(mptr, mcol, mval, Q, G, C, LU, piv, pos, kl, ku, c_abar, a_const, s, dv_dz, z1, v1, ab1, lam1,
+                  rhs, xp, dx):
+    """One Newton correction: residual M a1 - Q + G^T lambda (a1 = c_abar abar1 + a_const; M as CSR rows)
+    and C, solved with the factors; updates z1, v1, abar1, lambda1 in place and returns max |dz|."""
+    nz = Q.shape[0]
+    m = C.shape[0]
+    for i in range(nz):
+        r = -Q[i]
+        for p in range(mptr[i], mptr[i + 1]):
+            j = mcol[p]
+            r += mval[p] * (c_abar * ab1[j] + a_const[j])
+        for k in range(m):
+            r += G[k, i] * lam1[k]
+        rhs[pos[i]] = -s * r
+    for k in range(m):
+        rhs[pos[nz + k]] = -C[k]
+    lu_solve(LU, piv, rhs, xp, kl, ku)
+    for i in range(nz + m):
+        dx[i] = xp[pos[i]]
+    size = 0.0
+    for i in range(nz):
+        d = dx[i]
+        if not abs(d) < np.inf:
+            return np.inf
+        size = max(size, abs(d))
+        z1[i] += d
+        ab1[i] += d / s
+        v1[i] += d * dv_dz
+    for k in range(m):
+        lam1[k] += dx[nz + k] / s
+    return size
+
+
+@njit(inline='always')
+def ga_copy(z, v, ab, lam, z_to, v_to, ab_to, lam_to):
+    for i in range(z.shape[0]):
+        z_to[i] = z[i]
+        v_to[i] = v[i]
+        ab_to[i] = ab[i]
+    for k in range(lam.shape[0]):
+        lam_to[k] = lam[k]
+
+
+@njit(inline='always')
+def ga_undo(dx, s, dv_dz, z1, v1, ab1, lam1):
+    """Take back the last correction (a rejected iteration)."""
+    nz = z1.shape[0]
+    for i in range(nz):
+        z1[i] -= dx[i]
+        ab1[i] -= dx[i] / s
+        v1[i] -= dx[i] * dv_dz
+    for k in range(lam1.shape[0]):
+        lam1[k] -= dx[nz + k] / s
+
+
+@njit(inline='always')
+def ga_verdict(size, previous, tol, floor, fresh, growth, refresh_rate, newton, remaining):
+    """(verdict, refresh the matrix next iteration?, growth count) after an iteration of size |dz|, with
+    ``remaining`` iterations left.
+
+    Converged when |dz| <= tol, or when a contracting iteration's remaining error size rate/(1 - rate) is,
+    or when it stagnates (rate >= 1/2) below ``floor``, the round-off level of the coordinates.
+    The matrix is refreshed at the current iterate when the contraction rate exceeds ``refresh_rate``, or
+    when at this rate more than 5 further iterations (or more than are left) would be needed. A
+    correction that grew (rate >= 1) with a matrix from an earlier iterate is rejected (REJECT: the
+    caller takes it back and redoes it with a fresh matrix). Growth by more than 2x with fresh matrices
+    twice in a row is divergence."""
+    if size <= tol:
+        return CONVERGED, newton, 0
+    if previous < 0.0:
+        return CONTINUE, newton, 0
+    rate = size / previous
+    if rate < 1.0 and size * rate / (1.0 - rate) <= tol:
+        return CONVERGED, newton, 0
+    if size <= floor and rate >= 0.5:
+        return CONVERGED, newton, 0  # stagnating at round-off: as converged as it gets
+    if not fresh and rate >= 1.0:
+        return REJECT, True, growth
+    growth = growth + 1 if (fresh and rate > 2.0) else 0
+    if growth >= 2:
+        return GROWING, True, growth
+    slow = rate >= 1.0 or math.log(tol / size) / math.log(rate) > min(5.0, remaining - 1.0)
+    return CONTINUE, newton or rate > refresh_rate or slow, growth
+
+
+@njit
+def ga_error(h, bet, a0, a1, z1, tol, scale):
+    """Local error estimate h^2 |beta - 1/6| |a1 - a0|, RMS-weighted by tol (scale + |z|)."""
+    acc = 0.0
+    c = h * h * abs(bet - 1.0 / 6.0)
+    for i in range(a0.shape[0]):
+        x = c * (a1[i] - a0[i]) / (tol * (scale + abs(z1[i])))
+        acc += x * x
+    return math.sqrt(acc / max(1, a0.shape[0]))
+
+
+@njit
+def ga_next_step(h, err, success, h_max):
+    """Adaptive control: (accepted?, next h) after a step of size h with error estimate err."""
+    if success and err <= 1.0:
+        factor = 0.9 * err ** (-1.0 / 3.0) if err > 0.0 else 2.0
+        return True, min(h_max, h * min(2.0, max(0.2, factor)))
+    if success:
+        return False, h * max(0.2, 0.9 * err ** (-1.0 / 3.0))
+    return False, 0.25 * h

@@ -1,0 +1,181 @@
+"""The same compiled pieces driven from a Python loop: for a system with a Python time function, or a test
+double with only ``forces`` (``GeneralizedAlpha`` uses it when its system is not fully compiled)."""
+import numpy as np
+
+from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION,
+                    CONVERGED, GROWING, REJECT, O_HFIXED, S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID,
+                    S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, FRESH_STARTS, C_STEPS, C_REJECTED,
+                    C_NEWTON, C_FACTOR, C_FORCE)
+from .drivers import applied_loads_entry, ga_load_jump_entry
+from .newton import (ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_next_step, ga_predict, ga_undo,
+                     ga_verdict)
+
+
+class PythonDriver:
+    """``GeneralizedAlpha``'s Python loop (a mixin: it uses the integrator's options and counters)."""
+
+    def _evaluate(self, z, v, t, lam, tangent):
+        sys = self.system
+        nz, m = sys.n_reduced, sys.n_constraints
+        D = None
+        if tangent and getattr(sys, "damped", False):
+            Q, K, D = sys.forces_and_damping(z, v, t)
+        else:
+            Q, K = sys.forces(z, v, t, tangent=tangent)
+        if m:
+            C, G = sys.constraints(z, t), sys.constraint_jacobian(z, t)
+            H = sys.constraint_hessian(z, lam, t) if tangent else None
+        else:
+            C, G, H = np.zeros(0), np.zeros((0, nz)), None
+        return Q, K, D, H, G, C
+
+    def _advance_python(self, X, LU, piv, scal, opts, t_target):
+        sys = self.system
+        nz, m = sys.n_reduced, sys.n_constraints
+        z, v, a = X[:nz], X[nz:2 * nz], X[2 * nz:3 * nz]
+        lam, abar, a_prev = X[3 * nz:3 * nz + m], X[3 * nz + m:4 * nz + m], X[4 * nz + m:]
+        am, af, gm, bt = self.alpha_m, self.alpha_f, self.gamma, self.beta
+        mass = np.ascontiguousarray(sys.mass, dtype=float)
+        zeros = np.zeros((nz, nz))
+        single = opts[O_HFIXED] > 0
+        h = opts[O_HFIXED] if single else (min(scal[S_HNEXT], self.h_max) if self.adaptive else self.h_max)
+        while scal[S_T] < t_target or single:
+            t = scal[S_T]
+            last = True
+            if single:
+                h_try = h
+            elif self.adaptive:
+                last = t + h >= t_target - 1e-12 * max(1.0, abs(t_target))
+                h_try = t_target - t if last else h
+            else:
+                steps = max(1, int(np.ceil((t_target - t) / self.h_max - 1e-9)))
+                h_try = (t_target - t) / steps
+                last = steps == 1
+            saved = self._sample_controllers_python(X, t)
+            status, z1, v1, a1, ab1, lam1 = self._step_python(t, h_try, z, v, a, lam, abar, a_prev, LU, piv, scal,
+                                                              mass, zeros, am, af, gm, bt)
+            accepted = status == OK
+            if self.adaptive and not single:
+                accepted, h_new = ga_next_step(h_try, scal[S_ERR], status == OK, self.h_max)
+            if accepted:
+                a_prev[:], z[:], v[:], a[:], abar[:], lam[:] = a, z1, v1, a1, ab1, lam1
+                scal[S_HPREV], scal[S_HASPREV] = h_try, 1.0
+                scal[S_T] = t_target if (last and not single) else t + h_try
+                if self.adaptive and not single:
+                    h = h_new if not last else h
+                    scal[S_HNEXT] = h
+                if single:
+                    return OK
+                continue
+            self._cnt[C_REJECTED] += 1
+            scal[S_FAILT], scal[S_FAILH] = t + h_try, h_try
+            for control, state in saved[0]:
+                control.set_state(state)
+            if saved[1] is not None:
+                a[:], abar[:], a_prev[:], lam[:] = saved[1]
+            if status != OK:
+                scal[S_LUVALID] = 0.0
+            if not self.adaptive or single:
+                return status
+            h = h_new
+            if h < self.h_min:
+                scal[S_FAILH] = h
+                return H_MIN if status == OK else -status
+        return OK
+
+    def _sample_controllers_python(self, X, t):
+        """The sampled controllers (control.SpeedControl) at the step start, and the acceleration jump of
+        their new commands, as the compiled step does. Returns (the controllers' states before, the
+        accelerations and multipliers before) to take a rejected step back."""
+        model = self._model
+        if model is None or not model.controllers:
+            return [], None
+        nz, m = self.system.n_reduced, self.system.n_constraints
+        z, v, lam = X[:nz], X[nz:2 * nz], X[3 * nz:3 * nz + m]
+        saved = [(c, c.get_state()) for c in model.controllers]
+        before = (X[2 * nz:3 * nz].copy(), X[3 * nz + m:4 * nz + m].copy(), X[4 * nz + m:].copy(), lam.copy())
+        Q0 = np.empty(nz)
+        model.sync(t)
+        applied_loads_entry(model.F, model.I, z, t, Q0)
+        self.system.sample_controllers(z, v, lam, t)
+        model.sync(t)
+        ga_load_jump_entry(model.F, model.I, X, t, Q0)
+        return saved, before
+
+    def _step_python(self, t, h, z, v, a, lam, abar, a_prev, LU, piv, scal, mass, zeros, am, af, gm, bt):
+        nz, m = z.size, lam.size
+        t1, s = t + h, bt * h * h
+        c_abar = (1 - am) / (1 - af)
+        a_const = (am * abar - af * a) / (1 - af)
+        z1, v1, ab1 = np.empty(nz), np.empty(nz), np.empty(nz)
+        ga_predict(h, am, bt, gm, z, v, a, abar, a_prev, scal[S_HASPREV] != 0, scal[S_HPREV], z1, v1, ab1)
+        lam1 = lam.copy()
+        fail = (EVALUATION, z1, v1, None, ab1, lam1)
+        if scal[S_LUVALID] and abs(scal[S_LUH] - h) > 0.05 * h:
+            scal[S_LUVALID] = 0.0
+        newton = self.jacobian == "newton"
+        fresh_start = scal[S_LATE] > 0.0
+        need = not scal[S_LUVALID] or newton or fresh_start
+        late = False
+        scale = self.system.length_scale + np.max(np.abs(z1))
+        tol, floor = max(self.newton_tol * np.max(np.abs(z1 - z)), 1e-15 * scale), 1e-13 * scale
+        previous, growth, any_fresh = -1.0, 0, False
+        rhs, xp, dx = np.empty(nz + m), np.empty(nz + m), np.empty(nz + m)
+        mptr, mcol, mval, kl, ku, pos = self._sparse
+        predictor = (z1.copy(), v1.copy(), ab1.copy(), lam1.copy())
+        self._cnt[C_STEPS] += 1
+        it, converged = 0, False
+        while it < self.max_iterations:
+            fresh = need
+            any_fresh = any_fresh or fresh
+            try:
+                Q, K, D, H, G, C = self._evaluate(z1, v1, t1, lam1, need)
+            except (ValueError, ArithmeticError, np.linalg.LinAlgError):
+                return fail
+            self._cnt[C_FORCE] += 1
+            if need:
+                self._cnt[C_FACTOR] += 1
+                late = late or it > 0
+                ok = ga_iteration_matrix(mass, np.ascontiguousarray(K, dtype=float),
+                                         zeros if D is None else np.ascontiguousarray(D),
+                                         zeros if H is None else np.ascontiguousarray(H),
+                                         np.ascontiguousarray(G, dtype=float), c_abar, s, gm * h, LU, piv, pos,
+                                         D is not None, m > 0, kl, ku)
+                if not ok:
+                    return (SINGULAR,) + fail[1:]
+                scal[S_LUVALID], scal[S_LUH] = 1.0, h
+            size = ga_correction(mptr, mcol, mval, np.ascontiguousarray(Q, dtype=float),
+                                 np.ascontiguousarray(G, dtype=float), np.ascontiguousarray(C, dtype=float), LU, piv,
+                                 pos, kl, ku, c_abar, a_const, s, gm / (bt * h), z1, v1, ab1, lam1, rhs, xp, dx)
+            self._cnt[C_NEWTON] += 1
+            if not size < np.inf:
+                return (NON_FINITE,) + fail[1:]
+            it += 1
+            verdict, need, growth = ga_verdict(size, previous, tol, floor, fresh, growth, self.refresh_rate,
+                                               newton, self.max_iterations - it)
+            if verdict == CONVERGED:
+                converged = True
+                break
+            if verdict == GROWING:
+                return (DIVERGED,) + fail[1:]
+            if verdict == REJECT:
+                if any_fresh:
+                    ga_undo(dx, s, gm / (bt * h), z1, v1, ab1, lam1)
+                    it -= 1
+                else:
+                    ga_copy(*predictor, z1, v1, ab1, lam1)
+                    previous, it = -1.0, 0
+                newton = True
+                continue
+            previous = size
+        if not converged:
+            return (MAX_ITERATIONS,) + fail[1:]
+        if late and not fresh_start:
+            scal[S_LATE] = FRESH_STARTS
+        elif fresh_start:
+            scal[S_LATE] -= 1.0
+        a1 = c_abar * ab1 + a_const
+        if not (np.all(np.isfinite(v1)) and np.all(np.isfinite(z1)) and np.all(np.isfinite(a1))):
+            return (NON_FINITE,) + fail[1:]
+        scal[S_ERR] = ga_error(h, bt, a, a1, z1, self.tol, self.system.length_scale) if self.adaptive else 0.0
+        return OK, z1, v1, a1, ab1, lam1
