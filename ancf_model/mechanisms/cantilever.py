@@ -25,6 +25,8 @@ from ..loads import Gravity, PointForce
 from ..system import System
 from ..outputs import Coordinate, Magnitude, SlopeAngle
 from .models import beam, bind_slices, check_positive, resolve
+from .record import (FigureSettings, LoadLaw, MechanismRecord, ReferenceSettings, RunDefaults, SelectionGrid,
+                     SelectionSettings, ShapeFigures, StudySweep)
 
 CANTILEVER_MODELS = {
     "A": {"beam": (10, 1)},
@@ -33,10 +35,12 @@ CANTILEVER_MODELS = {
     "D": {"beam": (30, 0)},
     "E": {"beam": (30, 0)},
 }
+#: the tip force of Eq. 57 (``drives.cantilever_tip_force``)
+TIP_FORCE = LoadLaw("tip_force", "cantilever_tip_force", (("F0", 0.09),))
 
 
 def cantilever(model="B", *, formulation=None, elements=None, modes=None, length=2.4, area=0.0018,
-               second_moment=1.215e-8, density=2770.0, E=1.0e6, F0=0.09, direction=-1.0, gravity=False,
+               second_moment=1.215e-8, density=2770.0, E=1.0e6, F0=TIP_FORCE.kwargs["F0"], direction=-1.0, gravity=False,
                g=9.81):
     """The flexible cantilever as a ``System``.
 
@@ -83,3 +87,22 @@ def beam_gradient(system, q, n_points=241, body="beam"):
                                    np.arange(b.n_nodes) * b.element.length]))
     xs = np.clip(xs, 0.0, b.length)
     return xs, b.gradient(q[b.system_slice], xs)
+
+
+RECORD = MechanismRecord(
+    "cantilever", "Flexible cantilever under an Eq. 57 tip force (Fig. 6, 7)", CANTILEVER_MODELS,
+    run=RunDefaults(14.0, 1e-2, 0.05, ("A", "B", "C"), "E", ("tip_deflection", "tip_axial_displacement"), "beam"),
+    loads=(TIP_FORCE,),
+    reference=ReferenceSettings((("beam", 80),), 5e-3, checked_outputs=("tip_deflection", "tip_axial_displacement")),
+    selection=SelectionSettings(
+        outputs=("tip_deflection", "tip_axial_displacement"), reference=ReferenceSettings((("beam", 80),), 5e-3),
+        grid=SelectionGrid(elements=(1, 2, 5, 10), modes=(0, 1, 2), steps=(2e-2, 1e-2, 5e-3), dt_out=0.05,
+                           ref_dt_out=0.05),
+        cases=(("", ()), ("F0=0.045", (("F0", 0.045),)), ("F0=0.18", (("F0", 0.18),)))),
+    sweep=StudySweep(cms_meshes=((1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3), (5, 1), (5, 2), (5, 3), (10, 1),
+                                 (10, 2), (10, 3)),
+                     conventional=(5, 10, 20, 30, 40), steps=(5e-2, 2.5e-2, 1e-2, 5e-3), rho_steps=(2.5e-2, 1e-2),
+                     quick_span=(1.0, 0.05), peer_meshes=(5, 10, 20, 40), peer_steps=(2.5e-2, 1e-2, 5e-3)),
+    figures=FigureSettings(1e-2, shapes=ShapeFigures("fig6-7", ("A", "B", "C", "E"), (1.0, 14.0)),
+                           paper_cpu=(("A", 1460), ("B", 126), ("C", 85), ("E", 61452))),
+)

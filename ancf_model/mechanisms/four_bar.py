@@ -27,6 +27,9 @@ from ..loads import NodalTorque
 from ..system import System
 from ..outputs import ChordAngle, ChordDeflection, Coordinate, SlopeAngle, SlopeRate
 from .models import beam, bind_slices, check_positive, resolve
+from .record import (FigureSettings, HistoryFigure, MechanismRecord, ReferenceSettings, RunDefaults,
+                     SelectionSettings, SnapshotFigure, StudySweep)
+from .slider_crank import CRANK_TORQUE, SNAPSHOT_TIMES
 
 FOUR_BAR_MODELS = {
     "A": {"crank": (1, 0), "coupler": (10, 2), "follower": (4, 0)},
@@ -96,7 +99,7 @@ def four_bar(model="A", *, formulation=None, crank_elements=None, crank_modes=No
     s.add_joint(Revolute(crank, -1, coupler, 0))
     s.add_joint(Revolute(coupler, -1, follower, -1))
     s.add_joint(Pin(follower, 0))
-    s.add_load(NodalTorque(crank, 0, crank_torque_law() if crank_torque is None else crank_torque))
+    s.add_load(NodalTorque(crank, 0, crank_torque_law(**CRANK_TORQUE.kwargs) if crank_torque is None else crank_torque))
     bind_slices(s)
     s.add_output("coupler_midpoint_deflection", ChordDeflection(coupler, 0.5 * coupler.length), "m",
                  "Transverse deflection of the coupler midpoint from the coupler's chord (Fig. 9)")
@@ -115,3 +118,23 @@ def four_bar(model="A", *, formulation=None, crank_elements=None, crank_modes=No
                            "lengths": dict(crank=crank_length, coupler=coupler_length, follower=follower_length,
                                            ground=ground_length)}
     return s
+
+
+RECORD = MechanismRecord(
+    "four-bar", "Flexible four-bar, assumed Grashof crank-rocker (Fig. 9, 11)", FOUR_BAR_MODELS,
+    run=RunDefaults(1.6, 1e-3, 0.005, ("A",), "E", ("coupler_midpoint_deflection", "crank_angle"), "coupler",
+                    ("coupler_elements", "coupler_modes")),
+    loads=(CRANK_TORQUE,),
+    reference=ReferenceSettings((("crank", 8), ("coupler", 48), ("follower", 16)), 1.953125e-6,
+                                checked_outputs=("coupler_midpoint_deflection", "crank_angle")),
+    selection=SelectionSettings(outputs=("coupler_midpoint_deflection", "crank_angle"),
+                                reference=ReferenceSettings((("coupler", 48),), 6.25e-5)),
+    sweep=StudySweep(cms_meshes=((2, 1), (2, 2), (2, 3), (4, 1), (4, 2), (4, 3), (10, 1), (10, 2), (10, 3)),
+                     conventional=(4, 8, 16, 24), steps=(5e-3, 2.5e-3, 1e-3, 5e-4, 2.5e-4),
+                     rho_steps=(2.5e-3, 1e-3, 5e-4), quick_span=(0.05, 0.005)),
+    figures=FigureSettings(1.25e-4, history=HistoryFigure(
+        "fig9", "coupler_midpoint_deflection", ("A", "E"),
+        "Fig. 9: four-bar (assumed crank-rocker), coupler midpoint deflection from its chord"),
+        snapshots=SnapshotFigure("fig11", "A", "Fig. 11: four-bar in motion, 0 to 1.6 s", SNAPSHOT_TIMES),
+        paper_cpu=(("A", 5853), ("E", 20695))),
+)

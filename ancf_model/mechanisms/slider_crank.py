@@ -3,7 +3,8 @@
 Defaults come from a public reimplementation of ref. [3]: crank 0.1524 m (E = 1e9 Pa) and connecting
 rod 0.304 m (E = 5e7 Pa), both A = 7.854e-5 m^2, I = 4.909e-10 m^4, rho = 2770 kg/m^3; a massless
 slider on the x axis; no gravity; at rest with both links along +x; crank torque
-M(t) = 0.01 (1 - exp(-t/0.167)) N m for t <= 0.7 s and 0 after.
+M(t) = 0.01 (1 - exp(-t/0.167)) N m for t <= 0.7 s and 0 after (``CRANK_TORQUE``). ``RECORD`` holds the
+mechanism's facts (``mechanisms.record``).
 """
 import numpy as np
 
@@ -15,6 +16,8 @@ from ..loads import HubTorque, NodalTorque
 from ..outputs import ChordDeflection, Coordinate, Magnitude, SlopeAngle, SlopeRate, Velocity
 from ..system import System
 from .models import beam, bind_slices, check_positive, resolve
+from .record import (FigureSettings, FmuDefaults, HistoryFigure, LoadLaw, MechanismRecord, ReferenceSettings,
+                     RunDefaults, SelectionGrid, SelectionSettings, SnapshotFigure, StudySweep)
 
 #: coordinates: A 36, B 32, C 36, E 52 (the paper's counts); D is our choice (same mesh as E)
 SLIDER_CRANK_MODELS = {
@@ -24,6 +27,12 @@ SLIDER_CRANK_MODELS = {
     "D": {"crank": (3, 0), "rod": (8, 0)},
     "E": {"crank": (3, 0), "rod": (8, 0)},
 }
+#: the paper's crank torque M(t) = 0.01 (1 - exp(-t/0.167)) N m for t <= 0.7 s, 0 after (``drives.crank_torque_law``)
+TORQUE_CUT = 0.7
+CRANK_TORQUE = LoadLaw("crank_torque", "crank_torque_law", (("amplitude", 0.01), ("tau", 0.167), ("t_off", TORQUE_CUT)),
+                       jumps=(TORQUE_CUT,))
+#: the times of the snapshot figures (Fig. 10, 11)
+SNAPSHOT_TIMES = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6)
 
 
 def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_modes=None, rod_elements=None,
@@ -74,7 +83,7 @@ def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_mode
         s.add_input("crank_torque", "N.m", "Torque applied to the crank at the ground pin")
         source = as_law("crank_torque")
     else:
-        source = as_law(crank_torque_law() if crank_torque is None else crank_torque)
+        source = as_law(crank_torque_law(**CRANK_TORQUE.kwargs) if crank_torque is None else crank_torque)
     s.add_load(HubTorque(motor, source) if motor is not None else NodalTorque(crank, 0, source))
     bind_slices(s)
     s.add_output("rod_midpoint_deflection", ChordDeflection(rod, 0.5 * rod.length), "m",
@@ -104,7 +113,7 @@ def rigid_slider_crank(crank_length=0.1524, rod_length=0.304, crank_inertia=None
     J1 = m1 * r * r / 3 if crank_inertia is None else crank_inertia
     m2 = m2 if rod_mass is None else rod_mass
     J2c = m2 * L * L / 12 if rod_inertia is None else rod_inertia
-    torque = crank_torque_law() if torque is None else torque
+    torque = crank_torque_law(**CRANK_TORQUE.kwargs) if torque is None else torque
 
     def kinematics(phi):
         # rod angle psi with sin(psi) = -r sin(phi)/L (slider on the x axis, rod from crank pin to slider)
@@ -127,3 +136,40 @@ def rigid_slider_crank(crank_length=0.1524, rod_length=0.304, crank_inertia=None
     t = np.linspace(0, t_end, n_out)
     sol = solve_ivp(rhs, (0, t_end), [0.0, 0.0], method="DOP853", t_eval=t, rtol=1e-11, atol=1e-13)
     return sol.t, sol.y[0], sol.y[1]
+
+
+RECORD = MechanismRecord(
+    "slider-crank", "Flexible slider-crank, Escalona, Hussien & Shabana 1998 (Fig. 8, 10)", SLIDER_CRANK_MODELS,
+    run=RunDefaults(1.6, 1e-3, 0.005, ("A", "B", "C"), "E", ("rod_midpoint_deflection", "crank_angle"), "rod",
+                    ("rod_elements", "rod_modes")),
+    loads=(CRANK_TORQUE,),
+    reference=ReferenceSettings((("crank", 24), ("rod", 64)), 1.953125e-6,
+                                checked_outputs=("rod_midpoint_deflection", "crank_angle")),
+    # the crank speed and the slider velocity are left out of the selection: after the torque cut the crank's
+    # own undamped vibration keeps even the reference from converging in them
+    selection=SelectionSettings(
+        outputs=("rod_midpoint_deflection", "crank_angle", "slider_position"),
+        reference=ReferenceSettings((("rod", 32), ("crank", 3)), 6.25e-5),
+        grid=SelectionGrid(elements=(1, 2, 4, 8), modes=(0, 1, 2, 3), steps=(4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4),
+                           dt_out=1e-3, ref_dt_out=1e-4,
+                           conditions=((1e-2, "held"), (1.6e-3, "held"), (1e-3, "held"), (1.6e-3, "interpolated"))),
+        cases=(("", ()), ("crank_torque_amplitude=0.005", (("crank_torque_amplitude", 0.005),)),
+               ("crank_torque_amplitude=0.02", (("crank_torque_amplitude", 0.02),)))),
+    # DefaultExperiment step: 1.6 ms = stop time / 1000, the smallest interval fmpy uses by default; model = "auto"
+    # meets its accuracy with the torque sampled and held over that step and over 1 ms
+    fmu=FmuDefaults("SliderCrank", stop_time=1.6, step=1.6e-3,
+                    outputs=("rod_midpoint_deflection", "crank_angle", "crank_speed", "slider_position",
+                             "slider_velocity"),
+                    conditions=((1.6e-3, "held"), (1e-3, "held")), input="crank_torque"),
+    sweep=StudySweep(cms_meshes=((1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3), (4, 1), (4, 2), (4, 3)),
+                     conventional=(2, 4, 8, 16), steps=(5e-3, 2.5e-3, 1e-3, 5e-4, 2.5e-4),
+                     rho_steps=(2.5e-3, 1e-3, 5e-4), quick_span=(0.05, 0.005), crank_variants=(1,),
+                     fmu_models=("B", "D"), fmu_steps=(1e-3, 2.5e-3, 5e-3, 1e-2, 2e-2),
+                     peer_meshes=((1, 2), (1, 4), (1, 8), (2, 8), (2, 16)),
+                     peer_steps=(2.5e-3, 5e-3 / 3, 1e-3, 5e-4, 2.5e-4)),
+    figures=FigureSettings(1.25e-4, history=HistoryFigure(
+        "fig8", "rod_midpoint_deflection", ("A", "B", "C", "E"),
+        "Fig. 8: slider-crank, connecting-rod midpoint deflection from its chord"),
+        snapshots=SnapshotFigure("fig10", "B", "Fig. 10: slider-crank in motion, 0 to 1.6 s", SNAPSHOT_TIMES),
+        paper_cpu=(("A", 1794), ("B", 204), ("C", 310), ("E", 9264))),
+)

@@ -8,8 +8,11 @@ Cases:
           omega_s = 4 rad/s, T_s = 15 s. The paper gives no axial stiffness: ASSUMED E = 6.895e10 Pa
           (aluminium), so EA = 5.033e6 N and I = EI/E.
 The hub angle follows Eq. 56 ("profile"), integrates a held speed input ("speed"), or results from an
-input torque on a hub of inertia ``hub_inertia`` ("torque").
+input torque on a hub of inertia ``hub_inertia`` ("torque"). ``RECORDS`` holds the facts of the two cases
+(``mechanisms.record``).
 """
+from dataclasses import replace
+
 import numpy as np
 
 from ..body import Hub
@@ -20,6 +23,8 @@ from ..loads import HubTorque
 from ..system import System
 from ..outputs import Coordinate, HubFrame, Magnitude, Multiplier, Velocity
 from .models import beam, bind_slices, check_positive, resolve
+from .record import (FigureSettings, FmuDefaults, HistoryFigure, LoadLaw, MechanismRecord, ReferenceSettings,
+                     RunDefaults, SelectionGrid, SelectionSettings, StudySweep)
 
 SPIN_UP_CASES = {
     "simo": dict(length=10.0, density=3000.0, area=4e-4, E=7e10, second_moment=2e-7, omega_s=6.0, T_s=15.0),
@@ -102,3 +107,43 @@ def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elemen
     s.model_description = {"model": model, "formulation": formulation, "counts": counts, "case": case,
                            "damping": damping, **p}
     return s
+
+
+_OUTPUTS = ("tip_transverse_deflection", "tip_longitudinal_deflection")
+#: what the records of the two cases share: the FMU (its default case is simo), the selection grid and the sweep
+_FMU = FmuDefaults("SpinUp", stop_time=30.0, step=1e-2,
+                   outputs=_OUTPUTS + ("midpoint_transverse_deflection", "hub_angle", "hub_speed", "hub_drive_torque"))
+_GRID = SelectionGrid(elements=(1, 2, 4, 8), modes=(0, 1, 2), steps=(1e-2, 5e-3, 2.5e-3), dt_out=0.05, ref_dt_out=0.05)
+_REFERENCE = ReferenceSettings((("beam", 16),), 1e-3)
+_SWEEP = StudySweep(cms_meshes=((1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3), (4, 1), (4, 2), (4, 3)),
+                    conventional=(2, 3, 4, 5, 8, 16), steps=(2.5e-2, 1e-2, 5e-3, 2.5e-3), rho_steps=(1e-2, 5e-3),
+                    quick_span=(1.0, 0.05), fmu_models=("D", "B"), fmu_steps=(5e-3, 1e-2, 2.5e-2, 5e-2),
+                    peer_meshes=(2, 3, 4, 6, 8, 16), peer_steps=(1e-2, 5e-3, 2.5e-3, 1e-3))
+
+
+def _record(case, description, plot, speeds, figure, paper_cpu):
+    data = SPIN_UP_CASES[case]
+    return MechanismRecord(
+        f"spin-up-{case}", description, SPIN_UP_MODELS[case],
+        run=RunDefaults(30.0, 5e-3, 0.05, ("B",), "D", plot, "beam"),
+        loads=(LoadLaw("hub_angle", "SpinUpProfile", (("omega_s", data["omega_s"]), ("T_s", data["T_s"]))),),
+        # the steady part after the Eq. 56 ramp ends at T_s = 15 s
+        reference=ReferenceSettings((("beam", 16),), 1e-3, checked_outputs=_OUTPUTS, steady_from=20.0),
+        selection=SelectionSettings(outputs=_OUTPUTS + ("hub_drive_torque",), reference=_REFERENCE, grid=_GRID,
+                                    cases=(("", ()),) + tuple((f"omega_s={w:g}", (("omega_s", w),)) for w in speeds)),
+        fmu=_FMU if case == "simo" else replace(_FMU, start_values=(("case", case),)),
+        sweep=_SWEEP,
+        figures=FigureSettings(5e-3, history=figure, paper_cpu=paper_cpu))
+
+
+RECORDS = (
+    _record("simo", "Spin-up, Simo & Vu-Quoc 1986 (Fig. 5)", ("tip_longitudinal_deflection", "tip_transverse_deflection"),
+            (4.0, 8.0), HistoryFigure("fig5", "tip_longitudinal_deflection", ("A", "B", "C", "D"),
+                                      "Fig. 5: spin-up (Simo & Vu-Quoc 1986), tip longitudinal deflection in the hub "
+                                      "frame", analytic=(5.14e-4, "steady extension rho A w^2 L^3 / (3 EA) = 5.14e-4 m")),
+            (("B", 907), ("D", 9604))),
+    _record("wu", "Spin-up, Wu & Haug 1988 (Fig. 4)", ("tip_transverse_deflection", "tip_longitudinal_deflection"),
+            (3.0, 5.0), HistoryFigure("fig4", "tip_transverse_deflection", ("A", "B", "C", "D"),
+                                      "Fig. 4: spin-up (Wu & Haug 1988), tip transverse deflection in the hub frame"),
+            (("B", 133), ("D", 1656))),
+)
