@@ -14,8 +14,8 @@ At a sample, dt after the previous one, with setpoint r and measurement m:
     I  <- I + dt e                                unless the command is saturated and e drives it further
     u   = clip(kp e + ki I, -limit, limit)        held until the next sample
 
-The filter is 1 / (1 + T_f s)^n. Why several stages (docs/cosimulation.md, "Controller laws tried for issue
-9"): the crank speed carries undamped flexible modes, and the command feeds power -Re(C e^(-j w tau)) |v|^2
+The filter is 1 / (1 + T_f s)^n. Why several stages (docs/cosimulation.md, "Controller laws
+tried"): the crank speed carries undamped flexible modes, and the command feeds power -Re(C e^(-j w tau)) |v|^2
 into a mode at w through the loop delay tau; one stage gives C ~ kp / (j w T_f) there, negative damping of
 every mode with w tau < pi; n stages give a phase lag n atan(w T_f) and a gain kp / (w T_f)^n.
 
@@ -157,23 +157,19 @@ def speed_control_load(system, options, measured, description, default_setpoint=
 
 
 # ----------------------------------------------------------------------------- the controller on its own
-#: Default gains of the speed controller, for the slider-crank at the SliderCrank FMU's defaults (model = auto:
-#: model B, rod 4 elements without modes, crank 1 element, h_max 1 ms; no motor, no damping), from the
-#: linearised sampled loop (docs/cosimulation.md, ``cosim.linear``, benchmarks/cosim_laws.py): effective
-#: inertia J = 0.77-1.79e-3 kg m^2 over a revolution, undamped flexible modes the crank speed carries at
-#: 5.7-7.4 Hz (rod), 23-25 Hz, 52-55 Hz, 94-112 Hz and above.
-#:   kp, ki:   the rigid loop's crossover kp / J = 0.84-1.95 rad/s, integral corner ki / kp = 0.5 rad/s;
-#:   t_filter, filter_order: 5 stages of 80 ms (corner 12.5 rad/s; lag 5 atan(w T_f) = 19-44 degrees at the
-#:             crossover). At the first flexible mode (36-46 rad/s) the lag is 354-374 degrees, about a whole
-#:             turn, so the command damps that mode for any loop delay below about 75 degrees there (Jacobi
-#:             at 10 ms: 1.5 steps, 31-40 degrees); the gain there is kp / |1 + j w T_f|^5 = 1.9-5.7e-6
-#:             N m s/rad, and at the higher modes (>= 144 rad/s) below 1e-8, under what generalised-alpha's
-#:             numerical damping (rho_inf 0.9) takes out of them. One stage of 0.5 s (the previous default,
-#:             kp 2e-3, ki 1e-3) fed the modes: lag 90 degrees plus the delay; Jacobi grew at 1.6 and 10 ms;
+#: Default gains of the speed controller, for the slider-crank at the SliderCrank FMU's defaults, chosen on the
+#: linearised sampled loop (``ancf_studies.cosim.linear``; the numbers: docs/cosimulation.md and
+#: docs/figures/cosim_results_laws.md):
+#:   kp, ki:   the rigid loop's crossover kp / J of order 1 rad/s over the crank's effective inertia J, the
+#:             integral corner ki / kp = 0.5 rad/s;
+#:   t_filter, filter_order: five first-order stages whose phase lag at the first flexible mode the crank
+#:             speed carries is about a whole turn, so that the command damps that mode for any loop delay up
+#:             to a Jacobi step of 10 ms, and whose gain at the higher modes is below what generalised-alpha's
+#:             numerical damping takes out of them (one stage fed the modes: a lag of 90 degrees plus the delay);
 #:   limit:    the paper's drive torque, 0.01 N m.
 SPEED_CONTROL_DEFAULTS = dict(kp=1.5e-3, ki=7.5e-4, t_filter=0.08, filter_order=5, limit=0.01)
 #: The default setpoint profile [rad/s, s]: ramp to 4 rad/s over 5 s, hold, step to 5 rad/s at 20 s (why: see
-#: docs/cosimulation.md: the rod deflects 3-8 mm, 1-3 % of its length, far below where it fails).
+#: docs/cosimulation.md: the rod deflects by a few per cent of its length, far below where it fails).
 SETPOINT_PROFILE_DEFAULTS = dict(level_1=4.0, ramp_time=5.0, level_2=5.0, step_time=20.0)
 
 SETPOINT_SOURCES = ("input", "profile", "spin_up")

@@ -2,30 +2,24 @@
 
 ``select_model(mechanism, output, tolerance)`` returns the cheapest configuration (formulation, elements,
 modes, integrator, step) whose measured error meets ``tolerance``, with its margin (the measured error
-against the tolerance). The measurements are the rows this module generates (``generate_records``, one CSV
-per mechanism in ``docs/selection/``, columns ``STUDY_COLUMNS``): the work-precision study's axes
-(formulations, elements, modes, steps) run by the same runner (``studies.run``) in three load cases each, one
-row per output, so that a configuration right at one load by coincidence is not chosen. (The study's own
-CSVs in ``docs/studies/`` hold one case and are for the charts.) The rows the FMUs
-need are compiled into a Python module, ``selection_table.py`` (an FMU bundles only .py modules), by
+against the tolerance). The measurements are rows of a study CSV (the work-precision study's schema, one
+row per configuration, output, load case and FMU condition), compiled for the FMUs into the generated
+module ``selection_table.py`` (an FMU bundles only .py modules); ``select_model`` reads that table unless
+given ``records`` or ``study_dir``. The rows and the table are written by the studies
+(``python -m ancf_studies selection generate|table``, ``ancf_studies.selection_gen``).
 
-    python -m ancf_model.selection table          # reads the CSVs, writes ancf_model/selection_table.py
-    python -m ancf_model.selection generate slider-crank spin-up-simo spin-up-wu    # our own rows
-    python -m ancf_model.selection select slider-crank rod_midpoint_deflection 0.03
+A row's ``error`` is the largest error over the run relative to the peak of the reference output, against
+the converged reference of that mechanism. A row with an ``fmu_step`` describes an FMU run as a master
+drives it: the input sampled at every communication point (``fmu_step``) and held over the step
+(``input_mode = "held"``, what ``fmpy simulate`` does), or given with its slope (``"interpolated"``,
+fmi2SetRealInputDerivatives). A row without one is a library run with the input as a continuous function of
+time. ``conditions`` chooses which of them a selection must meet (all of them at once); the cost of a
+configuration is the CPU time of its library run (median of repeats), or of its slowest FMU run when there
+is no library row.
 
-and ``select_model`` reads that table unless given ``records`` or ``study_dir``.
-
-A row's ``error`` is the largest error over the run relative to the peak of the reference output
-(``studies.relative_error``), against the converged reference of that mechanism. A row with an
-``fmu_step`` describes an FMU run as a master drives it: the input sampled at every communication point
-(``fmu_step``) and held over the step (``input_mode = "held"``, what ``fmpy simulate`` does), or given with
-its slope (``"interpolated"``, fmi2SetRealInputDerivatives). A row without one is a library run with the
-input as a continuous function of time. ``conditions`` chooses which of them a selection must meet (all of
-them at once); the cost of a configuration is the CPU time of its library run (median of repeats), or of
-its slowest FMU run when there is no library row.
-
-Only this module's top imports are used by the FMUs (the generator imports the studies lazily), so that an
-FMU bundles ``selection.py`` and ``selection_table.py`` and not the study code.
+``fmu_selection`` is what an FMU's ``model = "auto"`` uses: the mechanism's converged outputs
+(``record.selection.outputs``) under the FMU's conditions (``record.fmu``), from the table. The FMUs bundle
+this module, ``selection_table.py`` and the mechanism records.
 """
 from __future__ import annotations
 
@@ -34,43 +28,22 @@ import functools
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Dict, Iterable, List, Optional, Sequence, Tuple
+from typing import Dict, Iterable, List, Optional, Tuple
 
-#: the columns of a study CSV (the work-precision study's schema; extra columns are kept)
-STUDY_COLUMNS = ("mechanism", "model", "formulation", "elements", "modes", "crank_elements", "method", "h_max",
-                 "rho_inf", "tol", "newton_tol", "fmu_step", "input_mode", "coordinates", "reduced", "steps",
-                 "jacobians", "cpu_time", "error", "error_final", "output", "status", "reason")
+from .mechanisms import RECORDS
+
 _FLOATS = ("h_max", "rho_inf", "tol", "newton_tol", "fmu_step", "cpu_time", "error", "error_final")
 _INTS = ("elements", "modes", "crank_elements", "coordinates", "reduced", "steps", "jacobians")
-
-#: outputs whose references converge (the issue's outputs, plus the slider position and the drive torque).
-#: The crank speed and the slider velocity of the slider-crank are left out: after the torque cut the
-#: crank's own undamped vibration makes even the reference differ from its half mesh by 22 % (crank speed).
-OUTPUTS = {
-    "slider-crank": ("rod_midpoint_deflection", "crank_angle", "slider_position"),
-    "four-bar": ("coupler_midpoint_deflection", "crank_angle"),
-    "spin-up-simo": ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_drive_torque"),
-    "spin-up-wu": ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_drive_torque"),
-    "cantilever": ("tip_deflection", "tip_axial_displacement"),
-}
 
 #: a library run (the input a continuous function of time)
 LIBRARY = (None, "")
 
-#: the conditions the SliderCrank FMU's "auto" model must meet: its DefaultExperiment step and 1 ms, the
-#: input sampled and held over each step (fmpy simulate)
-FMU_DEFAULT_STEP = {"slider-crank": 1.6e-3}
-FMU_CONDITIONS = {"slider-crank": ((1.6e-3, "held"), (1e-3, "held"))}
+#: mechanism -> the DefaultExperiment step of its FMU (``record.fmu.step``)
+FMU_DEFAULT_STEP = {name: r.fmu.step for name, r in RECORDS.items() if r.fmu is not None}
 
 #: the letter of the paper's model for a formulation (pinned frame: A with modes, E without)
 _LETTER = {"cma_average_strain": "B", "cma_takahashi_shimizu": "C", "cma_nonlinear_strain": "D",
            "cma_constant_bending": "C"}
-
-HERE = os.path.dirname(os.path.abspath(__file__))
-ROOT = os.path.dirname(HERE)
-OWN_DIR = os.path.join(ROOT, "docs", "selection")        # generate_records' CSVs
-TABLE_MODULE = os.path.join(HERE, "selection_table.py")
-
 
 def model_letter(formulation: str, modes: int) -> str:
     if formulation == "pinned_frame":
@@ -103,22 +76,12 @@ def read_records(path) -> List[dict]:
         return [_typed(row) for row in csv.DictReader(f)]
 
 
-def write_records(path, records: Sequence[dict]):
-    """Write rows with the study columns first (then any extra keys)."""
-    extra = sorted({k for r in records for k in r} - set(STUDY_COLUMNS))
-    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(STUDY_COLUMNS) + extra, extrasaction="ignore")
-        w.writeheader()
-        for r in records:
-            w.writerow({k: ("" if v is None else (repr(v) if isinstance(v, float) else v)) for k, v in r.items()})
-
-
-def study_file(mechanism: str, study_dir: Optional[str] = None) -> Optional[str]:
-    """The CSV of ``mechanism`` in ``study_dir`` (default docs/selection: the rows of ``generate_records``, every
-    configuration in three load cases). The work-precision study's CSVs (docs/studies) hold one case per
-    configuration and one row per configuration (not per output), so they are charts, not selection data."""
-    path = os.path.join(study_dir or OWN_DIR, f"{mechanism}.csv")
+def study_file(mechanism: str, study_dir: str) -> Optional[str]:
+    """The CSV of ``mechanism`` in ``study_dir`` (None if there is none). The rows model selection is made
+    on hold every configuration in several load cases, one row per output (the studies write them to
+    docs/selection); the work-precision study's CSVs (docs/studies) hold one case per configuration and are
+    for the charts."""
+    path = os.path.join(study_dir, f"{mechanism}.csv")
     return path if os.path.isfile(path) else None
 
 
@@ -142,6 +105,12 @@ def table_records(mechanism: str) -> List[dict]:
             rows.append(dict(config, output=output, fmu_step=fmu_step, input_mode=input_mode, case=case,
                              error=math.inf if error < 0 else error, status="ok" if error >= 0 else "failed"))
     return rows
+
+
+#: per configuration in selection_table.py: these fields, then one error per ERROR_KEYS entry (None: not
+#: measured, -1: the run failed); cpu_time is the configuration's cost as select_model ranks it
+TABLE_CONFIG = ("model", "formulation", "elements", "modes", "crank_elements", "method", "h_max", "rho_inf", "tol",
+                "newton_tol", "cpu_time")
 
 
 # ------------------------------------------------------------------------------- selection
@@ -180,7 +149,8 @@ class Selection:
         return self.tolerance / self.error if self.error > 0 else math.inf
 
     def run_kwargs(self) -> dict:
-        """Keyword arguments of ``studies.run(mechanism, **kwargs)`` for this configuration."""
+        """Keyword arguments of a mechanism run (``Mechanism`` keyword arguments and ``Simulation`` options, as
+        ``ancf_studies.runs.run(mechanism, **kwargs)`` takes them) for this configuration."""
         kw = dict(model=self.model, formulation=self.formulation, elements=self.elements, modes=self.modes,
                   method=self.method, h_max=self.h_max, rho_inf=self.rho_inf, tol=self.tol)
         if self.crank_elements is not None:
@@ -333,19 +303,20 @@ def _describe_key(key) -> str:
 def fmu_requirements(mechanism: str, records=None):
     """The (condition, case) pairs an FMU's ``model = "auto"`` must meet: the library run in every measured
     case (the model's own accuracy over the range of loads or speeds) and, in the nominal case, the FMU's
-    conditions (SliderCrank: the cross-check torque sampled and held over 1.6 ms and over 1 ms steps). The
-    error of a held input grows with the speed of the motion (at twice the nominal torque, holding it over
-    1.6 ms costs at least 4.9 %, whatever the model), so the FMU conditions are required at the nominal
-    load only."""
+    conditions (``record.fmu.conditions``; SliderCrank: the cross-check torque sampled and held over its
+    DefaultExperiment step and over 1 ms). The error of a held input grows with the speed of the motion,
+    whatever the model (docs/selection), so the FMU conditions are required at the nominal load only."""
     rows = table_records(mechanism) if records is None else records
     cases = sorted({r.get("case") or "" for r in rows if r.get("mechanism", mechanism) == mechanism}) or [""]
-    return [(LIBRARY, c) for c in cases] + [(c, "") for c in FMU_CONDITIONS.get(mechanism, ())]
+    fmu = RECORDS[mechanism].fmu if mechanism in RECORDS else None
+    return [(LIBRARY, c) for c in cases] + [(c, "") for c in (fmu.conditions if fmu is not None else ())]
 
 
 def fmu_selection(mechanism: str, accuracy: float, records=None) -> Selection:
     """The configuration an FMU's ``model = "auto"`` uses: ``select_model`` on the mechanism's converged
-    outputs under ``fmu_requirements``, with the reserve ``safety = 1.25`` (our reference and exudyn's
-    differ by 0.56 % of the rod deflection's peak after the torque cut). From the generated table
+    outputs under ``fmu_requirements``, with the reserve ``safety = 1.25`` (for the uncertainty of the
+    reference itself: independent references differ by a fraction of a per cent, docs/studies). From the
+    generated table
     (``records`` None) it is computed once per (mechanism, accuracy): an FMU asks at import and at every
     instantiation."""
     if records is None and isinstance(accuracy, (int, float)):
@@ -354,307 +325,10 @@ def fmu_selection(mechanism: str, accuracy: float, records=None) -> Selection:
 
 
 def _fmu_selection(mechanism, accuracy, records):
-    return select_model(mechanism, OUTPUTS[mechanism], accuracy, records=records,
+    return select_model(mechanism, RECORDS[mechanism].selection.outputs, accuracy, records=records,
                         require=fmu_requirements(mechanism, records), safety=1.25, name="accuracy")
 
 
 @functools.lru_cache(maxsize=None)
 def _table_fmu_selection(mechanism, accuracy):
     return _fmu_selection(mechanism, accuracy, None)
-
-
-# ------------------------------------------------------------------------------- generating rows
-#: the meshes and steps of generate_records (generalised-alpha, rho_inf 0.9)
-FORMULATION_NAMES = ("pinned_frame", "cma_average_strain", "cma_takahashi_shimizu", "cma_nonlinear_strain")
-GRID = {
-    "slider-crank": dict(elements=(1, 2, 4, 8), modes=(0, 1, 2, 3), steps=(4e-3, 2e-3, 1e-3, 5e-4, 2.5e-4),
-                         dt_out=1e-3, ref_dt_out=1e-4,
-                         conditions=((1e-2, "held"), (1.6e-3, "held"), (1e-3, "held"), (1.6e-3, "interpolated"))),
-    "spin-up-simo": dict(elements=(1, 2, 4, 8), modes=(0, 1, 2), steps=(1e-2, 5e-3, 2.5e-3), dt_out=0.05,
-                         ref_dt_out=0.05, conditions=()),
-    "spin-up-wu": dict(elements=(1, 2, 4, 8), modes=(0, 1, 2), steps=(1e-2, 5e-3, 2.5e-3), dt_out=0.05,
-                       ref_dt_out=0.05, conditions=()),
-    "cantilever": dict(elements=(1, 2, 5, 10), modes=(0, 1, 2), steps=(2e-2, 1e-2, 5e-3), dt_out=0.05,
-                       ref_dt_out=0.05, conditions=()),
-}
-
-#: the cases of generate_records: the nominal case ("") and loads or speeds around it. A selection must
-#: meet its tolerance in every case measured (a configuration accurate at one load only, by coincidence,
-#: is not chosen: Model D with one rod element is 1.8 % off at the nominal torque, 14 % at 1.5 times it)
-CASES = {
-    "slider-crank": {"": {}, "crank_torque_amplitude=0.005": dict(crank_torque_amplitude=0.005),
-                     "crank_torque_amplitude=0.02": dict(crank_torque_amplitude=0.02)},
-    "spin-up-simo": {"": {}, "omega_s=4": dict(omega_s=4.0), "omega_s=8": dict(omega_s=8.0)},
-    "spin-up-wu": {"": {}, "omega_s=3": dict(omega_s=3.0), "omega_s=5": dict(omega_s=5.0)},
-    "cantilever": {"": {}, "F0=0.045": dict(F0=0.045), "F0=0.18": dict(F0=0.18)},
-}
-
-
-def case_parameters(case: dict) -> dict:
-    """Mechanism keyword arguments of a case (``crank_torque_amplitude`` becomes the paper's torque law with
-    that amplitude)."""
-    out = dict(case)
-    amp = out.pop("crank_torque_amplitude", None)
-    if amp is not None:
-        from .drives import crank_torque_law
-        out["crank_torque"] = crank_torque_law(amplitude=amp)
-    return out
-
-
-#: the flexible-body meshes and steps of the selection's references: the figures' earlier references, coarser
-#: than the work-precision study's (studies.REFERENCES; the slider-crank's changes by 0.36 % of its peak after
-#: the torque cut when its elements are halved, against 0.13 % for the study's), and cheap enough for the
-#: held-out cases the tests run
-_REFERENCE = {"slider-crank": dict(elements=32, h_max=6.25e-5, crank_elements=3),
-              "four-bar": dict(elements=48, h_max=6.25e-5),
-              "spin-up-simo": dict(elements=16, h_max=1e-3), "spin-up-wu": dict(elements=16, h_max=1e-3),
-              "cantilever": dict(elements=80, h_max=5e-3)}
-
-
-def reference_run(mechanism: str, t_end=None, dt_out=None, **params):
-    """The converged reference of ``mechanism`` (its conventional model on the ``_REFERENCE`` mesh and step) for
-    the physical parameters ``params`` (e.g. another crank torque law): a structured result array."""
-    from . import studies
-    spec = _REFERENCE[mechanism]
-    mech = studies.mechanism(mechanism)
-    extra = {"crank_elements": spec["crank_elements"]} if "crank_elements" in spec else {}
-    result, _, record = studies.run(mechanism, mech.reference_model, t_end=t_end, dt_out=dt_out,
-                                    h_max=spec["h_max"], elements=spec["elements"], modes=0, **extra, **params)
-    if result is None:
-        raise RuntimeError(f"reference run of {mechanism} failed: {record['status']}")
-    return result
-
-
-def _final_error(result, ref, output):
-    import numpy as np
-    y_ref = np.interp(result["t"][-1], ref["t"], ref[output])
-    return float(abs(result[output][-1] - y_ref) / np.max(np.abs(ref[output])))
-
-
-def fmu_run(mechanism: str, fmu_step: float, input_mode: str = "held", *, model=None, formulation=None,
-            elements=None, modes=None, crank_elements=None, method="generalized_alpha", h_max=1e-3, rho_inf=0.9,
-            tol=1e-6, t_end=None, crank_torque=None, **params):
-    """The slider-crank as its FMU runs when a master drives it like ``fmpy simulate`` with the cross-check
-    input: communication points every ``fmu_step`` (plus the torque cut, an input event), the torque law
-    sampled at each point (the value after the cut at the cut) and held over the step (``"held"``), or given
-    with the slope to the next point (``"interpolated"``). Returns (result, simulation, cpu_time)."""
-    import time
-
-    from . import studies
-    from .drives import crank_torque_law
-    from .results import structured
-    from .simulation import Simulation
-    if mechanism != "slider-crank":
-        raise ValueError(f"mechanism: FMU runs are emulated for 'slider-crank' only, got {mechanism!r}")
-    if input_mode not in ("held", "interpolated"):
-        raise ValueError(f"input_mode must be 'held' or 'interpolated', got {input_mode!r}")
-    mech = studies.mechanism(mechanism)
-    t_end = mech.t_end if t_end is None else t_end
-    law = crank_torque_law() if crank_torque is None else crank_torque
-    if crank_elements is not None:
-        params["crank_elements"] = crank_elements
-    system = studies.build(mechanism, model, elements, modes, formulation=formulation, crank_torque="input",
-                           **params)
-    sim = Simulation(system, method=method, rho_inf=rho_inf, h_max=h_max, tol=tol)
-    n = int(round(t_end / fmu_step))
-    points = {round(k * fmu_step, 12) for k in range(n + 1)}
-    cut = getattr(law, "t_off", None)
-    if cut is not None and 0 < cut < t_end:
-        points.add(float(cut))
-    points = sorted(points)
-    eps = 1e-12
-    names = ("t",) + system.output_names
-    rows = [[0.0] + list(sim.outputs().values())]
-    start = time.process_time()
-    for t0, t1 in zip(points[:-1], points[1:]):
-        u0 = law(t0 + eps)                                    # after an event: the value after it
-        slope = (law(t1 - eps) - u0) / (t1 - t0) if input_mode == "interpolated" else 0.0
-        sim.set_input("crank_torque", u0, slope)
-        res = sim.advance_to(t1)
-        if not res.success:
-            raise RuntimeError(f"simulation failed: {res.message}")
-        rows.append([t1] + list(sim.outputs().values()))
-    return structured(names, rows), sim, time.process_time() - start
-
-
-def _configurations(mechanism, grid, formulations):
-    from .mechanisms import MECHANISMS
-    models = MECHANISMS[mechanism].models
-    for formulation in formulations:
-        for elements in grid["elements"]:
-            for modes in grid["modes"]:
-                letter = model_letter(formulation, modes)
-                crank = models[letter]["crank"][0] if "crank" in models[letter] else None
-                yield letter, formulation, elements, modes, crank
-
-
-def generate_records(mechanism: str, *, formulations=FORMULATION_NAMES, grid=None, cases=None, rho_inf=0.9,
-                     repeats=3, t_end=None, log=None) -> List[dict]:
-    """Our own rows in the study's schema (until the work-precision study's CSV replaces them), plus a
-    ``case`` column: every formulation on every mesh of ``grid`` (flexible-body elements and modes; the crank
-    at the model's mesh) at every generalised-alpha step, in every case of ``cases`` (default ``CASES``),
-    one row per output of ``OUTPUTS``: a library run (CPU time: the median of ``repeats`` in the nominal
-    case) and, for the slider-crank, the FMU conditions of ``grid``. Each case has its own reference. A
-    failed run is a row with status "failed" and its reason."""
-    import statistics
-
-    import numpy as np
-
-    from . import studies
-    grid = dict(GRID[mechanism] if grid is None else grid)
-    cases = CASES[mechanism] if cases is None else cases
-    outputs = OUTPUTS[mechanism]
-    records = []
-    for label, case in cases.items():
-        params = case_parameters(case)
-        ref = reference_run(mechanism, t_end=t_end, dt_out=grid["ref_dt_out"], **params)
-        for letter, formulation, elements, modes, crank in _configurations(mechanism, grid, formulations):
-            for h in grid["steps"]:
-                base = dict(mechanism=mechanism, model=letter, formulation=formulation, elements=elements,
-                            modes=modes, crank_elements=crank, method="generalized_alpha", h_max=h, rho_inf=rho_inf,
-                            tol=1e-6, newton_tol=1e-7, case=label)
-                extra = {"crank_elements": crank} if crank is not None else {}
-                runs = [(None, "")] + list(grid.get("conditions", ()))
-                for fmu_step, mode in runs:
-                    times, result, status, reason, sim = [], None, "ok", "", None
-                    for rep in range(repeats if (fmu_step is None and not label) else 1):
-                        try:
-                            if fmu_step is None:
-                                # outputs at a multiple of the step (Simulation.run lands on every output time)
-                                dt_out = max(grid["dt_out"], h)
-                                result, sim, rec = studies.run(mechanism, letter, t_end=t_end, dt_out=dt_out,
-                                                               h_max=h, rho_inf=rho_inf, elements=elements,
-                                                               modes=modes, formulation=formulation, **extra,
-                                                               **params)
-                                if rec["status"] != "ok":
-                                    status, reason = "failed", rec["status"]
-                                times.append(rec["cpu_time"])
-                            else:
-                                result, sim, cpu = fmu_run(mechanism, fmu_step, mode, model=letter,
-                                                           formulation=formulation, elements=elements, modes=modes,
-                                                           h_max=min(h, fmu_step), rho_inf=rho_inf, t_end=t_end,
-                                                           crank_elements=crank, **params)
-                                times.append(cpu)
-                        except (RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
-                            status, reason = "failed", str(exc)
-                        if status != "ok":
-                            break
-                    counters = sim.integrator.counters if sim is not None else {}
-                    system = sim.system if sim is not None else None
-                    for out in outputs:
-                        ok = status == "ok" and result is not None
-                        records.append(dict(base, fmu_step=fmu_step, input_mode=mode,
-                                            coordinates=None if system is None else system.n_coordinates,
-                                            reduced=None if system is None else system.n_reduced,
-                                            steps=counters.get("steps"), jacobians=counters.get("factorizations"),
-                                            cpu_time=statistics.median(times) if times else math.nan,
-                                            error=studies.relative_error(result, ref, out) if ok else math.nan,
-                                            error_final=_final_error(result, ref, out) if ok else math.nan,
-                                            output=out, status=status, reason=reason))
-                    if log is not None:
-                        r = records[-len(outputs)]
-                        log(f"{mechanism} [{label or 'nominal'}] {letter} {formulation:22s} {elements} el {modes} m "
-                            f"h {h:g} {'library' if fmu_step is None else f'fmu {fmu_step:g} {mode}':22s} "
-                            f"cpu {r['cpu_time']:.3f} err {r['error']:.4g} {status} {reason[:60]}")
-    return records
-
-
-# ------------------------------------------------------------------------------- the table module
-#: per configuration in selection_table.py: these fields, then one error per ERROR_KEYS entry (None: not
-#: measured, -1: the run failed); cpu_time is the configuration's cost as select_model ranks it
-TABLE_CONFIG = ("model", "formulation", "elements", "modes", "crank_elements", "method", "h_max", "rho_inf", "tol",
-                "newton_tol", "cpu_time")
-#: the FMU step conditions kept in the table (the 10 ms held runs are in the CSV only)
-TABLE_CONDITIONS = (LIBRARY, (1.6e-3, "held"), (1e-3, "held"), (1.6e-3, "interpolated"))
-
-
-def write_table(mechanisms: Sequence[str] = ("slider-crank", "spin-up-simo", "spin-up-wu"),
-                study_dir: Optional[str] = None, path: str = TABLE_MODULE) -> Dict[str, str]:
-    """Write ``selection_table.py`` from the study CSVs (``study_file``): every configuration with its cost
-    and its errors on ``OUTPUTS`` under the ``TABLE_CONDITIONS`` in every case. Returns {mechanism: CSV}."""
-    table, keys_of, used = {}, {}, {}
-    keep = {_norm_conditions([c])[0] for c in TABLE_CONDITIONS}
-    for mech in mechanisms:
-        src = study_file(mech, study_dir)
-        if src is None:
-            raise FileNotFoundError(f"no study CSV for {mech} in {study_dir or OWN_DIR}; run "
-                                    f"'python -m ancf_model.selection generate {mech}' or the study first")
-        rows = [r for r in read_records(src) if r.get("output") in OUTPUTS[mech] and _condition(r) in keep]
-        keys = sorted({(r["output"],) + _condition(r) + (r.get("case") or "",) for r in rows},
-                      key=lambda k: (OUTPUTS[mech].index(k[0]), k[1] or 0.0, k[2], k[3]))
-        index = {k: i for i, k in enumerate(keys)}
-        configs: Dict[tuple, list] = {}
-        costs: Dict[tuple, list] = {}
-        for r in rows:
-            key = _key(r)
-            errs = configs.setdefault(key, [None] * len(keys))
-            ok = (r.get("status") or "ok") == "ok" and math.isfinite(r["error"])
-            errs[index[(r["output"],) + _condition(r) + (r.get("case") or "",)]] = \
-                float(f"{r['error']:.4g}") if ok else -1.0
-            costs.setdefault(key, []).append((_condition(r) != LIBRARY, r.get("case") or "", r["cpu_time"]))
-        entries = []
-        for key, errs in configs.items():
-            c = sorted(costs[key])
-            cost = c[0][2] if c else math.nan
-            entries.append(tuple(key) + (float(f"{cost:.4g}"),) + tuple(errs))
-        table[mech], keys_of[mech] = entries, keys
-        used[mech] = os.path.relpath(src, ROOT)
-    lines = ['"""Generated by ``python -m ancf_model.selection table`` from the study CSVs; do not edit.',
-             "", "The measured configurations ``select_model`` and the FMUs' ``model = \"auto\"`` choose from:"]
-    lines += [f"    {m}: {used[m]} ({len(table[m])} configurations)" for m in mechanisms]
-    lines += ['"""', f"SOURCES = {used!r}", "ERROR_KEYS = {"]
-    lines += [f"    {m!r}: {keys_of[m]!r}," for m in mechanisms]
-    lines += ["}", "TABLE = {"]
-    for mech in mechanisms:
-        lines.append(f"    {mech!r}: [")
-        lines += [f"        {row!r}," for row in table[mech]]
-        lines.append("    ],")
-    lines.append("}")
-    with open(path, "w") as f:
-        f.write("\n".join(lines) + "\n")
-    return used
-
-
-def main(argv=None) -> int:
-    import argparse
-    import sys
-    p = argparse.ArgumentParser(prog="python -m ancf_model.selection",
-                                description="Measured rows for model selection, the FMUs' selection table, and "
-                                            "select_model on the command line.")
-    sub = p.add_subparsers(dest="cmd", required=True)
-    g = sub.add_parser("generate", help="our own rows in the study schema (docs/selection/<mechanism>.csv)")
-    g.add_argument("mechanisms", nargs="+", choices=sorted(GRID))
-    g.add_argument("--out", default=OWN_DIR)
-    g.add_argument("--repeats", type=int, default=3)
-    t = sub.add_parser("table", help="write ancf_model/selection_table.py from the CSVs")
-    t.add_argument("--study-dir", default=None, help="directory of <mechanism>.csv (default: docs/selection)")
-    s = sub.add_parser("select", help="print the cheapest configuration meeting a tolerance")
-    s.add_argument("mechanism")
-    s.add_argument("output", nargs="+")
-    s.add_argument("tolerance", type=float)
-    s.add_argument("--fmu", action="store_true", help="under the FMU's conditions, with its reserve")
-    args = p.parse_args(argv)
-    if args.cmd == "generate":
-        for mech in args.mechanisms:
-            records = generate_records(mech, repeats=args.repeats, log=lambda m: print(m, file=sys.stderr))
-            path = os.path.join(args.out, f"{mech}.csv")
-            write_records(path, records)
-            print(f"wrote {path} ({len(records)} rows)")
-    elif args.cmd == "table":
-        for mech, src in write_table(study_dir=args.study_dir).items():
-            print(f"{mech}: {src}")
-        print(f"wrote {TABLE_MODULE}")
-    else:
-        try:
-            if args.fmu:
-                sel = fmu_selection(args.mechanism, args.tolerance)
-            else:
-                sel = select_model(args.mechanism, args.output, args.tolerance)
-        except ValueError as exc:
-            p.error(str(exc))
-        print(sel.describe())
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

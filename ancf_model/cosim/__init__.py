@@ -4,8 +4,8 @@
     slaves   ``FmuSlave`` (an FMU through fmpy's FMU2Slave), ``LibrarySlave`` (the same model in-process)
     loops    the speed loops (SpeedController around SliderCrank or SpinUp), their monolithic references,
              and the measures of a run
-    others   the same loop run by fmpy's SSP runner and by libcosim (libcosimpy)
-    linear   the sampled loop around the linearised plant: closed-loop eigenvalues, growth rates
+The studies of these loops (the linearised loop, the stability map, fmpy's SSP runner and libcosim, the
+charts) are ``ancf_studies.cosim``.
 """
 from .loops import monolithic, revolution_mean, settling, speed_loop, vibration
 from .master import SCHEMES, Connection, CoSimulation, CoSimulationError, VariableStep, finite_rows

@@ -16,7 +16,7 @@ import os
 import numpy as np
 
 from ..control import SampledController, speed_controller
-from ..mechanisms import slider_crank, spin_up
+from ..mechanisms import fmu_record, slider_crank, spin_up
 from ..results import structured
 from ..simulation import Simulation
 from .master import Connection, CoSimulation
@@ -25,9 +25,6 @@ from .slaves import FmuSlave, LibrarySlave
 #: FMU parameter name -> library keyword, where they differ
 _CONTROLLER_KW = {"torque_limit": "limit", "speed_1": "level_1", "speed_2": "level_2"}
 _INTEGRATOR = ("method", "rho_inf", "h_max", "tol")
-#: the FMUs' default accuracy (fmu_src/slidercrank_fmu.py, spinup_fmu.py: model = "auto", accuracy = 0.03)
-FMU_ACCURACY = 0.03
-_SELECTION = {"SliderCrank": "slider-crank", "SpinUp": "spin-up-simo"}
 #: per plant FMU: the measured speed, the torque input, and the plant parameters a speed loop needs (SpinUp's
 #: hub must follow the torque, not Eq. 56)
 LOOPS = {
@@ -36,24 +33,24 @@ LOOPS = {
 }
 #: a speed beyond this is divergence [rad/s]
 SPEED_BOUND = 1e3
-#: the spin-up loop (Simo & Vu-Quoc's beam, model D): a hub of 40 kg m^2 (a 1 kW-class servo motor, rotor
-#: ~5e-4 kg m^2, through a 300:1 gear, is 45 kg m^2: a tenth of the beam's 401 kg m^2 about the hub) driven
-#: by a torque that tracks the speed of Eq. 56. Gains from the linearised plant (cosim.linear): crossover
-#: kp / J = 2.3 rad/s on the 441 kg m^2, the filter's corner (3.3 rad/s) below the first flexible mode
-#: (10.8 rad/s with this hub), the PI zero at 0.3 rad/s; a 500 N m limit (the prescribed motion needs 322).
+#: the spin-up loop (Simo & Vu-Quoc's beam, model D): a hub of 40 kg m^2 (a 1 kW-class servo motor through a
+#: 300:1 gear; a tenth of the beam's inertia about the hub) driven by a torque that tracks the speed of Eq. 56.
+#: Gains from the linearised plant (``ancf_studies.cosim.linear``; docs/cosimulation.md): the crossover and the
+#: filter's corner below the first flexible mode with this hub, the PI zero a decade below the crossover, and a
+#: limit above the torque the prescribed motion needs.
 SPIN_UP_LOOP = dict(plant=dict(hub_inertia=40.0),
                     controller=dict(setpoint="spin_up", omega_s=6.0, T_s=15.0, kp=1000.0, ki=300.0, t_filter=0.3, filter_order=1,
                                     torque_limit=500.0))
 
 
-def plant_defaults(name, model="auto", accuracy=FMU_ACCURACY):
+def plant_defaults(name, model="auto", accuracy=None):
     """The library keywords of the SliderCrank or SpinUp FMU at its start values: with model = "auto" the
-    configuration ``selection.fmu_selection`` picks for ``accuracy`` (the model letter, formulation, mesh and
-    integrator; at the FMUs' defaults the slider-crank is model B with the rod 4 elements without modes, the
-    crank 1 element, h_max = 1 ms), with a model letter that model's mesh and the selection's integrator
-    (the FMUs' start values of method, rho_inf, h_max)."""
+    configuration ``selection.fmu_selection`` picks for ``accuracy`` (default: the FMU's, ``record.fmu``; the
+    model letter, formulation, mesh and integrator), with a model letter that model's mesh and the
+    selection's integrator (the FMUs' start values of method, rho_inf, h_max)."""
     from ..selection import fmu_selection
-    sel = fmu_selection(_SELECTION[name], accuracy)
+    record = fmu_record(name)
+    sel = fmu_selection(record.name, record.fmu.accuracy if accuracy is None else accuracy)
     integ = dict(method=sel.method, rho_inf=sel.rho_inf, h_max=sel.h_max)
     if model != "auto":
         return dict(model=model, **integ)
@@ -67,7 +64,7 @@ def plant_defaults(name, model="auto", accuracy=FMU_ACCURACY):
 def _split_plant(name, plant):
     """(mechanism kwargs, integrator kwargs) of a plant given by FMU parameter names, as the FMU builds it."""
     plant = dict(plant or {})
-    defaults = plant_defaults(name, plant.pop("model", "auto"), plant.pop("accuracy", FMU_ACCURACY))
+    defaults = plant_defaults(name, plant.pop("model", "auto"), plant.pop("accuracy", None))
     p = {**defaults, **plant}
     integ = {k: p.pop(k) for k in _INTEGRATOR if k in p}
     return p, integ

@@ -40,8 +40,8 @@ TIP_FORCE = LoadLaw("tip_force", "cantilever_tip_force", (("F0", 0.09),))
 
 
 def cantilever(model="B", *, formulation=None, elements=None, modes=None, length=2.4, area=0.0018,
-               second_moment=1.215e-8, density=2770.0, E=1.0e6, F0=TIP_FORCE.kwargs["F0"], direction=-1.0, gravity=False,
-               g=9.81):
+               second_moment=1.215e-8, density=2770.0, E=1.0e6, F0=TIP_FORCE.kwargs["F0"], direction=-1.0,
+               gravity=False, g=9.81):
     """The flexible cantilever as a ``System``.
 
     ``direction`` = -1 (default) pushes the tip down (global -y), +1 up. Outputs: tip_x, tip_y (global

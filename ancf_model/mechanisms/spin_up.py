@@ -137,10 +137,11 @@ def _record(case, description, plot, speeds, figure, paper_cpu):
 
 
 RECORDS = (
-    _record("simo", "Spin-up, Simo & Vu-Quoc 1986 (Fig. 5)", ("tip_longitudinal_deflection", "tip_transverse_deflection"),
-            (4.0, 8.0), HistoryFigure("fig5", "tip_longitudinal_deflection", ("A", "B", "C", "D"),
-                                      "Fig. 5: spin-up (Simo & Vu-Quoc 1986), tip longitudinal deflection in the hub "
-                                      "frame", analytic=(5.14e-4, "steady extension rho A w^2 L^3 / (3 EA) = 5.14e-4 m")),
+    _record("simo", "Spin-up, Simo & Vu-Quoc 1986 (Fig. 5)",
+            ("tip_longitudinal_deflection", "tip_transverse_deflection"), (4.0, 8.0),
+            HistoryFigure("fig5", "tip_longitudinal_deflection", ("A", "B", "C", "D"),
+                          "Fig. 5: spin-up (Simo & Vu-Quoc 1986), tip longitudinal deflection in the hub frame",
+                          analytic=(5.14e-4, "steady extension rho A w^2 L^3 / (3 EA) = 5.14e-4 m")),
             (("B", 907), ("D", 9604))),
     _record("wu", "Spin-up, Wu & Haug 1988 (Fig. 4)", ("tip_transverse_deflection", "tip_longitudinal_deflection"),
             (3.0, 5.0), HistoryFigure("fig4", "tip_transverse_deflection", ("A", "B", "C", "D"),

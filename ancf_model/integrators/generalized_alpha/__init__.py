@@ -22,21 +22,22 @@ matrix at the iterate it started from (or, if no matrix of this step was fresh y
 again from the predictor with a fresh one), and the rest of that step uses Newton's method; corrections
 taken back do not count against ``max_iterations``. A step that began with an old matrix and had to
 refresh it makes the next ``FRESH_STARTS`` (4) steps begin with a fresh one: on a fast-spinning beam
-the matrix ages within a step (the spin-up: 2.5 iterations and 1.05 factorizations per step instead of
-4.4 and 1.6). A step fails
-only when the iteration still grows with fresh matrices (twice by more than 2x), does not converge in
-``max_iterations``, or meets a singular matrix or a non-finite value. ``jacobian="newton"`` refreshes
-every iteration. The factors belong to the state (``extra["lu"]``), so a restored state continues
-bit-identically.
+the matrix ages within a step, and starting fresh saves iterations and factorizations (benchmarks/core.py
+prints them per step). A step fails only when the iteration still grows with fresh matrices (twice by
+more than 2x), does not converge in ``max_iterations``, or meets a singular matrix or a non-finite value.
+``jacobian="newton"`` refreshes every iteration. The factors belong to the state (``extra["lu"]``), so a
+restored state continues bit-identically.
 
 Fixed step: ``advance`` uses steps of h_max (the last one shortened). Adaptive (``adaptive=True``): the
 local error estimate err = h^2 |beta - 1/6| |a1 - a0| (Zienkiewicz & Xie), weighted by atol + rtol |z|,
 controls the step; a failed Newton iteration cuts the step by 4.
 
-The method is written once, as compiled pieces (predictor, iteration matrix, Newton correction, the
-convergence verdict, the step-size control). ``ga_advance`` strings them together in compiled code for a
-system whose every law is compiled: a whole ``advance`` interval is one call. Any other system (one with
-a Python time function, or a test double with only ``forces``) runs the same pieces from a Python loop.
+The method is written once, as compiled pieces (``newton``: predictor, iteration matrix, Newton correction,
+the convergence verdict, the step-size control; ``step``: one step of them). ``drivers.ga_advance`` strings
+them together in compiled code for a system whose every law is compiled: a whole ``advance`` interval is one
+call. Any other system (one with a Python time function, or a test double with only ``forces``) runs the
+same pieces from a Python loop (``python_driver``). ``method`` holds the parameters and the slots of the
+packed state; ``integrator`` the ``GeneralizedAlpha`` class.
 """
 from .integrator import GeneralizedAlpha
 from .method import ga_parameters

@@ -8,39 +8,20 @@ import time
 
 import numpy as np
 
-from . import studies
-from .mechanisms import MECHANISMS, beam_gradient, beam_shape
+from ancf_model.mechanisms import MECHANISMS, beam_gradient, beam_shape
+from .errors import relative_error
+from .provenance import provenance_markdown
+from .references import reference_convergence
+from .runs import build, run
 
-#: per figure: mechanism, plotted output, the models shown with their paper mesh, the step the models run at
-FIGURES = {
-    "fig4": dict(mechanism="spin-up-wu", output="tip_transverse_deflection", models=("A", "B", "C", "D"),
-                 title="Fig. 4: spin-up (Wu & Haug 1988), tip transverse deflection in the hub frame"),
-    "fig5": dict(mechanism="spin-up-simo", output="tip_longitudinal_deflection", models=("A", "B", "C", "D"),
-                 title="Fig. 5: spin-up (Simo & Vu-Quoc 1986), tip longitudinal deflection in the hub frame"),
-    "fig8": dict(mechanism="slider-crank", output="rod_midpoint_deflection", models=("A", "B", "C", "E"),
-                 title="Fig. 8: slider-crank, connecting-rod midpoint deflection from its chord"),
-    "fig9": dict(mechanism="four-bar", output="coupler_midpoint_deflection", models=("A", "E"),
-                 title="Fig. 9: four-bar (assumed crank-rocker), coupler midpoint deflection from its chord"),
-}
-#: the generalized-alpha step [s] of the model runs in the figures (the reference is finer: studies.REFERENCES)
-MODEL_STEP = {"spin-up-wu": 5e-3, "spin-up-simo": 5e-3, "cantilever": 1e-2, "slider-crank": 1.25e-4,
-              "four-bar": 1.25e-4}
-#: the torque of the mechanisms drops from 0.0098 N m to 0 at t = 0.7 s; the jump excites high-frequency
-#: vibration that no model resolves alike, so the table also gives the error over the smooth part t <= 0.7 s
-SMOOTH_UNTIL = {"slider-crank": 0.7, "four-bar": 0.7}
-#: output interval of the figure runs [s]
-FIGURE_DT_OUT = {"spin-up-wu": 0.05, "spin-up-simo": 0.05, "cantilever": 0.05, "slider-crank": 0.005,
-                 "four-bar": 0.005}
-#: CPU times the paper reports (MATLAB, Athlon 1.1 GHz), for the table
-PAPER_CPU = {("spin-up-wu", "B"): 133, ("spin-up-wu", "D"): 1656, ("spin-up-simo", "B"): 907,
-             ("spin-up-simo", "D"): 9604, ("cantilever", "A"): 1460, ("cantilever", "B"): 126,
-             ("cantilever", "C"): 85, ("cantilever", "E"): 61452, ("slider-crank", "A"): 1794,
-             ("slider-crank", "B"): 204, ("slider-crank", "C"): 310, ("slider-crank", "E"): 9264,
-             ("four-bar", "A"): 5853, ("four-bar", "E"): 20695}
-SNAPSHOT_TIMES = tuple(np.round(np.linspace(0.0, 1.6, 9), 6))
 STYLES = [dict(color="tab:blue", ls="-"), dict(color="tab:orange", ls="--"), dict(color="tab:green", ls="-."),
           dict(color="tab:red", ls=":"), dict(color="tab:purple", ls=(0, (5, 2, 1, 2)))]
 MARKERS = ["o", "s", "^", "D", "v"]
+
+
+def settings(mech):
+    """The figure settings of mechanism ``mech`` (``record.figures``)."""
+    return MECHANISMS[mech].record.figures
 
 
 def _plt():
@@ -51,7 +32,7 @@ def _plt():
 
 
 def mesh_label(mech, model):
-    counts = studies.build(mech, model).model_description["counts"]
+    counts = build(mech, model).model_description["counts"]
     body = MECHANISMS[mech].flexible_body
     n_el, n_modes = counts[body]
     return f"{n_el} el" + (f", {n_modes} mode{'s' if n_modes > 1 else ''}" if n_modes else "")
@@ -65,16 +46,17 @@ def _ref_label(conv):
 def collect(mech, models, keep=None, log=print):
     """Reference convergence and the model runs of one mechanism: dict(conv=..., runs={model: (result, sim, rec)})."""
     t0 = time.time()
-    conv = studies.reference_convergence(mech, dt_out=FIGURE_DT_OUT[mech], keep=keep)
+    mechanism = MECHANISMS[mech]
+    dt_out, output, smooth = mechanism.dt_out, mechanism.plot[0], mechanism.record.smooth_until
+    conv = reference_convergence(mech, dt_out=dt_out, keep=keep)
     log(f"  {mech}: reference {conv['fine'][2]['elements']} el ({conv['fine'][2]['cpu_time']:.1f} s CPU), "
         f"mesh error {conv['mesh_error']:.2e}, time error {conv['time_error']:.2e}")
     runs = {}
     for m in models:
-        runs[m] = studies.run(mech, m, h_max=MODEL_STEP[mech], dt_out=FIGURE_DT_OUT[mech], keep=keep)
+        runs[m] = run(mech, m, h_max=settings(mech).model_step, dt_out=dt_out, keep=keep)
         rec = runs[m][2]
-        rec["error"] = studies.relative_error(runs[m][0], conv["fine"][0], MECHANISMS[mech].plot[0])
-        rec["error_smooth"] = studies.relative_error(runs[m][0], conv["fine"][0], MECHANISMS[mech].plot[0],
-                                                     SMOOTH_UNTIL.get(mech))
+        rec["error"] = relative_error(runs[m][0], conv["fine"][0], output)
+        rec["error_smooth"] = relative_error(runs[m][0], conv["fine"][0], output, smooth)
         log(f"  {mech} model {m}: {rec['coordinates']} coordinates, {rec['cpu_time']:.2f} s CPU, "
             f"error {rec['error']:.2e} ({rec['status']})")
     log(f"  {mech}: {time.time() - t0:.0f} s wall")
@@ -86,7 +68,7 @@ def history_figure(path, mech, output, data, title, analytic=None):
     plt = _plt()
     conv, runs = data["conv"], data["runs"]
     ref, coarse = conv["fine"][0], conv["coarse"][0]
-    unit = studies.build(mech, "E" if mech not in ("spin-up-wu", "spin-up-simo") else "D").output_signals[output].unit
+    unit = build(mech, MECHANISMS[mech].reference_model).output_signals[output].unit
     fig, (ax, ax2) = plt.subplots(2, 1, figsize=(8.5, 7.5), sharex=True, gridspec_kw=dict(height_ratios=[2.2, 1]))
     scale = 1e3 if unit == "m" else 1.0
     ax.plot(ref["t"], scale * ref[output], color="black", lw=2.6, alpha=0.35, label=_ref_label(conv))
@@ -207,7 +189,7 @@ def cantilever_figures(out_dir, data):
 
 
 def snapshot_figure(path, mech, model, data, title, magnify=20.0):
-    """Configurations at SNAPSHOT_TIMES with the transverse deflection from each link's chord magnified."""
+    """Configurations at the snapshot times with the transverse deflection from each link's chord magnified."""
     plt = _plt()
     res, sim, rec = data["runs"][model]
     fig, ax = plt.subplots(figsize=(9, 5.5))
@@ -249,16 +231,17 @@ def table_rows(fig_name, mech, data):
     rows = []
     conv = data["conv"]
     out = MECHANISMS[mech].plot[0]
-    t_s = SMOOTH_UNTIL.get(mech)
+    t_s = MECHANISMS[mech].record.smooth_until
+    paper_cpu = dict(settings(mech).paper_cpu)
     ref = conv["fine"][0]
 
     def smooth(res):
-        return f"{100 * studies.relative_error(res, ref, out, t_s):.3g}" if t_s else "-"
+        return f"{100 * relative_error(res, ref, out, t_s):.3g}" if t_s else "-"
 
     for m, (res, sim, rec) in data["runs"].items():
         rows.append((fig_name, mech, f"{m} ({sim.system.model_description['formulation']})", mesh_label(mech, m),
                      rec["coordinates"], f"{rec['cpu_time']:.2f}", f"{rec['h_max']:.3g}", f"{100 * rec['error']:.3g}",
-                     smooth(res), str(PAPER_CPU.get((mech, m), "")), out))
+                     smooth(res), str(paper_cpu.get(m, "")), out))
     for level in ("fine", "coarse"):
         res, sim, rec = conv[level]
         fine = level == "fine"
@@ -273,10 +256,11 @@ def table_rows(fig_name, mech, data):
     return rows
 
 
-def write_table(path, rows, total_wall):
+def write_table(path, rows, total_wall, command="python -m ancf_studies figures"):
     head = ("Figure", "Mechanism", "Model (formulation)", "Flexible-body mesh", "Coordinates", "CPU time [s]",
             "Step h [s]", "Error vs reference [%]", "Error, t <= 0.7 s [%]", "Paper CPU [s]", "Output compared")
     lines = ["# Models, coordinates, CPU time and error against the converged reference", "",
+             provenance_markdown(command), "",
              "Error: max over time of |y - y_ref| / max |y_ref| for the output compared (the paper's plotted "
              "quantity); generalized-alpha (rho_inf = 0.9) for all runs. For the slider-crank and the four-bar "
              "the second error column counts only t <= 0.7 s, before the torque drops to zero (the jump excites "
@@ -287,48 +271,51 @@ def write_table(path, rows, total_wall):
              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     for r in rows:
         lines.append("| " + " | ".join(str(x) for x in r) + " |")
-    lines += ["", f"Generated by `python -m ancf_model figures` in {total_wall:.0f} s wall time."]
+    lines += ["", f"Generated in {total_wall:.0f} s wall time."]
     with open(path, "w") as f:
         f.write("\n".join(lines) + "\n")
 
 
+def history_figures(mech, out_dir, log):
+    """The history figure of ``mech`` (and its snapshot figure, if any): (files, table rows)."""
+    fig = settings(mech)
+    spec, snap = fig.history, fig.snapshots
+    log(f"{spec.name}: {mech}")
+    data = collect(mech, spec.models, keep=snap.times if snap is not None else None, log=log)
+    path = os.path.join(out_dir, f"{spec.name}_{mech.replace('-', '_')}.png")
+    history_figure(path, mech, spec.output, data, spec.title, spec.analytic)
+    files = [path]
+    if snap is not None:
+        path = os.path.join(out_dir, f"{snap.name}_{mech.replace('-', '_')}_snapshots.png")
+        snapshot_figure(path, mech, snap.model, data, snap.title)
+        files.append(path)
+    return files, table_rows(spec.name, mech, data)
+
+
+def shape_figures(mech, out_dir, log):
+    """The cantilever's Figs. 6 and 7: (files, table rows)."""
+    spec = settings(mech).shapes
+    log(f"fig6, fig7: {mech}")
+    data = collect(mech, spec.models, keep=spec.times, log=log)
+    cantilever_figures(out_dir, data)
+    files = [os.path.join(out_dir, "fig6_cantilever_shape.png"), os.path.join(out_dir, "fig7_cantilever_gradient.png")]
+    return files, table_rows(spec.name, mech, data)
+
+
 def generate(out_dir="docs/figures", log=print, only=None):
-    """All figures and the table into ``out_dir``. ``only``: subset of {"spin-up-wu", "spin-up-simo",
-    "cantilever", "slider-crank", "four-bar"}. Returns the list of files written."""
+    """All figures and the table into ``out_dir``: the history figures in the paper's order, then the
+    cantilever's shapes. ``only``: a subset of the mechanisms. Returns the list of files written."""
     os.makedirs(out_dir, exist_ok=True)
     start = time.time()
     files, rows = [], []
-    wanted = set(only or MECHANISMS)
-    for fig_name, spec in FIGURES.items():
-        mech = spec["mechanism"]
-        if mech not in wanted:
-            continue
-        keep = SNAPSHOT_TIMES if mech in ("slider-crank", "four-bar") else None
-        log(f"{fig_name}: {mech}")
-        data = collect(mech, spec["models"], keep=keep, log=log)
-        analytic = None
-        if mech == "spin-up-simo":
-            analytic = (5.14e-4, "steady extension rho A w^2 L^3 / (3 EA) = 5.14e-4 m")
-        path = os.path.join(out_dir, f"{fig_name}_{mech.replace('-', '_')}.png")
-        history_figure(path, mech, spec["output"], data, spec["title"], analytic)
-        files.append(path)
-        rows += table_rows(fig_name, mech, data)
-        if mech == "slider-crank":
-            path = os.path.join(out_dir, "fig10_slider_crank_snapshots.png")
-            snapshot_figure(path, mech, "B", data, "Fig. 10: slider-crank in motion, 0 to 1.6 s")
-            files.append(path)
-        if mech == "four-bar":
-            path = os.path.join(out_dir, "fig11_four_bar_snapshots.png")
-            snapshot_figure(path, mech, "A", data, "Fig. 11: four-bar in motion, 0 to 1.6 s")
-            files.append(path)
-    if "cantilever" in wanted:
-        log("fig6, fig7: cantilever")
-        data = collect("cantilever", ("A", "B", "C", "E"), keep=(1.0, 14.0), log=log)
-        cantilever_figures(out_dir, data)
-        files += [os.path.join(out_dir, "fig6_cantilever_shape.png"), os.path.join(out_dir, "fig7_cantilever_gradient.png")]
-        rows += table_rows("fig6-7", "cantilever", data)
+    wanted = [m for m in MECHANISMS if m in set(only or MECHANISMS) and settings(m) is not None]
+    histories = sorted((m for m in wanted if settings(m).history), key=lambda m: int(settings(m).history.name[3:]))
+    for maker, names in ((history_figures, histories), (shape_figures, [m for m in wanted if settings(m).shapes])):
+        for mech in names:
+            new_files, new_rows = maker(mech, out_dir, log)
+            files += new_files
+            rows += new_rows
     table = os.path.join(out_dir, "table.md")
     write_table(table, rows, time.time() - start)
     files.append(table)
     return files
-

@@ -2,9 +2,9 @@
 
 A ``Config`` is one run: our library (``code="ours"``, ``interface="library"``), our FMU driven through
 fmpy's ``FMU2Slave`` (``interface="fmu"``), or the exudyn peer (``code="exudyn"``). Its fields are the
-study CSV's configuration columns (``study.table.COLUMNS``).
+study CSV's configuration columns (``work_precision.table.COLUMNS``).
 
-``sweep(name, quick)`` is the study of a mechanism:
+``sweep(name, quick)`` is the study of a mechanism, on the axes of its record (``record.sweep``):
   * meshes x steps: every model A-E, the flexible body's elements and (A, B, C) modes per element,
     generalised-alpha at several steps (rho_inf = 0.9);
   * rho_inf in {1, 0.7, 0.5, 0} and a 100x looser Newton tolerance on the paper's mesh of each model;
@@ -20,8 +20,7 @@ import math
 from dataclasses import dataclass, fields, replace
 from itertools import product
 
-from ..mechanisms import MECHANISMS, MODEL_FORMULATION
-from .single import mechanism
+from ancf_model.mechanisms import MECHANISMS, MODEL_FORMULATION, mechanism
 
 NAN = float("nan")
 SCIPY_METHODS = ("RK45", "DOP853", "Radau", "BDF", "LSODA")
@@ -136,56 +135,12 @@ def peer(name, elements, h, newton_tol=1e-8, crank_elements=0, user_functions="s
 
 
 # ---------------------------------------------------------------------------------------------- the sweeps
-@dataclass(frozen=True)
-class Sweep:
-    """The axes of one mechanism's study."""
-    cms_meshes: tuple          # (elements, modes) for Models A, B, C
-    conventional: tuple        # elements for Models D, E (no modes)
-    steps: tuple               # generalised-alpha steps of the mesh sweep
-    rho_steps: tuple           # steps of the rho_inf / Newton-tolerance sweep (paper meshes)
-    crank_variants: tuple = ()  # extra crank element counts for D and E (slider-crank, four-bar)
-    scipy_tols: tuple = (1e-4, 1e-6)
-    fmu: tuple = ()            # (FMU name, models, communication steps)
-    peer_meshes: tuple = ()    # exudyn element counts: (crank, flexible) for the slider-crank, n otherwise
-    peer_steps: tuple = ()
-    peer_newton: tuple = (1e-8, 1e-4)
-
-
 RHO_INF = (1.0, 0.7, 0.5, 0.0)
-
-SWEEPS = {
-    "slider-crank": Sweep(
-        cms_meshes=tuple(product((1, 2, 4), (1, 2, 3))), conventional=(2, 4, 8, 16),
-        steps=(5e-3, 2.5e-3, 1e-3, 5e-4, 2.5e-4), rho_steps=(2.5e-3, 1e-3, 5e-4), crank_variants=(1,),
-        fmu=("SliderCrank", ("B", "D"), (1e-3, 2.5e-3, 5e-3, 1e-2, 2e-2)),
-        peer_meshes=((1, 2), (1, 4), (1, 8), (2, 8), (2, 16)), peer_steps=(2.5e-3, 5e-3 / 3, 1e-3, 5e-4, 2.5e-4)),
-    "four-bar": Sweep(
-        cms_meshes=tuple(product((2, 4, 10), (1, 2, 3))), conventional=(4, 8, 16, 24),
-        steps=(5e-3, 2.5e-3, 1e-3, 5e-4, 2.5e-4), rho_steps=(2.5e-3, 1e-3, 5e-4)),
-    "spin-up-simo": Sweep(
-        cms_meshes=tuple(product((1, 2, 4), (1, 2, 3))), conventional=(2, 3, 4, 5, 8, 16),
-        steps=(2.5e-2, 1e-2, 5e-3, 2.5e-3), rho_steps=(1e-2, 5e-3),
-        fmu=("SpinUp", ("D", "B"), (5e-3, 1e-2, 2.5e-2, 5e-2)),
-        peer_meshes=(2, 3, 4, 6, 8, 16), peer_steps=(1e-2, 5e-3, 2.5e-3, 1e-3)),
-    "spin-up-wu": Sweep(
-        cms_meshes=tuple(product((1, 2, 4), (1, 2, 3))), conventional=(2, 3, 4, 5, 8, 16),
-        steps=(2.5e-2, 1e-2, 5e-3, 2.5e-3), rho_steps=(1e-2, 5e-3),
-        fmu=("SpinUp", ("D", "B"), (5e-3, 1e-2, 2.5e-2, 5e-2)),
-        peer_meshes=(2, 3, 4, 6, 8, 16), peer_steps=(1e-2, 5e-3, 2.5e-3, 1e-3)),
-    "cantilever": Sweep(
-        cms_meshes=tuple(product((1, 2, 5, 10), (1, 2, 3))), conventional=(5, 10, 20, 30, 40),
-        steps=(5e-2, 2.5e-2, 1e-2, 5e-3), rho_steps=(2.5e-2, 1e-2),
-        peer_meshes=(5, 10, 20, 40), peer_steps=(2.5e-2, 1e-2, 5e-3)),
-}
-
-#: the quick sweep of the tests: span and output interval per mechanism
-QUICK_SPAN = {"slider-crank": (0.05, 0.005), "four-bar": (0.05, 0.005), "spin-up-simo": (1.0, 0.05),
-              "spin-up-wu": (1.0, 0.05), "cantilever": (1.0, 0.05)}
 
 
 def sweep(name, quick=False, cpu_budget=10.0, with_fmu=True, with_peer=True):
     """The configurations of the study of ``name`` (see the module docstring)."""
-    s = SWEEPS[name]
+    s = mechanism(name).record.sweep
     if quick:
         return quick_sweep(name, with_fmu=with_fmu, with_peer=with_peer)
     out = []
@@ -201,11 +156,11 @@ def sweep(name, quick=False, cpu_budget=10.0, with_fmu=True, with_peer=True):
             out.append(ours(name, model, h_max=h, newton_tol=1e-5))
         for method, tol in product(SCIPY_METHODS, s.scipy_tols):
             out.append(ours(name, model, method=method, tol=tol, cpu_budget=cpu_budget))
-    if with_fmu and s.fmu:
-        fmu_name, models, steps = s.fmu
+    if with_fmu and s.fmu_models:
+        models, steps = s.fmu_models, s.fmu_steps
         for model, step, mode in product(models, steps, ("held", "interpolated")):
             out.append(ours(name, model, fmu_step=step, input_mode=mode))
-        if fmu_name == "SpinUp":        # its built-in Eq. 56 profile: no input to sample
+        if mechanism(name).record.fmu.input is None:        # its built-in profile: no input to sample
             out += [ours(name, models[0], fmu_step=step, input_mode="none") for step in (steps[0], steps[-1])]
     if with_peer and s.peer_meshes:
         for mesh, h, tol, uf in product(s.peer_meshes, s.peer_steps, s.peer_newton, ("symbolic", "python")):
@@ -215,19 +170,18 @@ def sweep(name, quick=False, cpu_budget=10.0, with_fmu=True, with_peer=True):
 
 
 def quick_sweep(name, with_fmu=True, with_peer=True):
-    """A few configurations on a short span (``QUICK_SPAN``): the paper's model of the mechanism at two
-    steps, a conventional model, one scipy method, one FMU step held and interpolated, two peer runs."""
+    """A few configurations on a short span (``record.sweep.quick_span``): the paper's model of the mechanism
+    at two steps, a conventional model, one scipy method, one FMU step held and interpolated, two peer runs."""
     mech = mechanism(name)
-    s = SWEEPS[name]
-    t_end, dt_out = QUICK_SPAN[name]
+    s = mech.record.sweep
+    t_end, dt_out = s.quick_span
     kw = dict(t_end=t_end, dt_out=dt_out)
     paper = mech.paper_models[0]
     out = [ours(name, paper, h_max=mech.h_max, **kw), ours(name, paper, h_max=mech.h_max / 2, **kw),
            ours(name, mech.reference_model, h_max=mech.h_max, **kw),
            ours(name, paper, method="RK45", tol=1e-4, cpu_budget=5.0, **kw)]
-    if with_fmu and s.fmu:
-        fmu_name, models, steps = s.fmu
-        out += [ours(name, models[0], fmu_step=dt_out, input_mode=mode, **kw) for mode in ("held", "interpolated")]
+    if with_fmu and s.fmu_models:
+        out += [ours(name, s.fmu_models[0], fmu_step=dt_out, input_mode=mode, **kw) for mode in ("held", "interpolated")]
     if with_peer and s.peer_meshes:
         for mesh in s.peer_meshes[:2]:
             crank, n = mesh if isinstance(mesh, tuple) else (0, mesh)
@@ -244,5 +198,4 @@ def _unique(configs):
     return out
 
 
-__all__ = ["Config", "Sweep", "SWEEPS", "sweep", "quick_sweep", "ours", "peer", "paper_mesh", "default_crank",
-           "replace"]
+__all__ = ["Config", "sweep", "quick_sweep", "ours", "peer", "paper_mesh", "default_crank", "replace"]

@@ -17,10 +17,10 @@ import time
 
 import numpy as np
 
-from ..control import SPEED_CONTROL_DEFAULTS
+from ancf_model.control import SPEED_CONTROL_DEFAULTS
 from .linear import rigid, slider_crank_modes, worst_growth
-from .loops import monolithic, speed_loop
-from .master import CoSimulationError
+from ancf_model.cosim.loops import monolithic, speed_loop
+from ancf_model.cosim.master import CoSimulationError
 
 STEPS = (1e-4, 2e-4, 5e-4, 1e-3, 2e-3, 5e-3, 1e-2, 2e-2, 5e-2, 0.1, 0.2, 0.5, 1.0)
 SCHEMES = ("gauss_seidel", "jacobi")

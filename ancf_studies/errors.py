@@ -2,8 +2,8 @@
 
 Every error is relative to the peak of the reference output over the run, ``max |y_ref|``:
 
-* ``relative_error``: max over the output times of |y - y_ref| / max |y_ref| (the issue's "maximum error
-  over the run relative to the peak of the reference");
+* ``relative_error``: max over the output times of |y - y_ref| / max |y_ref| (the maximum error over the
+  run relative to the peak of the reference);
 * ``final_error``: |y(t_end) - y_ref(t_end)| / max |y_ref|, at the last time of the result;
 * ``steady_mean_change``: the relative change of the mean of an output over the steady part of a run
   (the spin-up's steady extension, rho A w^2 L^3 / (3 EA) after the ramp of Eq. 56).

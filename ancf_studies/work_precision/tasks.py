@@ -22,8 +22,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..simulation import Simulation
-from .single import Aborted, build
+from ancf_model.mechanisms import RECORDS
+from ancf_model.simulation import Simulation
+from ..runs import Aborted, build
 
 _WARMED = set()
 CLOCK = time.thread_time
@@ -43,7 +44,7 @@ def _software(cfg):
         exu = sys.modules.get("exudyn")
         return "exudyn (not loaded)" if exu is None else \
             f"exudyn {exu.__version__} {getattr(exu, '_compiledModuleName', '?')}"
-    from ..compiled.jit import SOURCE_HASH
+    from ancf_model.compiled.jit import SOURCE_HASH
     return f"ancf_model {SOURCE_HASH}"
 
 
@@ -104,7 +105,7 @@ def run_fmu(cfg, fmu_paths):
     from . import fmu
     if isinstance(fmu_paths, str):             # the reason the FMUs are not available
         return _record(cfg, status="unavailable", reason=fmu_paths)
-    path = fmu_paths[fmu.FMU_OF[cfg.mechanism]]
+    path = fmu_paths[RECORDS[cfg.mechanism].fmu.name]
     kind = (cfg.mechanism, cfg.model, "fmu")
     try:
         if kind not in _WARMED:
@@ -172,5 +173,5 @@ def execute(cfg, fmu_paths=None):
 
 def execute_reference(name, t_end, dt_out, mesh_factor=1.0, h_factor=1.0):
     """A reference run (``references.cached_reference``) in a worker: (result, info)."""
-    from .references import cached_reference
+    from ..references import cached_reference
     return cached_reference(name, t_end, dt_out, mesh_factor, h_factor)

@@ -47,11 +47,11 @@ import time
 
 import numpy as np
 
-from ..drives import SpinUpProfile, cantilever_tip_force, crank_torque_law
-from ..mechanisms.cantilever import cantilever as _library_cantilever
-from ..mechanisms.slider_crank import slider_crank as _library_slider_crank
-from ..mechanisms.spin_up import SPIN_UP_CASES
-from ..results import structured
+from ancf_model.drives import SpinUpProfile, cantilever_tip_force, crank_torque_law
+from ancf_model.mechanisms.cantilever import cantilever as _library_cantilever
+from ancf_model.mechanisms.slider_crank import slider_crank as _library_slider_crank
+from ancf_model.mechanisms.spin_up import SPIN_UP_CASES
+from ancf_model.results import structured
 
 #: outputs of each peer model: the library's names and definitions
 PEER_OUTPUTS = {

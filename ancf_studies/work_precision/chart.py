@@ -111,7 +111,7 @@ def work_precision_chart(path, rows, summary, title=None):
             f"{n} x {group}: {category}" for (group, category), n in sorted(counts.items()))
         ax.text(0.995, 0.995, text, transform=ax.transAxes, ha="right", va="top", fontsize=6, color="darkred",
                 bbox=dict(boxstyle="round", fc="white", ec="darkred", alpha=0.85))
-    from ..mechanisms import MODEL_FORMULATION
+    from ancf_model.mechanisms import MODEL_FORMULATION
     for model, color in MODEL_COLORS.items():
         ax.plot([], [], "s", color=color, label=f"ours, Model {model} ({MODEL_FORMULATION[model].replace('_', ' ')}"
                                                  f"{', modes' if model in 'ABC' else ', no modes'})")

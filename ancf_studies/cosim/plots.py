@@ -1,8 +1,8 @@
 """Figures of a speed-loop run: setpoint and speed, torque, deflection over the whole run."""
 import numpy as np
 
-from ..control import speed_controller
-from .loops import controller_kwargs, revolution_mean
+from ancf_model.control import speed_controller
+from ancf_model.cosim.loops import controller_kwargs, revolution_mean
 
 PANELS = {
     "SliderCrank": ("crank_speed", "crank_angle", "rod_midpoint_deflection", "rod midpoint deflection [mm]"),

@@ -1,9 +1,8 @@
-#!/usr/bin/env python
 """The co-simulated speed loops: every number and figure of docs/cosimulation.md, in one run.
 
-    python benchmarks/cosim.py                       # all parts, FMUs from dist/ (built if missing)
-    python benchmarks/cosim.py --only bench          # the wall-time table alone
-    python benchmarks/cosim.py --only map --t-map 10
+    python -m ancf_studies cosim-report                   # all parts, FMUs from dist/ (built if missing)
+    python -m ancf_studies cosim-report --only bench      # the wall-time table alone (benchmarks/cosim.py)
+    python -m ancf_studies cosim-report --only map --t-map 10
 
 Parts:
   default    the default experiment (SpeedController + SliderCrank at their defaults, 40 s) through the FMUs:
@@ -13,7 +12,7 @@ Parts:
              1 ms, 1.6 ms and 10 ms, in-process slaves (the FMUs' numbers): the crank-speed vibration per 20 s;
              Jacobi at 1.6 and 10 ms again with a little Rayleigh damping (beta = 2.5e-4 s on both links)
   agreement  the three masters (ours: Jacobi; fmpy's SSP runner; libcosim) over the default experiment
-  rho        the growth the issue reported (the user's gains, 1 ms, rho_inf 0.9/0.5/0): with the acceleration
+  rho        the growth a user reported (the user's gains, 1 ms, rho_inf 0.9/0.5/0): with the acceleration
              jump of a held input at each step start (the fix) and without it, in the co-simulation and in
              the linearised loop
   map        where the coupling breaks: steps x schemes x gains x motor inertia against the monolithic loop,
@@ -24,22 +23,21 @@ Parts:
   bench      wall time of 10 s of the default loop per master against the monolithic run, one process
 Results go to stdout and docs/figures/cosim_results.md.
 """
-import argparse
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from ancf_model.control import SETPOINT_PROFILE_DEFAULTS, speed_controller
+from ancf_model.cosim import (CoSimulationError, VariableStep, monolithic, revolution_mean, settling, speed_loop,
+                              vibration)
+from ancf_model.cosim.loops import SPIN_UP_LOOP
+from ancf_model.results import structured
+from ..fmus import build_fmus
+from ..provenance import provenance_markdown, write_sidecar
 
-from ancf_model.control import SETPOINT_PROFILE_DEFAULTS, speed_controller  # noqa: E402
-from ancf_model.cosim import (CoSimulationError, VariableStep, monolithic, revolution_mean, settling,  # noqa: E402
-                              speed_loop, vibration)
-from ancf_model.cosim.loops import SPIN_UP_LOOP  # noqa: E402
-from ancf_model.results import structured  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 PARTS = ("default", "long", "agreement", "rho", "map", "recovery", "spinup", "bench")
 SIGNALS = ("SliderCrank.crank_speed", "SliderCrank.crank_angle", "SpeedController.torque",
@@ -50,8 +48,8 @@ HOLDS = ((P["ramp_time"], P["step_time"]), (P["step_time"], T_DEFAULT))
 
 
 class Report:
-    def __init__(self, path):
-        self.path = path
+    def __init__(self, path, command):
+        self.path, self.command = path, command
         self.lines = []
 
     def __call__(self, text=""):
@@ -60,7 +58,7 @@ class Report:
 
     def write(self):
         with open(self.path, "w") as f:
-            f.write("# benchmarks/cosim.py results\n\n(written by `python benchmarks/cosim.py`; the numbers of "
+            f.write(f"# {self.command} results\n\n{provenance_markdown(self.command)}\n\n(the numbers of "
                     "docs/cosimulation.md)\n\n```\n" + "\n".join(self.lines) + "\n```\n")
 
 
@@ -96,7 +94,7 @@ def loop_summary(result, log, label):
 
 
 def part_default(fmu_dir, out, log):
-    from ancf_model.cosim.plots import loop_figure
+    from .plots import loop_figure
     log("== default experiment: SpeedController and SliderCrank at their defaults, 40 s, through the FMUs")
     results = {}
     for scheme in ("gauss_seidel", "jacobi"):
@@ -141,7 +139,7 @@ def part_long(log, t_end=200.0, beta=2.5e-4):
 
 
 def part_agreement(fmu_dir, log, t_end=T_DEFAULT, step=1e-3):
-    from ancf_model.cosim.others import run_libcosim, run_ssp
+    from .others import run_libcosim, run_ssp
     log(f"== three masters, Jacobi coupling, {step * 1e3:g} ms, {t_end:g} s")
     ours, wall, _ = _run("fmu", "jacobi", step, t_end, fmu_dir)
     start = time.perf_counter()
@@ -157,12 +155,12 @@ def part_agreement(fmu_dir, log, t_end=T_DEFAULT, step=1e-3):
 
 
 def part_rho(log, t_end=10.0, step=1e-3):
-    """The user's loop of the issue (kp 0.01, ki 0.1, 20 ms filter, the 0.01 N m limit, a ramp to 3 rad/s),
+    """A user's loop (kp 0.01, ki 0.1, 20 ms filter, the 0.01 N m limit, a ramp to 3 rad/s),
     Gauss-Seidel at 1 ms, in-process slaves, for rho_inf 0.9, 0.5, 0: the crank-speed vibration per second
     with the library as it is (a held input's jump shifts the accelerations at the step start) and with that
     shift switched off (the integrator as before the fix: the new torque enters through the equations of
     the step, from accelerations that balance the old one); and the linearised loop's growth rate both ways."""
-    from ancf_model.cosim.linear import growth_rate, plant_modes
+    from .linear import growth_rate, plant_modes
     from ancf_model.cosim.loops import _split_plant
     from ancf_model.integrators.generalized_alpha import GeneralizedAlpha
     from ancf_model.mechanisms import slider_crank
@@ -197,7 +195,7 @@ def part_rho(log, t_end=10.0, step=1e-3):
 
 
 def part_map(out, log, t_map):
-    from ancf_model.cosim.study import CASES, boundaries, stability_figure, stability_map, theory_map
+    from .study import CASES, boundaries, stability_figure, stability_map, theory_map
     log(f"== stability map: {t_map:g} s of the default profile, against the monolithic loop at h_max = 1e-4 s")
     start = time.perf_counter()
     theory = theory_map()
@@ -224,12 +222,13 @@ def part_map(out, log, t_map):
             t = th[(r["case"], r["scheme"], r["step"])]
             w.writerow([r["case"], r["scheme"], repr(r["step"]), r["status"], repr(r["t_fail"]), repr(r["error"]),
                         repr(t["growth"]), repr(t["frequency"]), repr(t["growth_rigid"])])
+    write_sidecar(out / "cosim_stability.csv", "python -m ancf_studies cosim-report --only map")
     log(f"wrote {out / 'cosim_stability.png'}, {out / 'cosim_stability.csv'}")
 
 
 def replot_map(out, t_map):
     import csv
-    from ancf_model.cosim.study import stability_figure
+    from .study import stability_figure
     records, theory = [], []
     with open(out / "cosim_stability.csv") as f:
         for row in csv.DictReader(f):
@@ -271,7 +270,7 @@ def part_recovery(fmu_dir, log):
 
 
 def part_spinup(out, log):
-    from ancf_model.cosim.plots import loop_figure
+    from .plots import loop_figure
     from ancf_model.mechanisms import spin_up
     from ancf_model.simulation import Simulation
     log("== SpinUp (Simo & Vu-Quoc, model D) driven by the SpeedController, Gauss-Seidel 10 ms, 30 s")
@@ -326,7 +325,7 @@ def part_spinup(out, log):
 
 
 def part_bench(fmu_dir, log, t_end=10.0, step=1e-3):
-    from ancf_model.cosim.others import run_libcosim, run_ssp
+    from .others import run_libcosim, run_ssp
     log(f"== wall time of {t_end:g} s of the default loop at {step * 1e3:g} ms (one process, warm caches)")
     rows = []
     start = time.perf_counter()
@@ -352,15 +351,17 @@ def part_bench(fmu_dir, log, t_end=10.0, step=1e-3):
         log(f"| {name} | {wall:.2f} | {wall / mono:.1f} |")
 
 
-def main(argv=None):
-    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+def add_arguments(parser):
+    """The ``cosim-report`` command of ``python -m ancf_studies``."""
     parser.add_argument("--fmu-dir", default=str(ROOT / "dist"))
     parser.add_argument("--out", default=str(ROOT / "docs" / "figures"))
     parser.add_argument("--only", action="append", choices=PARTS, default=None)
     parser.add_argument("--t-map", type=float, default=10.0, help="horizon of the stability map [s]")
     parser.add_argument("--replot-map", action="store_true",
                         help="only redraw cosim_stability.png from cosim_stability.csv (no runs)")
-    args = parser.parse_args(argv)
+
+
+def command(args, log_=None):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     fmu_dir = Path(args.fmu_dir)
@@ -368,31 +369,18 @@ def main(argv=None):
         replot_map(out, args.t_map)
         return 0
     if not (fmu_dir / "SliderCrankSpeedControl.ssp").is_file():
-        import build_fmu
-        build_fmu.build(dest=fmu_dir, cross_check=False)
-    log = Report(out / ("cosim_results.md" if not args.only else f"cosim_results_{'_'.join(args.only)}.md"))
+        build_fmus(fmu_dir)
+    what = "python -m ancf_studies cosim-report" + "".join(f" --only {p}" for p in args.only or ())
+    log = Report(out / ("cosim_results.md" if not args.only else f"cosim_results_{'_'.join(args.only)}.md"), what)
     parts = args.only or PARTS
     start = time.perf_counter()
-    if "default" in parts:
-        part_default(fmu_dir, out, log)
-    if "long" in parts:
-        part_long(log)
-    if "agreement" in parts:
-        part_agreement(fmu_dir, log)
-    if "rho" in parts:
-        part_rho(log)
-    if "map" in parts:
-        part_map(out, log, args.t_map)
-    if "recovery" in parts:
-        part_recovery(fmu_dir, log)
-    if "spinup" in parts:
-        part_spinup(out, log)
-    if "bench" in parts:
-        part_bench(fmu_dir, log)
+    runs = {"default": lambda: part_default(fmu_dir, out, log), "long": lambda: part_long(log),
+            "agreement": lambda: part_agreement(fmu_dir, log), "rho": lambda: part_rho(log),
+            "map": lambda: part_map(out, log, args.t_map), "recovery": lambda: part_recovery(fmu_dir, log),
+            "spinup": lambda: part_spinup(out, log), "bench": lambda: part_bench(fmu_dir, log)}
+    for part in PARTS:
+        if part in parts:
+            runs[part]()
     log(f"done in {time.perf_counter() - start:.0f} s")
     log.write()
     return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())

@@ -2,25 +2,18 @@
 
 ``run`` is the helper of the figures and the tests (``time.process_time`` of the whole run, optional
 snapshots of the coordinates). The work-precision study times its own runs inside its workers
-(``study.tasks``).
+(``work_precision.tasks``).
 """
 import time
 
 import numpy as np
 
-from ..mechanisms import MECHANISMS
-from ..simulation import Simulation
+from ancf_model.mechanisms import mechanism
+from ancf_model.simulation import Simulation
 
 
 class Aborted(RuntimeError):
     """A run stopped because it exceeded its CPU budget."""
-
-
-def mechanism(name):
-    """``MECHANISMS[name]``, or a ValueError naming the valid mechanisms."""
-    if name not in MECHANISMS:
-        raise ValueError(f"mechanism must be one of {sorted(MECHANISMS)}, got {name!r}")
-    return MECHANISMS[name]
 
 
 def build(name, model=None, elements=None, modes=None, **params):

@@ -16,69 +16,55 @@ The errors are against the same reference as the library runs: the continuous la
 fmpy 0.3.32's ``simulate_fmu(set_input_derivatives=True)`` cannot drive these FMUs (it assumes 9 inputs),
 hence the explicit stepping.
 
-``built_fmus()`` builds SliderCrank.fmu and SpinUp.fmu with ``build_fmu.py`` (the repository's build
-script, next to the package) into the cache directory, keyed by the hash of the library, the FMU sources
-and the build script; without the build script or a C compiler the FMU rows say so in their reason.
+``built_fmus()`` builds SliderCrank.fmu and SpinUp.fmu by running the repository's build script
+(``ancf_studies.fmus``: ``python build_fmu.py --dest DIR --fmu NAME --no-cross-check``) into the cache
+directory, keyed by the hash of the library, the FMU sources and the build script; without the build script
+or a C compiler the FMU rows say so in their reason. The FMU of a mechanism, its outputs and the input law
+come from the mechanism's record (``record.fmu``, ``record.loads``).
 """
 import hashlib
-import sys
+import tempfile
 import time
 from dataclasses import replace
-from pathlib import Path
 
-from ..compiled.jit import SOURCE_HASH, cache_root
-from ..drives import SpinUpSpeed, crank_torque_law
-from ..results import structured
+from ancf_model import drives
+from ancf_model.compiled.jit import SOURCE_HASH, cache_root
+from ancf_model.drives import SpinUpSpeed
+from ancf_model.mechanisms import RECORDS, SPIN_UP_CASES
+from ancf_model.results import structured
+from ..fmus import REPO, FmuUnavailable, build_fmus, c_compiler, require_repository
 from .configs import default_crank, paper_mesh
-
-REPO = Path(__file__).resolve().parents[2]
-FMU_OF = {"slider-crank": "SliderCrank", "spin-up-simo": "SpinUp", "spin-up-wu": "SpinUp"}
-OUTPUTS = {"SliderCrank": ("rod_midpoint_deflection", "crank_angle", "crank_speed", "slider_position",
-                           "slider_velocity"),
-           "SpinUp": ("tip_transverse_deflection", "tip_longitudinal_deflection", "midpoint_transverse_deflection",
-                      "hub_angle", "hub_speed", "hub_drive_torque")}
-
-
-class FmuUnavailable(RuntimeError):
-    """The FMUs cannot be built here (no build script, no C compiler, a build error)."""
+#: the FMUs of the study, by name (the mechanisms whose record has one)
+FMU_NAMES = tuple(dict.fromkeys(r.fmu.name for r in RECORDS.values() if r.fmu is not None))
 
 
 def _build_hash():
     digest = hashlib.sha256(SOURCE_HASH.encode())
-    for path in sorted((REPO / "fmu_src").glob("*")) + [REPO / "build_fmu.py"]:
-        if path.is_file():
-            digest.update(path.name.encode())
-            digest.update(path.read_bytes())
+    sources = [p for p in (REPO / "fmu_src").rglob("*") if p.is_file() and "__pycache__" not in p.parts]
+    for path in sorted(sources) + [REPO / "build_fmu.py"]:
+        digest.update(str(path.relative_to(REPO)).encode())
+        digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 
 
 def built_fmus(log=None):
-    """{name: path} of SliderCrank.fmu and SpinUp.fmu built from the current source (cached)."""
-    if not (REPO / "build_fmu.py").is_file() or not (REPO / "fmu_src").is_dir():
-        raise FmuUnavailable(f"build_fmu.py and fmu_src/ not found next to the package ({REPO}): "
-                             "the FMU rows need the repository")
+    """{name: path} of the study's FMUs (``FMU_NAMES``) built from the current source (cached)."""
+    require_repository()
     dest = cache_root() / "fmus" / _build_hash()
-    paths = {name: dest / f"{name}.fmu" for name in ("SliderCrank", "SpinUp")}
+    paths = {name: dest / f"{name}.fmu" for name in FMU_NAMES}
     if all(p.is_file() for p in paths.values()):
         return paths
-    if str(REPO) not in sys.path:
-        sys.path.insert(0, str(REPO))
-    import build_fmu
-    if build_fmu.find_c_compiler() is None:
+    if c_compiler() is None:
         raise FmuUnavailable("no C compiler (cc, gcc, clang): our FMI binary cannot be built")
     if log is not None:
         log(f"building the FMUs into {dest} (once per source version) ...")
     start = time.time()
-    tmp = dest.with_name(dest.name + ".part")
-    try:
-        built = build_fmu.build(names=tuple(paths), dest=tmp, cross_check=False, verbose=False, binary="ours",
-                                  ssp=False)
-    except Exception as exc:  # noqa: BLE001 - reported in every FMU row
-        raise FmuUnavailable(f"building the FMUs failed: {type(exc).__name__}: {exc}") from exc
-    dest.mkdir(parents=True, exist_ok=True)
-    for name, path in built.items():        # the mechanism FMUs (build_fmu also builds the controller)
-        if name in paths:
-            Path(path).replace(paths[name])
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(dir=dest.parent, prefix=dest.name + ".part") as tmp:
+        built = build_fmus(tmp, tuple(paths))
+        dest.mkdir(parents=True, exist_ok=True)
+        for name, path in paths.items():
+            built[name].replace(path)
     if log is not None:
         log(f"  built in {time.time() - start:.0f} s")
     return paths
@@ -124,19 +110,20 @@ class _Instance:
 
 def fmu_setup(cfg):
     """(FMU name, start values, input name or None, input law or None) of a configuration."""
-    name = FMU_OF[cfg.mechanism]
+    fmu = RECORDS[cfg.mechanism].fmu
+    name = fmu.name
     params = {"model": cfg.model, "h_max": cfg.h_max}
     # a mesh parameter is derived from the model unless set: set it only where it differs from the model's
     if (cfg.elements, cfg.modes) != paper_mesh(cfg.mechanism, cfg.model):
         params["rod_elements" if name == "SliderCrank" else "elements"] = int(cfg.elements)
         params["rod_modes" if name == "SliderCrank" else "modes"] = int(cfg.modes)
-    if name == "SliderCrank":
+    if fmu.input is not None:                   # the FMU's input, driven by the mechanism's law
         if cfg.crank_elements != default_crank(cfg.mechanism, cfg.model):
             params["crank_elements"] = int(cfg.crank_elements)
         if cfg.input_mode == "none":
-            raise ValueError("SliderCrank has no built-in torque law: input_mode must be held or interpolated")
-        return name, params, "crank_torque", crank_torque_law()
-    from ..mechanisms import SPIN_UP_CASES
+            raise ValueError(f"{name} has no built-in law for {fmu.input}: input_mode must be held or interpolated")
+        law = next(law for law in RECORDS[cfg.mechanism].loads if law.target == fmu.input)
+        return name, params, fmu.input, getattr(drives, law.law)(**law.kwargs)
     case = cfg.mechanism.split("-")[-1]
     params["case"] = case
     if cfg.input_mode == "none":
@@ -152,7 +139,7 @@ def run_fmu(cfg, path, clock=time.thread_time):
     the study's output grid (or the communication points, if coarser) and the CPU time of the stepping
     loop (set input, doStep, get outputs), measured by ``clock`` in this thread."""
     name, params, input_name, law = fmu_setup(cfg)
-    outputs = OUTPUTS[name]
+    outputs = RECORDS[cfg.mechanism].fmu.outputs
     inst = _Instance(path, params)
     try:
         vr_out = [inst.vr[o] for o in outputs]

@@ -22,12 +22,12 @@ from dataclasses import asdict, replace
 
 import numpy as np
 
-from .configs import SWEEPS, sweep
-from .errors import final_error, relative_error
+from ancf_model.mechanisms import mechanism
+from ..errors import final_error, relative_error
+from ..references import convergence
+from .configs import sweep
 from .executors import executor
 from .pareto import cheapest, pareto_front
-from .references import SMOOTH_UNTIL, convergence
-from .single import mechanism
 from .table import write_rows
 from .tasks import execute, execute_reference
 
@@ -81,8 +81,9 @@ def make_row(cfg, rec, ref, times=None):
                output=out, second_output=second, group=cfg.group, label=cfg.label(), pareto=0)
     row["error"] = relative_error(result, ref, out)
     row["error_final"] = final_error(result, ref, out)
-    row["error_smooth"] = relative_error(result, ref, out, SMOOTH_UNTIL[cfg.mechanism]) \
-        if cfg.mechanism in SMOOTH_UNTIL and result is not None else math.nan
+    smooth = mech.record.smooth_until
+    row["error_smooth"] = relative_error(result, ref, out, smooth) if smooth is not None and result is not None \
+        else math.nan
     row["second_error"] = relative_error(result, ref, second)
     row["second_error_final"] = final_error(result, ref, second)
     if rec["status"] == "ok" and not math.isfinite(row["error"]):
@@ -131,7 +132,7 @@ def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="p
     notes = []
     if configs is None:
         peer_ok = with_peer and exudyn_installed()
-        if with_peer and not peer_ok and SWEEPS[name].peer_meshes:
+        if with_peer and not peer_ok and mech.record.sweep.peer_meshes:
             notes.append("exudyn is not installed: the study ran without the peer (pip install -e \".[peers]\")")
         configs = [c for c in sweep(name, quick, cpu_budget=cpu_budget, with_fmu=with_fmu, with_peer=peer_ok)
                    if c.code != "ours" or c.model in models]

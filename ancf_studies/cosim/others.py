@@ -10,7 +10,7 @@ import os
 
 import numpy as np
 
-from ..results import structured
+from ancf_model.results import structured
 
 
 def run_ssp(ssp_path, t_end, step):
@@ -42,7 +42,7 @@ def run_libcosim(fmu_dir, t_end, step, plant="SliderCrank", plant_parameters=Non
     from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
-    from .loops import LOOPS, loop_plant
+    from ancf_model.cosim.loops import LOOPS, loop_plant
 
     plant_parameters = loop_plant(plant, plant_parameters)
     log_output_level(CosimLogLevel.ERROR)

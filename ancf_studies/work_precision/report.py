@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from .references import TARGET
+from ..references import TARGET
 
 
 def pct(x, digits=3):

@@ -20,8 +20,8 @@ import math
 
 import numpy as np
 
-from ..control import speed_controller
-from ..integrators.generalized_alpha import ga_parameters
+from ancf_model.control import speed_controller
+from ancf_model.integrators.generalized_alpha import ga_parameters
 
 
 def plant_modes(system, z, input_name, output_name, damping=0.0):
@@ -147,7 +147,7 @@ def rigid(modes):
 
 
 def _plant(plant):
-    from .loops import _split_plant
+    from ancf_model.cosim.loops import _split_plant
     mech, integ = _split_plant("SliderCrank", plant)
     return mech, integ
 
@@ -156,8 +156,8 @@ def slider_crank_configurations(n=8, plant=None):
     """States z at the first 5 ms communication points past n crank angles over a revolution (0, 2 pi / n,
     ...), from a slow turn (1 rad/s, the default controller), so the links are nearly unstressed. ``plant``:
     SliderCrank's FMU parameters (default: its start values, as ``loops.speed_loop``). Returns (angles, zs)."""
-    from ..mechanisms import slider_crank
-    from ..simulation import Simulation
+    from ancf_model.mechanisms import slider_crank
+    from ancf_model.simulation import Simulation
     mech, integ = _plant(plant)
     c = speed_controller(setpoint="profile", level_1=1.0, ramp_time=1.0, level_2=1.0, step_time=1.0)
     sim = Simulation(slider_crank(speed_control=dict(setpoint=c.setpoint, **c.gains), **mech), **integ)
@@ -179,7 +179,7 @@ def slider_crank_modes(n=8, plant=None):
     """``plant_modes`` of the slider-crank (torque input, crank speed output) at n angles of a revolution.
     ``plant``: SliderCrank's FMU parameters (default: its start values); crank_damping and rod_damping
     must be equal (one Rayleigh beta for the modes)."""
-    from ..mechanisms import slider_crank
+    from ancf_model.mechanisms import slider_crank
     mech, _ = _plant(plant)
     beta = mech.get("rod_damping", 0.0)
     if mech.get("crank_damping", 0.0) != beta:

@@ -1,11 +1,10 @@
-#!/usr/bin/env python
-"""Issue 9: controller laws tried against the undamped SliderCrank, in the linearised sampled loop and in
-200 s co-simulations. Writes docs/figures/cosim_results_laws.md (see docs/cosimulation.md, "Controller laws
-tried for issue 9").
+"""Controller laws tried against the undamped SliderCrank, in the linearised sampled loop and in 200 s
+co-simulations. Writes docs/figures/cosim_results_laws.md (see docs/cosimulation.md, "Controller laws
+tried").
 
-    python benchmarks/cosim_laws.py            # linear scans and the 200 s trials of filter stages
-    python benchmarks/cosim_laws.py --linear   # the linear scans only
-    python benchmarks/cosim_laws.py --modes    # one flexible mode at a time (cosim_results_laws_modes.md)
+    python -m ancf_studies cosim-laws            # linear scans and the 200 s trials of filter stages
+    python -m ancf_studies cosim-laws --linear   # the linear scans only
+    python -m ancf_studies cosim-laws --modes    # one flexible mode at a time (cosim_results_laws_modes.md)
 
 Cases: Gauss-Seidel (g) and Jacobi (j) at 1, 1.6, 10 ms; plant without motor (n) and with the study's motor
 inertia 2.5e-3 kg m^2 (m); the worst growth rate [1/s] over 8 configurations of a revolution @ its frequency
@@ -18,17 +17,16 @@ inertia 2.5e-3 kg m^2 (m); the worst growth rate [1/s] over 8 configurations of 
 The 200 s trials run the SpeedController law (control.pi_sample) with the parameters named.
 """
 import math
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
+from ancf_model import control
+from ..provenance import provenance_markdown
+from . import linear
 
-from ancf_model import control  # noqa: E402
-from ancf_model.cosim import linear  # noqa: E402
+ROOT = Path(__file__).resolve().parents[2]
 
 CASES = [(s, h) for s in ("gauss_seidel", "jacobi") for h in (1e-3, 1.6e-3, 1e-2)]
 LINES = []
@@ -160,22 +158,37 @@ def part_modes():
             log(f"  {scheme:12s} {H * 1e3:g} ms, hf {hf:g}, t_hf {thf:g} s: " + ", ".join(cells))
 
 
-if __name__ == "__main__" and "--modes" in sys.argv:
-    part_modes()
-    out = ROOT / "docs" / "figures" / "cosim_results_laws_modes.md"
-    out.write_text("# benchmarks/cosim_laws.py --modes results\n\n```\n" + "\n".join(LINES) + "\n```\n")
+TRIALS = (dict(kp=2e-3, ki=1e-3, t_filter=0.1, filter_order=4), dict(kp=2e-3, ki=1e-3, t_filter=0.06, filter_order=5),
+          dict(kp=1.5e-3, ki=7.5e-4, t_filter=0.07, filter_order=5))
+#: the trials at 10 ms
+TRIALS_10MS = (dict(kp=1e-3, ki=5e-4, t_filter=0.1, filter_order=4), dict(kp=1e-3, ki=5e-4, t_filter=0.06, filter_order=5),
+               dict(kp=1e-3, ki=5e-4, t_filter=0.06, filter_order=6))
+
+
+def add_arguments(p):
+    """The ``cosim-laws`` command of ``python -m ancf_studies``."""
+    p.add_argument("--linear", action="store_true", help="the linear scans only")
+    p.add_argument("--modes", action="store_true", help="one flexible mode at a time (cosim_results_laws_modes.md)")
+    p.add_argument("--out", default=str(ROOT / "docs" / "figures"), help="directory of the page (default: docs/figures)")
+
+
+def command(args, log_=None):
+    LINES.clear()
+    if args.modes:
+        part_modes()
+        name, what = "cosim_results_laws_modes.md", "cosim-laws --modes"
+    else:
+        part_linear()
+        if not args.linear:
+            part_trial(dict(control.SPEED_CONTROL_DEFAULTS), label="the defaults: ")
+            for ctrl in TRIALS:
+                part_trial(ctrl)
+            for ctrl in TRIALS_10MS:
+                part_trial(ctrl, [("gauss_seidel", 1e-2), ("jacobi", 1e-2)])
+        name, what = "cosim_results_laws.md", "cosim-laws" + (" --linear" if args.linear else "")
+    out = Path(args.out) / name
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(f"# python -m ancf_studies {what} results\n\n{provenance_markdown(f'python -m ancf_studies {what}')}"
+                   "\n\n```\n" + "\n".join(LINES) + "\n```\n")
     print(f"wrote {out}")
-elif __name__ == "__main__":
-    part_linear()
-    if "--linear" not in sys.argv:
-        part_trial(dict(control.SPEED_CONTROL_DEFAULTS), label="the defaults: ")
-        for ctrl in (dict(kp=2e-3, ki=1e-3, t_filter=0.1, filter_order=4), dict(kp=2e-3, ki=1e-3, t_filter=0.06, filter_order=5),
-                     dict(kp=1.5e-3, ki=7.5e-4, t_filter=0.07, filter_order=5)):
-            part_trial(ctrl)
-        ten = [("gauss_seidel", 1e-2), ("jacobi", 1e-2)]
-        for ctrl in (dict(kp=1e-3, ki=5e-4, t_filter=0.1, filter_order=4), dict(kp=1e-3, ki=5e-4, t_filter=0.06, filter_order=5),
-                     dict(kp=1e-3, ki=5e-4, t_filter=0.06, filter_order=6)):
-            part_trial(ctrl, ten)
-    out = ROOT / "docs" / "figures" / "cosim_results_laws.md"
-    out.write_text("# benchmarks/cosim_laws.py results\n\n```\n" + "\n".join(LINES) + "\n```\n")
-    print(f"wrote {out}")
+    return 0
