@@ -14,6 +14,7 @@ from fmpy.util import read_csv  # noqa: E402
 
 from fmu_support import FMI_ERROR, Instance, build_fmu, built_fmus, fmpy_command, max_rel_error  # noqa: E402
 from ancf_model import selection  # noqa: E402
+from ancf_studies import selection_gen  # noqa: E402
 
 #: the outputs the stated accuracy covers (the crank speed and slider velocity carry the links' unresolved
 #: vibration after the torque cut, and are not covered; README)
@@ -30,7 +31,7 @@ def fmus(tmp_path_factory):
 def slider_crank_reference():
     """exudyn's ANCF cable (crank 2, rod 16 elements, h = 5e-5 s): independent code, 0.56 % of the rod
     deflection's peak from our own 32-element reference (after the torque cut; 0.02 % before)."""
-    exudyn_cable = pytest.importorskip("ancf_model.peers.exudyn_cable")
+    exudyn_cable = pytest.importorskip("ancf_studies.peers.exudyn_cable")
     if not exudyn_cable.exudyn_available():
         pytest.skip("exudyn is not installed (pip install -e '.[peers]')")
     result, info = exudyn_cable.slider_crank(crank_elements=2, rod_elements=16, h=5e-5, dt_out=1e-3)
@@ -70,7 +71,7 @@ def test_spin_up_defaults_meet_3_percent_through_fmpy(fmus):
     whole 30 s) and at 1 ms (the spin-up phase, 0..15 s), against the Green-Lagrange reference (16 elements,
     h = 1 ms; exudyn's cable agrees with it to 0.01 % of the tip deflections' peaks)."""
     _, paths = fmus
-    reference = selection.reference_run("spin-up-simo", dt_out=0.01)
+    reference = selection_gen.reference("spin-up-simo", dt_out=0.01)
     for interval, stop in ((None, 30.0), (1e-3, 15.0)):
         result = simulate_fmu(str(paths["SpinUp"]), stop_time=stop, output_interval=interval)
         ref = reference[reference["t"] <= stop + 1e-9]

@@ -1,4 +1,5 @@
-"""The command line end to end in a subprocess, and its one-line errors on bad input."""
+"""The library's command line (``python -m ancf_model run``) end to end in a subprocess, and its one-line
+errors on bad input."""
 import os
 import subprocess
 import sys
@@ -8,7 +9,7 @@ import pytest
 
 from ancf_model.results import read_csv
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
 
 def cli(*args, cwd=None):
@@ -17,7 +18,7 @@ def cli(*args, cwd=None):
                           cwd=cwd or ROOT, timeout=120)
 
 
-def test_run_slider_crank_writes_csv_and_png(tmp_path):
+def test_run_slider_crank_writes_csv(tmp_path):
     p = cli("run", "slider-crank", "--model", "B", "--t-end", "0.05", "--dt-out", "0.01", "--out", str(tmp_path))
     assert p.returncode == 0, p.stderr
     assert "32 coordinates" in p.stdout and "CPU time" in p.stdout
@@ -28,7 +29,7 @@ def test_run_slider_crank_writes_csv_and_png(tmp_path):
     # the torque turns the crank forward from rest, and the slider moves towards the crank
     assert data["crank_angle"][-1] > 0 and data["crank_speed"][-1] > 0
     assert data["slider_position"][-1] < data["slider_position"][0]
-    assert (tmp_path / "slider_crank_B.png").stat().st_size > 1000
+    assert not list(tmp_path.glob("*.png"))            # the library draws nothing: the studies' run does
 
 
 @pytest.mark.parametrize("mechanism,args,columns", [
@@ -58,7 +59,7 @@ def test_elements_and_modes_change_the_count(tmp_path):
     (["run", "slider-crank", "--t-end", "-1"], ["--t-end", "> 0"]),
     (["run", "slider-crank", "--method", "Euler"], ["generalized_alpha", "DOP853", "Radau"]),
     (["run", "cantilever", "--elements", "0", "--t-end", "0.1", "--no-plot"], ["n_elements"]),
-    (["explode"], ["run", "figures", "study"]),
+    (["explode"], ["run"]),
 ])
 def test_bad_input_one_line_error(tmp_path, args, expect):
     p = cli(*args, cwd=str(tmp_path))

@@ -14,7 +14,7 @@ from ancf_model.drives import CrankTorqueLaw
 from ancf_model.mechanisms import slider_crank, spin_up
 from ancf_model.simulation import Simulation
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _run_python(code, env):

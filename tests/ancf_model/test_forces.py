@@ -2,23 +2,11 @@
 import numpy as np
 import pytest
 
+from finite_differences import central_difference
 from ancf_model.element import BeamElement
 from ancf_model.forces import FORMULATIONS
 
 CASES = [(name, k) for name in FORMULATIONS for k in (0, 1, 3)]
-
-
-def central_difference(fun, x, h=1e-5):
-    """Fourth-order central differences of fun (vector valued) at x, column j = d fun / d x_j.
-
-    Truncation error O(h^4): at h = 1e-5 the tangents below agree to 3e-11 of max |K| (measured), where
-    second-order differences at h = 1e-6 are truncation-limited at 4e-9 for Model C's curvature."""
-    cols = []
-    for j in range(x.size):
-        d = np.zeros_like(x)
-        d[j] = h
-        cols.append((-fun(x + 2 * d) + 8 * fun(x + d) - 8 * fun(x - d) + fun(x - 2 * d)) / (12 * h))
-    return np.array(cols).T
 
 
 def make(name, k, length=0.7):

@@ -5,7 +5,7 @@ from ancf_model.body import FlexibleBeam
 from ancf_model.integrators import GeneralizedAlpha, ScipyIVP, make_integrator
 from ancf_model.joints import Clamp
 from ancf_model.loads import PointForce
-from ancf_model.stability import Oscillator  # m x'' + k x = 0 with the integrators' system interface
+from ancf_studies.stability import Oscillator  # m x'' + k x = 0 with the integrators' system interface
 from ancf_model.system import System
 
 

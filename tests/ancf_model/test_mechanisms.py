@@ -3,7 +3,8 @@ converged conventional reference (tolerances measured, see README.md, "Tests and
 import numpy as np
 import pytest
 
-from ancf_model import studies
+from ancf_studies.errors import relative_error
+from ancf_studies.runs import run
 from ancf_model.drives import crank_torque_law
 from ancf_model.mechanisms import (MECHANISMS, cantilever, closure, four_bar, grashof_crank_rocker,
                                    rigid_slider_crank, slider_crank, spin_up)
@@ -190,11 +191,11 @@ AGREEMENT = [
 def test_cms_agrees_with_reference(name, model, t_end, h, ref_el, ref_h, dt, tol):
     mech = MECHANISMS[name]
     extra = dict(crank_elements=3) if name == "slider-crank" else {}
-    ref, _, rr = studies.run(name, mech.reference_model, t_end=t_end, h_max=ref_h, dt_out=dt, elements=ref_el,
+    ref, _, rr = run(name, mech.reference_model, t_end=t_end, h_max=ref_h, dt_out=dt, elements=ref_el,
                              modes=0, **extra)
-    res, _, rec = studies.run(name, model, t_end=t_end, h_max=h, dt_out=dt)
+    res, _, rec = run(name, model, t_end=t_end, h_max=h, dt_out=dt)
     assert rr["status"] == "ok" and rec["status"] == "ok"
-    err = studies.relative_error(res, ref, mech.plot[0])
+    err = relative_error(res, ref, mech.plot[0])
     assert err < tol, f"{name} Model {model}: error {err:.3g} >= measured tolerance {tol}"
 
 

@@ -2,11 +2,12 @@
 holds on cases outside the measured data (another torque level, another spin rate)."""
 import math
 
-import numpy as np
 import pytest
 
-from ancf_model import select_model, studies
-from ancf_model import selection as S
+from ancf_model import select_model
+from ancf_studies.errors import relative_error
+from ancf_studies.runs import run
+from ancf_model.mechanisms import RECORDS
 from ancf_model.drives import crank_torque_law
 
 
@@ -54,35 +55,19 @@ def test_bad_requests_name_the_parameter():
             assert w in str(exc.value), (kwargs, str(exc.value))
 
 
-def test_the_table_is_the_csvs():
-    """selection_table.py is what `python -m ancf_model.selection table` writes from the CSVs (not stale)."""
-    from ancf_model import selection_table
-    for mech, src in selection_table.SOURCES.items():
-        rows = S.read_records(str(S.ROOT) + "/" + src)
-        keep = {S._norm_conditions([c])[0] for c in S.TABLE_CONDITIONS}
-        expected = {(r["model"], r["formulation"], r["elements"], r["modes"], r["crank_elements"], r["h_max"], r["output"],
-                     S._condition(r), r["case"]): r["error"] for r in rows
-                    if r["output"] in S.OUTPUTS[mech] and S._condition(r) in keep}
-        got = {(r["model"], r["formulation"], r["elements"], r["modes"], r["crank_elements"], r["h_max"], r["output"],
-                S._condition(r), r["case"]): r["error"] for r in S.table_records(mech)}
-        assert set(got) == set(expected), mech
-        for k, e in expected.items():
-            assert got[k] == pytest.approx(e, rel=1e-3) or (not np.isfinite(e) and not np.isfinite(got[k])), k
-
-
 @pytest.mark.parametrize("tolerance", [0.03, 0.01])
 def test_selection_holds_at_a_torque_outside_the_study(tolerance):
     """The slider-crank measured at crank torque amplitudes 0.005, 0.01 and 0.02 N m: the configuration chosen
     for a tolerance meets it at 0.015 N m, against a converged reference run for that torque (rod 16
     elements, crank 3, h = 0.125 ms, 0.15 % from the 32-element reference at this torque)."""
-    sel = select_model("slider-crank", S.OUTPUTS["slider-crank"], tolerance)
+    sel = select_model("slider-crank", RECORDS["slider-crank"].selection.outputs, tolerance)
     assert sel.error <= tolerance and sel.margin >= 0
     law = crank_torque_law(amplitude=0.015)
-    ref, _, rec = studies.run("slider-crank", "E", elements=16, modes=0, crank_elements=3, h_max=1.25e-4, dt_out=1e-3,
+    ref, _, rec = run("slider-crank", "E", elements=16, modes=0, crank_elements=3, h_max=1.25e-4, dt_out=1e-3,
                               crank_torque=law)
-    res, _, rec = studies.run("slider-crank", dt_out=max(1e-3, sel.h_max), crank_torque=law, **sel.run_kwargs())
+    res, _, rec = run("slider-crank", dt_out=max(1e-3, sel.h_max), crank_torque=law, **sel.run_kwargs())
     assert rec["status"] == "ok"
-    errors = {o: studies.relative_error(res, ref, o) for o in S.OUTPUTS["slider-crank"]}
+    errors = {o: relative_error(res, ref, o) for o in RECORDS["slider-crank"].selection.outputs}
     assert max(errors.values()) <= tolerance, (sel.describe(), errors)
 
 
@@ -90,8 +75,8 @@ def test_selection_holds_at_a_spin_rate_outside_the_study():
     """The Simo & Vu-Quoc spin-up measured at omega_s = 4, 6 and 8 rad/s; the choice for 1 % meets it at
     omega_s = 7 rad/s against the Green-Lagrange reference (16 elements, h = 1 ms) of that spin rate."""
     sel = select_model("spin-up-simo", ("tip_transverse_deflection", "tip_longitudinal_deflection"), 0.01)
-    ref, _, _ = studies.run("spin-up-simo", "D", elements=16, modes=0, h_max=1e-3, dt_out=0.05, omega_s=7.0)
-    res, _, rec = studies.run("spin-up-simo", dt_out=0.05, omega_s=7.0, **sel.run_kwargs())
+    ref, _, _ = run("spin-up-simo", "D", elements=16, modes=0, h_max=1e-3, dt_out=0.05, omega_s=7.0)
+    res, _, rec = run("spin-up-simo", dt_out=0.05, omega_s=7.0, **sel.run_kwargs())
     assert rec["status"] == "ok"
     for o in ("tip_transverse_deflection", "tip_longitudinal_deflection"):
-        assert studies.relative_error(res, ref, o) <= 0.01, (sel.describe(), o)
+        assert relative_error(res, ref, o) <= 0.01, (sel.describe(), o)

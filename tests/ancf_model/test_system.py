@@ -8,7 +8,7 @@ from ancf_model.joints import Clamp, HubClamp, Pin, PrescribedRotation, Revolute
 from ancf_model.loads import Gravity, HubTorque, NodalTorque, PointForce
 from ancf_model.simulation import Simulation
 from ancf_model.system import System
-from test_forces import central_difference
+from finite_differences import central_difference
 
 SECTION = dict(youngs_modulus=1e9, area=7.854e-5, second_moment=4.909e-10, density=2770.0)
 

@@ -1,4 +1,4 @@
-"""The exudyn peer (``ancf_model.peers.exudyn_cable``): beam statics against Euler-Bernoulli theory, and
+"""The exudyn peer (``ancf_studies.peers.exudyn_cable``): beam statics against Euler-Bernoulli theory, and
 agreement with our library on short horizons (tolerances about 10x what was measured, stated at each
 test). The tests that run exudyn skip with a message when it is not installed (``pip install -e
 ".[peers]"``); the one that checks the library without exudyn always runs.
@@ -13,7 +13,7 @@ import pytest
 
 from ancf_model.drives import SpinUpProfile
 from ancf_model.mechanisms import slider_crank, spin_up
-from ancf_model.peers import exudyn_available
+from ancf_studies.peers import exudyn_available
 from ancf_model.simulation import Simulation
 
 needs_exudyn = pytest.mark.skipif(not exudyn_available(),
@@ -31,7 +31,7 @@ def test_library_and_peers_import_without_exudyn():
         import sys
         sys.modules["exudyn"] = None          # import exudyn now raises ImportError
         import ancf_model
-        from ancf_model import peers
+        from ancf_studies import peers
         assert not peers.exudyn_available()
         try:
             peers.slider_crank(1, 2, h=1e-3, t_end=1e-3)
@@ -40,7 +40,7 @@ def test_library_and_peers_import_without_exudyn():
             print("unavailable")
     """)
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60,
-                         cwd=str(Path(__file__).resolve().parents[1]))
+                         cwd=str(Path(__file__).resolve().parents[2]))
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "unavailable"
 
@@ -50,7 +50,7 @@ def test_exudyn_cantilever_static_tip_deflection_matches_beam_theory():
     """Tip force P = 1e-5 N on the paper's cantilever (L = 2.4 m, EI = 0.01215 N m^2): deflection P L^3/3EI
     (3.79 mm, 0.16 % of L, so geometric nonlinearity is O(1e-6)) and tip slope P L^2/2EI. Measured with 8
     elements: 2.4e-6 and 1.9e-6 relative; tolerance 1e-4. The axial shortening stays second order."""
-    from ancf_model.peers import cantilever_static
+    from ancf_studies.peers import cantilever_static
     L, E, I, P = 2.4, 1.0e6, 1.215e-8, -1e-5
     r = cantilever_static(8, P)
     assert r["status"] == "ok"
@@ -64,7 +64,7 @@ def test_exudyn_slider_crank_agrees_with_library_short_horizon():
     """Same mesh (crank 3 + rod 8 conventional elements) and step (0.5 ms) over 0.3 s of the torque
     ramp: exudyn's cable against our Model E. Measured: rod midpoint deflection 1.1e-4, crank angle 1.7e-6,
     slider position 1.0e-7 (max over the run relative to the peak); tolerances 1e-3, 2e-5, 1e-6."""
-    from ancf_model.peers import slider_crank as peer
+    from ancf_studies.peers import slider_crank as peer
     h, t_end, dt = 5e-4, 0.3, 0.005
     theirs, info = peer(3, 8, h=h, t_end=t_end, dt_out=dt)
     assert info["status"] == "ok" and info["steps"] == round(t_end / h)
@@ -80,7 +80,7 @@ def test_exudyn_spin_up_follows_profile_and_agrees_with_library():
     """Simo & Vu-Quoc, 4 conventional elements, h = 5 ms, 3 s: the hub angle is the Eq. 56 profile (to
     round-off), and the hub-frame tip deflections agree with our Model D on the same mesh. Measured:
     transverse 7e-7, longitudinal 2.6e-5, drive torque 1.1e-6; tolerances 1e-5, 3e-4, 1e-5."""
-    from ancf_model.peers import spin_up as peer
+    from ancf_studies.peers import spin_up as peer
     h, t_end, dt = 5e-3, 3.0, 0.05
     theirs, info = peer("simo", 4, h=h, t_end=t_end, dt_out=dt)
     assert info["status"] == "ok"
@@ -103,7 +103,7 @@ def test_symbolic_user_functions_reproduce_the_library_time_laws(name, kwargs):
     ones (the library's drives.py laws), past the law's switch point. Measured (max over the outputs of the
     max difference relative to the peak): 8e-12, 1.2e-10, 0; tolerance 1e-9. A switch moved by one step
     would show as about 1e-3."""
-    from ancf_model import peers
+    from ancf_studies import peers
     a, ia = getattr(peers, name)(symbolic=True, **kwargs)
     b, ib = getattr(peers, name)(symbolic=False, **kwargs)
     assert ia["status"] == ib["status"] == "ok"

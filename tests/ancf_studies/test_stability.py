@@ -4,8 +4,9 @@ import math
 
 import pytest
 
-from ancf_model import stability as st
-from ancf_model import studies
+from ancf_studies import stability as st
+from ancf_studies.errors import relative_error
+from ancf_studies.runs import run
 from ancf_model.mechanisms import cantilever
 
 
@@ -65,7 +66,7 @@ def test_generalized_alpha_damps_unresolved_modes_by_rho_inf(rho):
 def test_large_steps_fail_with_rho_one_and_run_with_damping():
     """The slider-crank (Model D, 8 elements) at h = 20 ms: with rho_inf = 1 the Newton iteration fails and
     says so; with rho_inf = 0.5 it runs (and is far from accurate: the error is reported)."""
-    ref, _, _ = studies.run("slider-crank", "E", elements=8, modes=0, h_max=1e-3, dt_out=1e-3)
+    ref, _, _ = run("slider-crank", "E", elements=8, modes=0, h_max=1e-3, dt_out=1e-3)
     recs = {r["rho_inf"]: r for r in st.ga_step_study(models=("D",), steps=(2e-2,), rho_infs=(1.0, 0.5), ref=ref)}
     assert recs[1.0]["status"].startswith("failed") and "Newton" in recs[1.0]["reason"]
     assert recs[0.5]["status"] == "ok" and recs[0.5]["error"] > 0.1
@@ -100,11 +101,11 @@ def test_model_b_on_one_rod_element_has_spurious_slope_stretch_modes():
     c = st.spectrum("C", 1, 2)
     assert any(w > 1 and w < 0.9 * true[0] and share > 0.9 for w, share in b)
     assert not any(w > 1 and w < 0.9 * true[0] for w, share in c)
-    ref, _, _ = studies.run("slider-crank", "E", elements=8, modes=0, h_max=5e-4, dt_out=1e-3)
+    ref, _, _ = run("slider-crank", "E", elements=8, modes=0, h_max=5e-4, dt_out=1e-3)
     errs = {}
     for model in ("B", "C"):
-        res, _, _ = studies.run("slider-crank", model, elements=1, modes=2, h_max=1e-3, dt_out=1e-3)
-        errs[model] = studies.relative_error(res, ref, "rod_midpoint_deflection")
+        res, _, _ = run("slider-crank", model, elements=1, modes=2, h_max=1e-3, dt_out=1e-3)
+        errs[model] = relative_error(res, ref, "rod_midpoint_deflection")
     assert errs["B"] > 0.3 and errs["C"] < 0.05, errs
 
 

@@ -1,4 +1,4 @@
-"""The work-precision study (issue 10): a reduced study end to end, the reference-convergence helper,
+"""The work-precision study: a reduced study end to end, the reference-convergence helper,
 the error measures, the Pareto front, the FMU runs (held against interpolated inputs), the command line,
 and the same rows from a dask LocalCluster as from a serial run."""
 import csv
@@ -11,14 +11,16 @@ import numpy as np
 import pytest
 
 from ancf_model.results import structured
-from ancf_model.study import (COLUMNS, cheapest, convergence, final_error, ours, pareto_front, read_rows,
-                              relative_error, run, run_study, steady_mean_change)
-from ancf_model.study.configs import quick_sweep
-from ancf_model.study.work_precision import exudyn_installed
-from ancf_model.study.tasks import execute
+from ancf_studies.errors import final_error, relative_error, steady_mean_change
+from ancf_studies.references import convergence
+from ancf_studies.runs import run
+from ancf_studies.work_precision import COLUMNS, cheapest, ours, pareto_front, read_rows, run_study
+from ancf_studies.work_precision.configs import quick_sweep
+from ancf_studies.work_precision.study import exudyn_installed
+from ancf_studies.work_precision.tasks import execute
 
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-#: the CSV columns the model selection reads (issue 10 "Model no more than a scene needs")
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+#: the CSV columns the model selection reads
 REQUIRED = ("mechanism, model, formulation, elements, modes, crank_elements, method, h_max, rho_inf, tol, newton_tol, "
             "fmu_step, input_mode, coordinates, reduced, steps, jacobians, cpu_time, error, error_final, output, "
             "status, reason").split(", ")
@@ -138,8 +140,8 @@ def test_peer_rows_on_the_same_chart(quick_study):
 
 
 def test_the_study_runs_without_exudyn_and_says_so(tmp_path, monkeypatch):
-    from ancf_model.study import work_precision
-    monkeypatch.setattr(work_precision, "exudyn_installed", lambda: False)
+    from ancf_studies.work_precision import study
+    monkeypatch.setattr(study, "exudyn_installed", lambda: False)
     rows, summary = run_study("cantilever", quick=True, out_dir=str(tmp_path), scheduler="serial", with_fmu=False,
                               models="E", write=False)
     assert rows and all(r["code"] == "ours" for r in rows)
@@ -152,7 +154,7 @@ def test_fmu_rows_interpolated_input_beats_held_input():
     run of the same model with the continuous torque law: the held torque lags it by half a step on
     average (first order), the interpolated one follows it to second order. (The FMUs the study builds,
     cached per source version.)"""
-    from ancf_model.study.fmu import FmuUnavailable, built_fmus
+    from ancf_studies.work_precision.fmu import FmuUnavailable, built_fmus
     try:
         paths = {k: str(v) for k, v in built_fmus().items()}
     except FmuUnavailable as exc:
@@ -200,7 +202,7 @@ def test_dask_local_cluster_gives_the_rows_of_a_serial_run():
 # ---------------------------------------------------------------------------------------------- command line
 def cli(*args):
     env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""), MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "ancf_model", *args], capture_output=True, text=True, env=env,
+    return subprocess.run([sys.executable, "-m", "ancf_studies", *args], capture_output=True, text=True, env=env,
                           cwd=ROOT, timeout=300)
 
 
@@ -223,7 +225,7 @@ def test_study_command_writes_the_files(tmp_path):
     (["study", "cantilever", "--cpu-budget", "-1"], ["--cpu-budget", "> 0"]),
 ])
 def test_study_command_rejects_bad_input_in_one_line(args, expect, capsys):
-    from ancf_model.__main__ import main
+    from ancf_studies.__main__ import main
     try:
         code = main(args)
     except SystemExit as exc:                 # argparse's errors
