@@ -8,7 +8,7 @@ a new process with an empty kernel cache, and the same with the cache warm.
     python benchmarks/core.py            # about a minute, plus the cold compile (about 30 s)
     python benchmarks/core.py --no-cold  # skip the cold-cache run
 
-Targets (issue 7): one sustained step of Model B (27 reduced coordinates) <= 10 us; Models A, C, D, E
+Targets: one sustained step of Model B (27 reduced coordinates) <= 10 us; Models A, C, D, E
 <= 20 us.
 """
 import argparse

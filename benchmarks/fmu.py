@@ -226,7 +226,7 @@ def main(argv=None):
             best_1ms = min(best_1ms, wall / n)
         floor = best["ours"]["cycle"]
         print(f"\nSliderCrank at a 1 ms communication step, 0-1.6 s, best of {args.repeat}: set crank_torque + doStep + "
-              f"get all 5 outputs = {best_1ms * 1e6:.1f} us per step (target <= 50 us; issue 7); the trivial FMU's "
+              f"get all 5 outputs = {best_1ms * 1e6:.1f} us per step (target <= 50 us); the trivial FMU's "
               f"setReal + doStep + getReal floor in this run: {floor * 1e6:.1f} us; ratio {best_1ms / floor:.1f}")
 
         # 5. loading through the command line: a second `fmpy simulate` in a new process

@@ -1,5 +1,5 @@
 """Peer benchmark: our library against exudyn's ObjectANCFCable2D (C++), in one process, on the same
-mechanisms, parameters, outputs and reference (issue 7 "Targets", issue 10 "The peer on the same chart").
+mechanisms, parameters, outputs and reference (the work-precision study shows the peer on the same chart).
 
     python benchmarks/peer.py                    # both mechanisms, about 2.5 min on 2 cores (+ 30 s once)
     python benchmarks/peer.py --quick            # fewer configurations, one timing each, about 20 s
@@ -11,8 +11,8 @@ Mechanisms, and the output whose error counts:
   * spin-up of Simo & Vu-Quoc over 30 s (Eq. 56 profile): tip_longitudinal_deflection (the paper's
     Fig. 5 output, and the demanding one: it is the small stretch-minus-foreshortening of the tip; the
     transverse error is printed too), levels 1 % and 0.1 %.
-Error = max over the output times of |y - y_ref| / max |y_ref| (``studies.relative_error``), against our
-own converged reference (``studies.REFERENCES``: the conventional formulation on a fine mesh), the same
+Error = max over the output times of |y - y_ref| / max |y_ref| (``ancf_studies.errors.relative_error``), against
+our own converged reference (``record.reference``: the conventional formulation on a fine mesh), the same
 for both codes. It is computed once and cached in results/reference_cache/ (gitignored;
 ``--refresh-references`` recomputes it). ``--agreement`` shows how close exudyn's fine configurations
 come to it: that is the uncertainty of the reference as a judge of 1 % and 0.1 %.
@@ -22,7 +22,7 @@ Timing (wall clock, ``time.perf_counter``):
     initial accelerations, every step, the time laws (Python functions of the library), and the outputs
     at every dt_out. Building the ``System`` and its compiled model (``system.compiled``, the flat arrays the
     kernels read: the counterpart of exudyn's ``Assemble``) is not counted.
-  * exudyn: ``MainSolverImplicitSecondOrder.SolveSystem`` only (``ancf_model.peers.exudyn_cable``): the
+  * exudyn: ``MainSolverImplicitSecondOrder.SolveSystem`` only (``ancf_studies.peers.exudyn_cable``): the
     solver set-up and initial accelerations, every step, the user functions of the crank torque and the
     prescribed hub angle, and the sensors every dt_out. Building and ``Assemble`` are not counted.
     The user functions are exudyn *symbolic* user functions (evaluated in C++): exudyn at its fastest,
@@ -37,7 +37,7 @@ Timing (wall clock, ``time.perf_counter``):
     other processes on the cores inflate both codes' times, not necessarily alike.
 
 For each level: the cheapest configuration of each code that reaches it, and the ratio of the wall
-times, ours / exudyn (issue 7's target: below 0.3). Our configurations are the lists ``OURS`` below:
+times, ours / exudyn (the target: below 0.3). Our configurations are the lists ``OURS`` below:
 add lines there (they are not tuned to any version of our code). exudyn's are ``EXUDYN``: meshes x steps x
 Newton tolerances 1e-8 (exudyn's default relative tolerance), 1e-6 and 1e-4 (relative, and the same fraction
 of the mechanism's characteristic force as the absolute one): a looser tolerance is a user's choice that
@@ -61,19 +61,24 @@ import ancf_model  # noqa: E402,F401  (first: the one-BLAS-thread default applie
 import numpy as np  # noqa: E402
 
 from ancf_model import Simulation  # noqa: E402
-from ancf_model.mechanisms import MECHANISMS  # noqa: E402
-from ancf_model.peers import exudyn_cable  # noqa: E402
-from ancf_model.studies import REFERENCES, reference, relative_error  # noqa: E402
+from ancf_model.mechanisms import MECHANISMS, RECORDS  # noqa: E402
+from ancf_studies.errors import relative_error  # noqa: E402
+from ancf_studies.peers import exudyn_cable  # noqa: E402
+from ancf_studies.references import describe, reference  # noqa: E402
 
 CACHE = ROOT / "results" / "reference_cache"
 
-#: span, output interval, the output whose error counts (plus one shown alongside), and the error levels
-CASES = {
-    "slider-crank": dict(t_end=1.6, dt_out=0.005, output="rod_midpoint_deflection", also="crank_angle",
-                         levels=(0.03, 0.01)),
-    "spin-up-simo": dict(t_end=30.0, dt_out=0.05, output="tip_longitudinal_deflection",
-                         also="tip_transverse_deflection", levels=(0.01, 0.001)),
-}
+#: the error levels of each mechanism; its span, output interval and outputs (the one whose error counts, one
+#: shown alongside) are its record's run defaults
+LEVELS = {"slider-crank": (0.03, 0.01), "spin-up-simo": (0.01, 0.001)}
+
+
+def case_of(name):
+    run = RECORDS[name].run
+    return dict(t_end=run.t_end, dt_out=run.dt_out, output=run.plot[0], also=run.plot[1], levels=LEVELS[name])
+
+
+CASES = {name: case_of(name) for name in LEVELS}
 
 
 @dataclass(frozen=True)
@@ -173,9 +178,9 @@ class Row:
 
 # ---------------------------------------------------------------------------------------------- reference
 def cached_reference(name, t_end, dt_out, refresh=False, log=print):
-    """Our fine reference of ``name`` (``studies.reference``) over t_end at dt_out, cached as .npy."""
-    spec = REFERENCES[name]
-    mesh = "_".join(f"{body}{n}" for body, n in spec.bodies.items())
+    """Our fine reference of ``name`` (``ancf_studies.references.reference``) over t_end at dt_out, cached as .npy."""
+    spec = RECORDS[name].reference
+    mesh = "_".join(f"{body}{n}" for body, n in spec.bodies)
     key = f"{name}_{mesh}_h{spec.h_max:g}_rho{spec.rho_inf:g}_t{t_end:g}_dt{dt_out:g}.npy"
     path = CACHE / key
     if path.exists() and not refresh:
@@ -276,7 +281,7 @@ def benchmark(name, quick, repeats, log):
 
     print(f"\n{name}: {case['t_end']:g} s, output every {case['dt_out']:g} s; error of {case['output']} "
           f"(max over the run of |y - y_ref| / max|y_ref|), and of {case['also']}")
-    print(f"reference: ours, {REFERENCES[name].describe(name)} ({path.relative_to(ROOT)})")
+    print(f"reference: ours, {describe(name, RECORDS[name].reference)} ({path.relative_to(ROOT)})")
     print(f"{'code':6} {'configuration':46} {'size':26} {'steps':>6} {'wall [s]':>9} {'runs':>4} "
           f"{'error [%]':>9} {'also [%]':>9}  status")
     for code in ("exudyn", "ours"):
@@ -300,7 +305,7 @@ def benchmark(name, quick, repeats, log):
                   f"symbolic ones ({100 * (np.median(py) / np.median(sym) - 1):+.0f} %; 5 interleaved runs each)")
         ratio = (best["ours"].time / best["exudyn"].time if best["ours"] is not None and best["exudyn"] is not None
                  else np.nan)
-        print(f"  ratio of wall times ours / exudyn: {ratio:.2f}   (issue 7 target: below 0.3)")
+        print(f"  ratio of wall times ours / exudyn: {ratio:.2f}   (target: below 0.3)")
         summary.append((name, level, best, ratio))
     return summary
 
@@ -311,29 +316,32 @@ def agreement(refresh, log):
     elements, twice the step) alongside, and the effect of stopping the Newton iteration at the tolerance
     (full Newton, which converges quadratically, against the modified Newton of the runs)."""
     cases = [
-        ("slider-crank", 1.6, 0.005, ("rod_midpoint_deflection", "crank_angle"),
-         lambda n, h, **k: exudyn_cable.slider_crank(2 if n <= 16 else 3, n, h=h, t_end=1.6, dt_out=0.005,
-                                                     linear_solver="sparse", **k), [(16, 5e-5), (32, 6.25e-5)]),
-        ("spin-up-simo", 30.0, 0.05, ("tip_longitudinal_deflection", "tip_transverse_deflection", "hub_drive_torque"),
+        ("slider-crank", ("rod_midpoint_deflection", "crank_angle"),
+         lambda n, h, **k: exudyn_cable.slider_crank(2 if n <= 16 else 3, n, h=h, t_end=RECORDS["slider-crank"].run.t_end,
+                                                     dt_out=RECORDS["slider-crank"].run.dt_out, linear_solver="sparse",
+                                                     **k), [(16, 5e-5), (32, 6.25e-5)]),
+        ("spin-up-simo", ("tip_longitudinal_deflection", "tip_transverse_deflection", "hub_drive_torque"),
          lambda n, h, **k: exudyn_cable.spin_up("simo", n, h=h, **k), [(16, 1e-3)]),
-        ("spin-up-wu", 30.0, 0.05, ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_drive_torque"),
+        ("spin-up-wu", ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_drive_torque"),
          lambda n, h, **k: exudyn_cable.spin_up("wu", n, h=h, **k), [(16, 1e-3)]),
-        ("cantilever", 14.0, 0.05, ("tip_deflection", "tip_x"),
+        ("cantilever", ("tip_deflection", "tip_x"),
          lambda n, h, **k: exudyn_cable.cantilever(n, h=h, linear_solver="sparse", **k), [(80, 5e-3)]),
     ]
     print("exudyn's fine configurations against our references: max over the run of |y - y_ref| / max|y_ref|"
           " [%] (slider-crank: whole run / t <= 0.7 s)")
-    for name, t_end, dt_out, outputs, build, fines in cases:
-        ref, path = cached_reference(name, t_end, dt_out, refresh, log)
-        print(f"\n{name}: reference ours {REFERENCES[name].describe(name)}")
+    for name, outputs, build, fines in cases:
+        record = RECORDS[name]
+        ref, path = cached_reference(name, record.run.t_end, record.run.dt_out, refresh, log)
+        print(f"\n{name}: reference ours {describe(name, record.reference)}")
         for n, h in fines:
             variants = {"fine": build(n, h), "half the elements": build(n // 2, h), "twice the step": build(n, 2 * h)}
             for label, (res, info) in variants.items():
                 errs = []
                 for out in outputs:
                     e = relative_error(res, ref, out)
-                    if name == "slider-crank":
-                        errs.append(f"{out} {100 * e:.4f} / {100 * relative_error(res, ref, out, 0.7):.5f}")
+                    if record.smooth_until is not None:
+                        errs.append(f"{out} {100 * e:.4f} / "
+                                    f"{100 * relative_error(res, ref, out, record.smooth_until):.5f}")
                     else:
                         errs.append(f"{out} {100 * e:.4f}")
                 mesh = n // 2 if label == "half the elements" else n
