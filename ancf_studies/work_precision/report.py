@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 
+from ..provenance import provenance_markdown
 from ..references import TARGET
 
 
@@ -47,8 +48,9 @@ def write_summary(path, rows, summary):
     out, second = rows[0]["output"], rows[0]["second_output"]
     ref = summary["reference"]
     n_ok = sum(r["status"] == "ok" for r in rows)
-    lines = [f"# Work-precision study: {name}", "",
-             f"`python -m ancf_model study {name}{' --quick' if summary['quick'] else ''}`: {len(rows)} configurations "
+    command = f"python -m ancf_studies study {name}{' --quick' if summary['quick'] else ''}"
+    lines = [f"# Work-precision study: {name}", "", provenance_markdown(command, summary.get("provenance")), "",
+             f"`{command}`: {len(rows)} configurations "
              f"({n_ok} ok), span 0..{summary['t_end']:g} s, outputs every {summary['dt_out']:g} s, {summary['repeats']} "
              f"timed run(s) of each ok configuration (CPU time = median, `time.thread_time` in the worker); "
              f"{summary['where']}; {summary['wall_time']:.0f} s wall; load average {summary['load'][0]:.2f} at the start, "

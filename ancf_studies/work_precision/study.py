@@ -24,6 +24,7 @@ import numpy as np
 
 from ancf_model.mechanisms import mechanism
 from ..errors import final_error, relative_error
+from ..provenance import provenance
 from ..references import convergence
 from .configs import sweep
 from .executors import executor
@@ -197,7 +198,8 @@ def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="p
     rows = [make_row(cfg, rec, ref, times[i] if rec["status"] == "ok" else [rec["cpu_time"]])
             for i, (cfg, rec) in enumerate(zip(configs, records))]
     fronts = mark_pareto(rows)
-    summary = dict(name=name, where=where, wall_time=wall, load=(load_start[0], load_end[0]),
+    summary = dict(name=name, provenance=provenance(f"python -m ancf_studies study {name}{' --quick' if quick else ''}"),
+                   where=where, wall_time=wall, load=(load_start[0], load_end[0]),
                    cores=os.cpu_count(), repeats=repeats, quick=quick, t_end=t_end, dt_out=dt_out,
                    reference=references["reference"][1], fronts=fronts, levels=level_table(rows), notes=notes,
                    convergence=asdict(convergence(name, runs=references)) if len(references) == 3 else None)
@@ -207,7 +209,7 @@ def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="p
 
 
 #: what the JSON next to the CSV keeps of the summary (the rest is computed again from the rows)
-META_KEYS = ("name", "where", "wall_time", "load", "cores", "repeats", "quick", "t_end", "dt_out", "reference",
+META_KEYS = ("name", "provenance", "where", "wall_time", "load", "cores", "repeats", "quick", "t_end", "dt_out", "reference",
              "notes", "convergence")
 
 
@@ -220,7 +222,7 @@ def write_outputs(name, rows, summary, out_dir):
     stem = os.path.join(out_dir, name)
     write_rows(stem + ".csv", rows)
     with open(stem + ".json", "w") as f:
-        json.dump({k: summary[k] for k in META_KEYS}, f, indent=1, default=_jsonable)
+        json.dump({k: summary.get(k) for k in META_KEYS}, f, indent=1, default=_jsonable)
     work_precision_chart(stem + ".png", rows, summary)
     write_summary(stem + ".md", rows, summary)
     return [stem + ".csv", stem + ".json", stem + ".png", stem + ".md"]
@@ -243,6 +245,9 @@ def replot(name, out_dir=DEFAULT_OUT):
     rows = read_rows(stem + ".csv")
     with open(stem + ".json") as f:
         summary = json.load(f)
+    if summary.get("provenance") is None:       # rows of a run before the pages named their commit
+        summary["provenance"] = dict(provenance(f"python -m ancf_studies study {name} --replot"),
+                                     note="redrawn from the rows of an earlier run whose commit was not recorded")
     for r in rows:
         r["pareto"] = 0
     summary.update(fronts=mark_pareto(rows), levels=level_table(rows))
