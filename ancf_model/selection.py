@@ -186,6 +186,58 @@ def _norm_conditions(conditions):
     return tuple(out)
 
 
+def _source(mechanism, records, study_dir):
+    """(rows, where they come from): ``records``, else the ``study_dir`` CSV, else the generated table."""
+    if records is not None:
+        return records, "the given records"
+    if study_dir is not None:
+        path = study_file(mechanism, study_dir)
+        if path is None:
+            raise ValueError(f"mechanism {mechanism!r}: no {mechanism}.csv in {study_dir}")
+        return read_records(path), path
+    return table_records(mechanism), "ancf_model/selection_table.py"
+
+
+def _measured(cell, outputs, pairs, case_list):
+    """(errors, costs) of one configuration's rows ``cell`` on every output under every (condition, case) of
+    ``pairs`` (a failed run's error is inf; a cost is (the nominal library run?, CPU time)); None when a row
+    is missing (the configuration is no candidate)."""
+    errors, costs = {}, []
+    for out in outputs:
+        for cond, case in pairs:
+            r = cell.get((out,) + cond + (case,))
+            if r is None:
+                return None
+            ok = (r.get("status") or "ok") == "ok" and math.isfinite(r["error"])
+            errors[(out,) + cond + (case,)] = r["error"] if ok else math.inf
+            costs.append((cond == LIBRARY and case == case_list[0], r["cpu_time"]))
+    return errors, costs
+
+
+def _rank(groups, outputs, pairs, case_list, limit):
+    """(the cheapest configuration within ``limit``, the most accurate one, the number of candidates, the
+    number within the limit); a configuration is (cost, error, key, errors). The cost is the median CPU time
+    of its nominal library runs, else its slowest run."""
+    best, best_any, candidates, feasible = None, None, 0, 0
+    for key, cell in groups.items():
+        measured = _measured(cell, outputs, pairs, case_list)
+        if measured is None:
+            continue
+        errors, costs = measured
+        candidates += 1
+        library = [c for is_lib, c in costs if is_lib and math.isfinite(c)]
+        cost = sorted(library)[len(library) // 2] if library else max(c for _, c in costs)
+        err = max(errors.values())
+        item = (cost, err, key, errors)
+        if best_any is None or err < best_any[1]:
+            best_any = item
+        if err <= limit:
+            feasible += 1
+            if best is None or (cost, err) < (best[0], best[1]):
+                best = item
+    return best, best_any, candidates, feasible
+
+
 def select_model(mechanism: str, output, tolerance: float, *, conditions=None, records=None,
                  study_dir: Optional[str] = None, methods: Optional[Iterable[str]] = None,
                  formulations: Optional[Iterable[str]] = None, cases: Optional[Iterable[str]] = None,
@@ -213,15 +265,7 @@ def select_model(mechanism: str, output, tolerance: float, *, conditions=None, r
     if require is not None:
         require = [(_norm_conditions([c])[0], k or "") for c, k in require]
         conds = tuple(dict.fromkeys(c for c, _ in require))
-    source = "the given records"
-    if records is None:
-        if study_dir is not None:
-            path = study_file(mechanism, study_dir)
-            if path is None:
-                raise ValueError(f"mechanism {mechanism!r}: no {mechanism}.csv in {study_dir}")
-            records, source = read_records(path), path
-        else:
-            records, source = table_records(mechanism), "ancf_model/selection_table.py"
+    records, source = _source(mechanism, records, study_dir)
     rows = [r for r in records if r.get("mechanism", mechanism) == mechanism]
     if not rows:
         raise ValueError(f"mechanism {mechanism!r} has no measurements in {source}; measured: "
@@ -248,34 +292,7 @@ def select_model(mechanism: str, output, tolerance: float, *, conditions=None, r
         if r.get("output") in outputs:
             groups.setdefault(_key(r), {})[(r["output"],) + _condition(r) + (r.get("case") or "",)] = r
     pairs = require if require is not None else [(c, k) for c in conds for k in case_list]
-    limit = tolerance / safety
-    best, best_any, candidates, feasible = None, None, 0, 0
-    for key, cell in groups.items():
-        errors, costs, complete = {}, [], True
-        for out in outputs:
-            for cond, case in pairs:
-                r = cell.get((out,) + cond + (case,))
-                if r is None:
-                    complete = False
-                    break
-                ok = (r.get("status") or "ok") == "ok" and math.isfinite(r["error"])
-                errors[(out,) + cond + (case,)] = r["error"] if ok else math.inf
-                costs.append((cond == LIBRARY and case == case_list[0], r["cpu_time"]))
-            if not complete:
-                break
-        if not complete:
-            continue
-        candidates += 1
-        library = [c for is_lib, c in costs if is_lib and math.isfinite(c)]
-        cost = sorted(library)[len(library) // 2] if library else max(c for _, c in costs)
-        err = max(errors.values())
-        item = (cost, err, key, errors)
-        if best_any is None or err < best_any[1]:
-            best_any = item
-        if err <= limit:
-            feasible += 1
-            if best is None or (cost, err) < (best[0], best[1]):
-                best = item
+    best, best_any, candidates, feasible = _rank(groups, outputs, pairs, case_list, tolerance / safety)
     what = " and ".join(outputs)
     where = ", ".join("library run" if c == LIBRARY else f"FMU step {c[0]:g} s {c[1]}" for c in conds)
     where += f"; cases {', '.join(c or 'nominal' for c in case_list)}" if case_list != ("",) else ""

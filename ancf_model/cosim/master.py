@@ -162,6 +162,19 @@ class CoSimulation:
                 return f"|{name}.{var}| = {abs(v):.4g} exceeds its bound {bound:.4g} at t = {t:.9g} s"
         return None
 
+    def _change(self, before, rtol):
+        """The largest change of a coupled signal since ``before`` (``_coupled()`` then), in units of
+        rtol x (|value before| + the signal's nominal value); inf for a non-finite signal."""
+        change = 0.0
+        after = self._coupled()
+        for c, v0 in before.items():
+            v1 = after[c]
+            if not math.isfinite(v1):
+                return math.inf
+            scale = abs(v0) + self.slaves[c.source].nominal(c.output)
+            change = max(change, abs(v1 - v0) / (rtol * scale))
+        return change
+
     # ------------------------------------------------------------------ the run
     def run(self, t_end, step, scheme="gauss_seidel", t0=0.0, variable: Optional[VariableStep] = None,
             progress: Optional[Callable[[float], None]] = None, times: Optional[Sequence[float]] = None):
@@ -170,23 +183,7 @@ class CoSimulation:
         to t_end; e.g. the "time" column of a variable-step run, to replay its accepted steps).
         Returns a structured array with fields time and "slave.variable" of ``record``, one row per
         communication point. ``progress(fraction)`` is called after each step. Raises CoSimulationError."""
-        if scheme not in SCHEMES:
-            raise ValueError(f"scheme must be one of {list(SCHEMES)}, got {scheme!r}")
-        for name, value in (("t0", t0), ("t_end", t_end)):
-            if not (isinstance(value, (int, float)) and math.isfinite(value)):
-                raise ValueError(f"{name} must be a finite number, got {value!r}")
-        if not t_end > t0:
-            raise ValueError(f"t_end must be > t0 = {t0!r}, got {t_end!r}")
-        if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
-            raise ValueError(f"step must be a finite number > 0, got {step!r}")
-        if times is not None:
-            times = np.asarray(times, dtype=float)
-            if variable is not None:
-                raise ValueError("times and variable exclude each other")
-            if not (times.ndim == 1 and times.size >= 2 and np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)
-                    and times[0] == t0 and times[-1] == t_end):
-                raise ValueError(f"times must be increasing finite communication points from t0 = {t0!r} to "
-                                 f"t_end = {t_end!r}")
+        times = _check_run(t_end, step, scheme, t0, variable, times)
         names = ["time"] + [f"{n}.{v}" for n, v in self.record]
         rows = [self._row(t0)]
         self.t = float(t0)
@@ -227,16 +224,7 @@ class CoSimulation:
                          f"step the co-simulation cannot go on. It diverged if the coupled signals grew before "
                          f"(see the rows returned); retry with a smaller step or the variable step.")
             else:
-                change = 0.0
-                if discarded is None:
-                    after = self._coupled()
-                    for c, v0 in before.items():
-                        v1 = after[c]
-                        if not math.isfinite(v1):
-                            change = math.inf
-                            break
-                        scale = abs(v0) + self.slaves[c.source].nominal(c.output)
-                        change = max(change, abs(v1 - v0) / (variable.rtol * scale))
+                change = 0.0 if discarded is not None else self._change(before, variable.rtol)
                 jump = discarded is None and change > 1.0 and last_change is not None and \
                     change > 0.7 * last_change
                 if jump:
@@ -280,6 +268,29 @@ class CoSimulation:
                     progress(fraction)
         stats["wall_time"] = time.perf_counter() - start
         return structured(names, rows)
+
+
+def _check_run(t_end, step, scheme, t0, variable, times):
+    """ValueError naming the argument of ``CoSimulation.run`` that is out of range; ``times`` as an array."""
+    if scheme not in SCHEMES:
+        raise ValueError(f"scheme must be one of {list(SCHEMES)}, got {scheme!r}")
+    for name, value in (("t0", t0), ("t_end", t_end)):
+        if not (isinstance(value, (int, float)) and math.isfinite(value)):
+            raise ValueError(f"{name} must be a finite number, got {value!r}")
+    if not t_end > t0:
+        raise ValueError(f"t_end must be > t0 = {t0!r}, got {t_end!r}")
+    if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+        raise ValueError(f"step must be a finite number > 0, got {step!r}")
+    if times is None:
+        return None
+    times = np.asarray(times, dtype=float)
+    if variable is not None:
+        raise ValueError("times and variable exclude each other")
+    if not (times.ndim == 1 and times.size >= 2 and np.all(np.isfinite(times)) and np.all(np.diff(times) > 0)
+            and times[0] == t0 and times[-1] == t_end):
+        raise ValueError(f"times must be increasing finite communication points from t0 = {t0!r} to "
+                         f"t_end = {t_end!r}")
+    return times
 
 
 def finite_rows(result):

@@ -6,14 +6,12 @@ import os
 
 import numpy as np
 
+from .charts import save
 from .explicit import EXPLICIT_METHODS, imaginary_stability_limit
 
 
-def explicit(results, plt, png_dir, rel):
-    """1. Explicit methods: the chart of omega_max and of the measured limits, the table of the limits, the reading. Returns the page's lines."""
-    md = []
-    ex = results["explicit"]
-    methods = sorted({r["method"] for r in ex}, key=EXPLICIT_METHODS.index)
+def _explicit_chart(ex, methods, plt, png_dir):
+    """explicit.png: omega_max against the element length, the measured limits against 2/omega_max."""
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.6))
     for k in sorted({r["modes"] for r in ex}):
         rows = [r for r in ex if r["modes"] == k and r["method"] == methods[0]]
@@ -38,9 +36,16 @@ def explicit(results, plt, png_dir, rel):
     ax[1].set_title("Measured limit against the estimate")
     ax[1].legend(fontsize=8)
     ax[1].grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(os.path.join(png_dir, "explicit.png"), dpi=110)
-    plt.close(fig)
+    save(plt, fig, os.path.join(png_dir, "explicit.png"))
+
+
+def explicit(results, plt, png_dir, rel):
+    """1. Explicit methods: the chart of omega_max and of the measured limits, the table of the limits, the
+    reading. Returns the page's lines."""
+    md = []
+    ex = results["explicit"]
+    methods = sorted({r["method"] for r in ex}, key=EXPLICIT_METHODS.index)
+    _explicit_chart(ex, methods, plt, png_dir)
     ratios = {m: [r["h_limit"] * r["omega_max"] for r in ex if r["method"] == m] for m in methods}
     one = {(r["elements"], r["modes"]): r["omega_max"] for r in ex if r["method"] == methods[0]}
     els = sorted({e for e, _ in one})
@@ -114,10 +119,8 @@ def explicit(results, plt, png_dir, rel):
     return md
 
 
-def generalized_alpha(results, plt, png_dir, rel):
-    """2. Generalised-alpha: the chart of the spectral radius (theory and measured), the slider-crank at large steps. Returns the page's lines."""
-    md = []
-    hws = results["ga_hws"]
+def _generalized_alpha_chart(hws, results, plt, png_dir):
+    """generalized_alpha.png: the spectral radius of one step, theory and measured."""
     fig, ax = plt.subplots(1, 1, figsize=(7.5, 4.6))
     for (rho, curve), style in zip(results["ga_theory"].items(), ("-", "--", "-.", ":")):
         ax.semilogx(hws, curve, style, label=f"rho_inf = {rho:g}, theory")
@@ -136,9 +139,15 @@ def generalized_alpha(results, plt, png_dir, rel):
     ax.legend(fontsize=8, loc="lower left")
     ax.grid(True, which="both", alpha=0.3)
     ax.set_title("Generalised-alpha: damping of unresolved modes")
-    fig.tight_layout()
-    fig.savefig(os.path.join(png_dir, "generalized_alpha.png"), dpi=110)
-    plt.close(fig)
+    save(plt, fig, os.path.join(png_dir, "generalized_alpha.png"))
+
+
+def generalized_alpha(results, plt, png_dir, rel):
+    """2. Generalised-alpha: the chart of the spectral radius (theory and measured), the slider-crank at large
+    steps. Returns the page's lines."""
+    md = []
+    hws = results["ga_hws"]
+    _generalized_alpha_chart(hws, results, plt, png_dir)
     wmax = results["sc_omega_max"]
     md += ["## 2. Generalised-alpha: rho_inf = 1 against rho_inf < 1 at large steps", "",
            f"![generalised-alpha]({rel}/generalized_alpha.png)", "",

@@ -6,6 +6,7 @@ import os
 
 import numpy as np
 
+from .charts import save
 from .strain import crossings
 
 
@@ -50,16 +51,11 @@ def plot_large_deformation(el, path, plt):
                  fontsize=10)
     ax.legend(fontsize=7)
     ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save(plt, fig, path)
 
 
-def spin_strain(results, plt, png_dir, rel):
-    """3a. The spin-up at growing speed: the chart of the errors against the root strain, the crossings of 1 % and 10 %. Returns the page's lines."""
-    md = []
-    spin = [r for r in results["spin"] if r.get("model") != "reference"]
-    keys = list(dict.fromkeys((r["model"], r["elements"], r["modes"]) for r in spin))
+def _spin_strain_chart(keys, spin, plt, png_dir):
+    """strain_spin.png: the errors of each model against the root strain of the steady spin."""
     fig, ax = plt.subplots(1, 2, figsize=(12, 4.6))
     for key in keys:
         rows = sorted([r for r in spin if (r["model"], r["elements"], r["modes"]) == key], key=lambda r: r["speed"])
@@ -75,9 +71,16 @@ def spin_strain(results, plt, png_dir, rel):
         a.grid(True, which="both", alpha=0.3)
     ax[0].legend(fontsize=8)
     fig.suptitle("Spin-up (Simo & Vu-Quoc beam) at growing final speed")
-    fig.tight_layout()
-    fig.savefig(os.path.join(png_dir, "strain_spin.png"), dpi=110)
-    plt.close(fig)
+    save(plt, fig, os.path.join(png_dir, "strain_spin.png"))
+
+
+def spin_strain(results, plt, png_dir, rel):
+    """3a. The spin-up at growing speed: the chart of the errors against the root strain, the crossings of 1 %
+    and 10 %. Returns the page's lines."""
+    md = []
+    spin = [r for r in results["spin"] if r.get("model") != "reference"]
+    keys = list(dict.fromkeys((r["model"], r["elements"], r["modes"]) for r in spin))
+    _spin_strain_chart(keys, spin, plt, png_dir)
     speeds = sorted({r["speed"] for r in spin})
     md += ["## 3. Strain: average strain (B) against the full nonlinear strain (D), and the pinned frame under "
            "large deformation", "",
@@ -143,7 +146,8 @@ def spin_strain(results, plt, png_dir, rel):
 
 
 def elastica(results, plt, png_dir, rel):
-    """3b. Statics against the elastica: the chart, the load at which each coarse mesh passes 1 % and 10 %. Returns the page's lines."""
+    """3b. Statics against the elastica: the chart, the load at which each coarse mesh passes 1 % and 10 %.
+    Returns the page's lines."""
     md = []
     el = results["elastica"]
     plot_large_deformation(el, os.path.join(png_dir, "large_deformation.png"), plt)
@@ -185,10 +189,8 @@ def elastica(results, plt, png_dir, rel):
     return md
 
 
-def coarse_meshes(results, plt, png_dir, rel):
-    """4. Too few modes and elements: the chart of the coarse meshes' errors, why Model B with one rod element fails. Returns the page's lines."""
-    md = []
-    coarse = results["coarse"]
+def _coarse_meshes_chart(coarse, results, plt, png_dir):
+    """coarse_meshes.png: the error of every rod mesh, and the coarsest runs against the reference."""
     fig, ax = plt.subplots(1, 2, figsize=(12.5, 4.6))
     for form, rows in sorted(coarse.items()):
         rows = sorted(rows, key=lambda r: r[3])
@@ -208,9 +210,15 @@ def coarse_meshes(results, plt, png_dir, rel):
     ax[1].set_ylabel("rod midpoint deflection [mm]")
     ax[1].legend(fontsize=8)
     ax[1].grid(True, alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(os.path.join(png_dir, "coarse_meshes.png"), dpi=110)
-    plt.close(fig)
+    save(plt, fig, os.path.join(png_dir, "coarse_meshes.png"))
+
+
+def coarse_meshes(results, plt, png_dir, rel):
+    """4. Too few modes and elements: the chart of the coarse meshes' errors, why Model B with one rod element
+    fails. Returns the page's lines."""
+    md = []
+    coarse = results["coarse"]
+    _coarse_meshes_chart(coarse, results, plt, png_dir)
     md += ["## 4. Too few modes and elements", "", f"![coarse]({rel}/coarse_meshes.png)", "",
            "Every rod mesh of the selection rows (1-8 elements, 0-3 modes, the crank at the model's mesh) at "
            "h = 0.25 ms, nominal torque, against the converged reference. The error of each formulation on the "

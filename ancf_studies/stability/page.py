@@ -5,6 +5,7 @@ import os
 
 from ..provenance import provenance_markdown
 from . import methods, models
+from .charts import pyplot
 
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 DOC = os.path.join(ROOT, "docs", "stability.md")
@@ -12,16 +13,9 @@ PNG_DIR = os.path.join(ROOT, "docs", "stability")
 COMMAND = "python -m ancf_studies stability"
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
-
-
 def write_docs(results, doc=DOC, png_dir=PNG_DIR, command=COMMAND):
     """docs/stability.md and its PNGs from ``run_all``'s results."""
-    plt = _plt()
+    plt = pyplot()
     os.makedirs(png_dir, exist_ok=True)
     rel = os.path.relpath(png_dir, os.path.dirname(doc))
     md = ["# Where each method fails", "", provenance_markdown(command), "",

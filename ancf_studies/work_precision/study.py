@@ -116,24 +116,14 @@ def level_table(rows, levels=LEVELS):
     return table
 
 
-def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="processes", workers=None,
-              repeats=None, cpu_budget=10.0, with_fmu=True, with_peer=True, with_convergence=None, models="ABCDE",
-              progress=None, log=None, write=True):
-    """Run the study of ``name``; returns (rows, summary). ``configs``: default the sweep
-    (``configs.sweep``) with our models restricted to the letters in ``models``; without exudyn installed,
-    the peer's configurations are left out and ``summary["notes"]`` says so. ``progress(done, total)``
-    after each task; ``log(message)`` for what the study is doing. ``write``: the CSV, PNG and Markdown
-    into ``out_dir``."""
-    mech = mechanism(name)
-    log = log or (lambda message: None)
-    repeats = (1 if quick else 3) if repeats is None else int(repeats)
-    if repeats < 1:
-        raise ValueError(f"repeats must be an integer >= 1, got {repeats!r}")
-    with_convergence = (not quick) if with_convergence is None else with_convergence
-    notes = []
+def study_configs(name, configs=None, quick=False, cpu_budget=10.0, with_fmu=True, with_peer=True, models="ABCDE",
+                  notes=None):
+    """The configurations of the study of ``name`` (``configs``: default the sweep with our models restricted to
+    the letters in ``models``, without the peer's when exudyn is not installed: ``notes`` gets the reason), and
+    their common (t_end, dt_out)."""
     if configs is None:
         peer_ok = with_peer and exudyn_installed()
-        if with_peer and not peer_ok and mech.record.sweep.peer_meshes:
+        if with_peer and not peer_ok and mechanism(name).record.sweep.peer_meshes and notes is not None:
             notes.append("exudyn is not installed: the study ran without the peer (pip install -e \".[peers]\")")
         configs = [c for c in sweep(name, quick, cpu_budget=cpu_budget, with_fmu=with_fmu, with_peer=peer_ok)
                    if c.code != "ours" or c.model in models]
@@ -143,24 +133,34 @@ def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="p
     spans = {(c.t_end, c.dt_out) for c in configs}
     if len(spans) != 1:
         raise ValueError(f"every configuration of a study needs the same t_end and dt_out, got {sorted(spans)}")
-    t_end, dt_out = spans.pop()
-    fmu_paths = _prepare_fmus(configs, log)
-    if scheduler in ("processes", "dask"):
-        warm_kernels(configs, log)
-    if isinstance(fmu_paths, str):
-        notes.append(f"FMU rows unavailable: {fmu_paths}")
+    return configs, spans.pop()
 
-    ref_kinds = {"reference": (1.0, 1.0)}
-    if with_convergence:
-        ref_kinds.update(mesh=(2.0, 1.0), time=(1.0, 0.5))
-    load_start, wall_start = os.getloadavg(), time.time()
+
+def _keep(records, times, key, rec, output):
+    """A run's record: the first of a configuration is kept, a repeat adds its CPU time (or its failure, or the
+    note that its outputs differ, to the reason)."""
+    if records[key] is None:
+        records[key] = rec
+    elif rec["status"] != "ok":
+        records[key]["reason"] += f" (a repeat: {rec['status']}: {rec['reason']})"
+    elif records[key]["result"] is not None and not np.array_equal(rec["result"][output],
+                                                                   records[key]["result"][output]):
+        records[key]["reason"] += " (a repeat gave other outputs)"
+    if rec["status"] == "ok":
+        times[key].append(rec["cpu_time"])
+
+
+def execute_study(name, configs, span, ref_kinds, fmu_paths, scheduler, workers, repeats, progress, log, notes):
+    """Phases 1 and 2 of the module docstring on one executor: (records, CPU times per configuration,
+    references by kind, where it ran)."""
+    output = mechanism(name).plot[0]
     records = [None] * len(configs)
     times = [[] for _ in configs]
     references = {}
     done, total = 0, len(ref_kinds) + len(configs)
     with executor(scheduler, workers) as (ex, where):
         log(f"{name}: {len(configs)} configurations x up to {repeats} runs on {where}")
-        futures = {ex.submit(execute_reference, name, t_end, dt_out, *factors): ("reference", kind)
+        futures = {ex.submit(execute_reference, name, *span, *factors): ("reference", kind)
                    for kind, factors in ref_kinds.items()}
         futures.update({ex.submit(execute, cfg, fmu_paths): ("run", i) for i, cfg in enumerate(configs)})
         for phase in range(repeats):
@@ -174,16 +174,7 @@ def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="p
                             raise
                         notes.append(f"the reference's convergence check ({key}) failed: {exc}")
                 else:
-                    rec = future.result()
-                    if records[key] is None:
-                        records[key] = rec
-                    elif rec["status"] != "ok":
-                        records[key]["reason"] += f" (a repeat: {rec['status']}: {rec['reason']})"
-                    elif records[key]["result"] is not None and not np.array_equal(
-                            rec["result"][mech.plot[0]], records[key]["result"][mech.plot[0]]):
-                        records[key]["reason"] += " (a repeat gave other outputs)"
-                    if rec["status"] == "ok":
-                        times[key].append(rec["cpu_time"])
+                    _keep(records, times, key, future.result(), output)
                 done += 1
                 if progress is not None:
                     progress(done, total)
@@ -192,6 +183,36 @@ def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="p
                 random.Random(phase).shuffle(ok)
                 total += len(ok)
                 futures = {ex.submit(execute, configs[i], fmu_paths): ("run", i) for i in ok}
+    return records, times, references, where
+
+
+def run_study(name, configs=None, quick=False, out_dir=DEFAULT_OUT, scheduler="processes", workers=None,
+              repeats=None, cpu_budget=10.0, with_fmu=True, with_peer=True, with_convergence=None, models="ABCDE",
+              progress=None, log=None, write=True):
+    """Run the study of ``name``; returns (rows, summary). ``configs``: default the sweep
+    (``configs.sweep``) with our models restricted to the letters in ``models``; without exudyn installed,
+    the peer's configurations are left out and ``summary["notes"]`` says so. ``progress(done, total)``
+    after each task; ``log(message)`` for what the study is doing. ``write``: the CSV, PNG and Markdown
+    into ``out_dir``."""
+    mechanism(name)
+    log = log or (lambda message: None)
+    repeats = (1 if quick else 3) if repeats is None else int(repeats)
+    if repeats < 1:
+        raise ValueError(f"repeats must be an integer >= 1, got {repeats!r}")
+    with_convergence = (not quick) if with_convergence is None else with_convergence
+    notes = []
+    configs, (t_end, dt_out) = study_configs(name, configs, quick, cpu_budget, with_fmu, with_peer, models, notes)
+    fmu_paths = _prepare_fmus(configs, log)
+    if scheduler in ("processes", "dask"):
+        warm_kernels(configs, log)
+    if isinstance(fmu_paths, str):
+        notes.append(f"FMU rows unavailable: {fmu_paths}")
+    ref_kinds = {"reference": (1.0, 1.0)}
+    if with_convergence:
+        ref_kinds.update(mesh=(2.0, 1.0), time=(1.0, 0.5))
+    load_start, wall_start = os.getloadavg(), time.time()
+    records, times, references, where = execute_study(name, configs, (t_end, dt_out), ref_kinds, fmu_paths, scheduler,
+                                                      workers, repeats, progress, log, notes)
     wall = time.time() - wall_start
     load_end = os.getloadavg()
     ref = references["reference"][0]

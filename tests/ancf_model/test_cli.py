@@ -1,21 +1,14 @@
 """The library's command line (``python -m ancf_model run``) end to end in a subprocess, and its one-line
 errors on bad input."""
-import os
-import subprocess
-import sys
+from functools import partial
 
 import numpy as np
 import pytest
 
+import cli_support
 from ancf_model.results import read_csv
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-
-def cli(*args, cwd=None):
-    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""), MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "ancf_model", *args], capture_output=True, text=True, env=env,
-                          cwd=cwd or ROOT, timeout=120)
+cli = partial(cli_support.cli, "ancf_model")
 
 
 def test_run_slider_crank_writes_csv(tmp_path):
@@ -62,11 +55,4 @@ def test_elements_and_modes_change_the_count(tmp_path):
     (["explode"], ["run"]),
 ])
 def test_bad_input_one_line_error(tmp_path, args, expect):
-    p = cli(*args, cwd=str(tmp_path))
-    assert p.returncode == 2
-    assert "Traceback" not in p.stderr
-    lines = [l for l in p.stderr.splitlines() if l.strip()]
-    assert len(lines) == 1, p.stderr
-    for word in expect:
-        assert word in lines[0]
-    assert not list(tmp_path.glob("**/*.csv"))
+    cli_support.assert_one_line_error(cli(*args, cwd=str(tmp_path)), expect, tmp_path)

@@ -3,13 +3,12 @@ the error measures, the Pareto front, the FMU runs (held against interpolated in
 and the same rows from a dask LocalCluster as from a serial run."""
 import csv
 import math
-import os
-import subprocess
-import sys
+from functools import partial
 
 import numpy as np
 import pytest
 
+import cli_support
 from ancf_model.results import structured
 from ancf_studies.errors import final_error, relative_error, steady_mean_change
 from ancf_studies.references import convergence
@@ -19,7 +18,6 @@ from ancf_studies.work_precision.configs import quick_sweep
 from ancf_studies.work_precision.study import exudyn_installed
 from ancf_studies.work_precision.tasks import execute
 
-ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 #: the CSV columns the model selection reads
 REQUIRED = ("mechanism, model, formulation, elements, modes, crank_elements, method, h_max, rho_inf, tol, newton_tol, "
             "fmu_step, input_mode, coordinates, reduced, steps, jacobians, cpu_time, error, error_final, output, "
@@ -200,10 +198,7 @@ def test_dask_local_cluster_gives_the_rows_of_a_serial_run():
 
 
 # ---------------------------------------------------------------------------------------------- command line
-def cli(*args):
-    env = dict(os.environ, PYTHONPATH=ROOT + os.pathsep + os.environ.get("PYTHONPATH", ""), MPLBACKEND="Agg")
-    return subprocess.run([sys.executable, "-m", "ancf_studies", *args], capture_output=True, text=True, env=env,
-                          cwd=ROOT, timeout=300)
+cli = partial(cli_support.cli, "ancf_studies", timeout=300)
 
 
 def test_study_command_writes_the_files(tmp_path):
