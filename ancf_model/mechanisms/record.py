@@ -159,8 +159,8 @@ class MechanismRecord:
     name: str                        # the command-line name
     description: str
     models: dict = field(compare=False)  # model letter -> {body: (n_elements, n_modes)}
-    run: RunDefaults = None
-    reference: ReferenceSettings = None
+    run: RunDefaults
+    reference: ReferenceSettings
     loads: Tuple[LoadLaw, ...] = ()
     selection: Optional[SelectionSettings] = None
     fmu: Optional[FmuDefaults] = None

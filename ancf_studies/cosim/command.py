@@ -55,7 +55,7 @@ def parse_sets(items, plant):
     return out
 
 
-def command(args, log=None):
+def command(args):
     """Run the speed loop of ``args`` and write its CSV (and chart)."""
     from ancf_model.cosim import CoSimulationError, VariableStep, finite_rows, monolithic, speed_loop
     from ancf_model.results import write_csv

@@ -172,7 +172,7 @@ def add_arguments(p):
     p.add_argument("--out", default=str(ROOT / "docs" / "figures"), help="directory of the page (default: docs/figures)")
 
 
-def command(args, log_=None):
+def command(args):
     LINES.clear()
     if args.modes:
         part_modes()

@@ -361,7 +361,7 @@ def add_arguments(parser):
                         help="only redraw cosim_stability.png from cosim_stability.csv (no runs)")
 
 
-def command(args, log_=None):
+def command(args):
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     fmu_dir = Path(args.fmu_dir)
