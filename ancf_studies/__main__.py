@@ -100,7 +100,8 @@ def cmd_run(args):
 def cmd_figures(args):
     from .figures import generate
     start = time.time()
-    files = generate(args.out, log=lambda m: print(m, flush=True), only=args.only)
+    command = "python -m ancf_studies figures" + "".join(f" --only {m}" for m in args.only or ())
+    files = generate(args.out, log=lambda m: print(m, flush=True), only=args.only, command=command)
     for f in files:
         print(f"wrote {f}")
     print(f"figures done in {time.time() - start:.0f} s wall")

@@ -302,7 +302,7 @@ def shape_figures(mech, out_dir, log):
     return files, table_rows(spec.name, mech, data)
 
 
-def generate(out_dir="docs/figures", log=print, only=None):
+def generate(out_dir="docs/figures", log=print, only=None, command="python -m ancf_studies figures"):
     """All figures and the table into ``out_dir``: the history figures in the paper's order, then the
     cantilever's shapes. ``only``: a subset of the mechanisms. Returns the list of files written."""
     os.makedirs(out_dir, exist_ok=True)
@@ -316,6 +316,6 @@ def generate(out_dir="docs/figures", log=print, only=None):
             files += new_files
             rows += new_rows
     table = os.path.join(out_dir, "table.md")
-    write_table(table, rows, time.time() - start)
+    write_table(table, rows, time.time() - start, command)
     files.append(table)
     return files

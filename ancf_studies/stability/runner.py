@@ -84,5 +84,6 @@ def command(args, log=print):
     results = run_all(log=log, quick=args.quick, out=results, save=save)
     where = {} if args.out is None else dict(doc=os.path.join(args.out, "stability.md"),
                                              png_dir=os.path.join(args.out, "stability"))
-    print(f"wrote {write_docs(results, **where)}")
+    command = "python -m ancf_studies stability" + (" --quick" if args.quick else "")
+    print(f"wrote {write_docs(results, command=command, **where)}")
     return 0
