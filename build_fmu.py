@@ -6,9 +6,9 @@
     python build_fmu.py --help
 
 Each FMU holds:
-  binaries/linux64/<Name>.so         our FMI 2.0 binary, fmu_src/fmi2_cs.c, compiled here with the system C
-                                     compiler (cc -O2 -fPIC -shared ... -ldl); without a compiler, pythonfmu's
-                                     libpythonfmu-export.so, with a warning (see README: its limits)
+  binaries/linux64/<Name>.so         our FMI 2.0 binary, fmu_src/c/ (core.c, python_link.c, fmi2.c), compiled
+                                     here with the system C compiler (cc -O2 -fPIC -shared ... -ldl); without a
+                                     compiler, pythonfmu's libpythonfmu-export.so, with a warning (see README)
   resources/fmu_python.cfg           the Python that built the FMU: its libpython, version, home and the
                                      site-packages that hold numpy and scipy (read by the binary)
   resources/<script>_<h>.py          the slave script from fmu_src/ (declarations only)
@@ -53,7 +53,9 @@ from ancf_model.drives import crank_torque_law
 
 HERE = Path(__file__).resolve().parent
 FMU_SRC = HERE / "fmu_src"
-BINARY_SOURCE = FMU_SRC / "fmi2_cs.c"
+C_DIR = FMU_SRC / "c"
+#: the sources of the FMI 2.0 binary: the model-agnostic core, the Python link, the FMI 2.0 layer
+FMI2_SOURCES = ("core.c", "python_link.c", "fmi2.c")
 BASE_MODULE = "ancf_fmu_base"
 LIBRARY = "ancf_model"
 PYTHONFMU = "pythonfmu"
@@ -305,18 +307,20 @@ def fmi2_headers() -> Optional[Path]:
 
 
 def compile_binary(dest: Path, compiler: Optional[str] = None) -> Path:
-    """Compile fmu_src/fmi2_cs.c into ``dest`` (a .so). Raises RuntimeError with the compiler's output."""
+    """Compile the FMI 2.0 binary from fmu_src/c/ into ``dest`` (a .so). Raises RuntimeError with the
+    compiler's output."""
     compiler = compiler or find_c_compiler()
     if compiler is None:
         raise RuntimeError("no C compiler found (set CC, or install cc/gcc/clang)")
     headers = fmi2_headers()
     if headers is None:
         raise RuntimeError("the FMI 2.0 headers were not found (fmpy's c-code/fmi2Functions.h)")
+    sources = [str(C_DIR / s) for s in FMI2_SOURCES]
     cmd = [compiler, "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", f"-I{headers}",
-           str(BINARY_SOURCE), "-o", str(dest), "-ldl", "-pthread"]
+           *sources, "-o", str(dest), "-ldl", "-pthread"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
-        raise RuntimeError(f"compiling {BINARY_SOURCE.name} failed ({' '.join(cmd)}):\n{proc.stderr}")
+        raise RuntimeError(f"compiling {', '.join(FMI2_SOURCES)} failed ({' '.join(cmd)}):\n{proc.stderr}")
     return dest
 
 
@@ -846,7 +850,7 @@ def build(names: Sequence[str] = tuple(FMUS), dest: Path = HERE / "dist", librar
     with tempfile.TemporaryDirectory(prefix="fmi2_cs_") as work:
         prepared = prepare_binary(binary, Path(work))
         if verbose:
-            print(f"binary: {'fmu_src/fmi2_cs.c compiled' if prepared[0] == 'ours' else 'pythonfmu 0.7 (fallback)'}")
+            print(f"binary: {'fmu_src/c compiled' if prepared[0] == 'ours' else 'pythonfmu 0.7 (fallback)'}")
         for name in names:
             fmu = build_one(name, dest, library_dir, overrides.get(name), prepared)
             out[name] = fmu
@@ -895,7 +899,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     parser.add_argument("--library", default=str(HERE / LIBRARY),
                         help=f"path of the {LIBRARY} package to bundle (default: ./{LIBRARY})")
     parser.add_argument("--binary", choices=("auto", "ours", "pythonfmu"), default="auto",
-                        help="FMI binary: ours (fmu_src/fmi2_cs.c, needs a C compiler), pythonfmu (pythonfmu "
+                        help="FMI binary: ours (fmu_src/c/, needs a C compiler), pythonfmu (pythonfmu "
                              "0.7's), or auto (ours; pythonfmu's with a warning when there is no compiler)")
     parser.add_argument("--no-cross-check", action="store_true",
                         help="do not write the _in.csv/_ref.csv/_ref.opt files")

@@ -1,5 +1,5 @@
 """All FMI logic of the cms-ancf-fmu FMUs: the variables of a slave mapped onto one ``ancf_model.Simulation``,
-and the binding that our FMI 2.0 binary (``fmi2_cs.c``) calls.
+and the binding that our FMI 2.0 binary (``fmu_src/c/``) calls.
 
 The slave scripts (``slidercrank_fmu.py``, ``spinup_fmu.py``) only declare their variables and say which
 mechanism function builds their ``System``. ``build_fmu.py`` bundles a renamed copy of this module
@@ -13,7 +13,7 @@ Two parts:
   deliberate error (an invalid parameter, a bad ``fmi2DoStep`` argument, a state of another FMU) raises
   ``FmiError`` with a message that names the variable and its valid range. A step that the integrator
   cannot complete is rolled back and reported as a discard (``do_step`` returns False).
-* ``Binding``: one per FMU instance, the object ``fmi2_cs.c`` calls. It implements the FMI rules that do not
+* ``Binding``: one per FMU instance, the object the binary calls. It implements the FMI rules that do not
   depend on the mechanism (which variable may be set when, value references, the status of every call,
   the log filter) for any pythonfmu slave, and never lets an ``Exception`` through: ``FmiError`` becomes
   fmi2Error (the call did nothing), any other exception fmi2Error with the traceback logged and the
@@ -48,7 +48,7 @@ STATE_VERSION = 2
 OK, WARNING, DISCARD, ERROR, FATAL = 0, 1, 2, 3, 4
 ERROR_STATE = 13
 
-#: FMI phases, with the bit the binary uses for each (fmi2_cs.c: S_INSTANTIATED ... S_ERROR)
+#: FMI phases, with the bit the binary uses for each (fmu_src/c/core.h: S_INSTANTIATED ... S_ERROR)
 PHASE_BITS = {"instantiated": 1, "initialization": 2, "step": 4, "terminated": 16, "error": 32}
 
 #: the smallest positive normal double: the "min" of a quantity that must be > 0 (FMI has no open bounds)
@@ -636,7 +636,7 @@ _SERIAL_MAGIC = b"ANCF-FMI2-STATE\n"
 
 
 class Binding:
-    """What ``fmi2_cs.c`` calls for one FMU instance. Every method returns a status (int) or a tuple whose
+    """What the binary calls for one FMU instance. Every method returns a status (int) or a tuple whose
     first item is the status, and never raises an ``Exception``."""
 
     def __init__(self, slave, logging_on: bool, visible: bool = False):
@@ -1049,7 +1049,7 @@ def _load_class(cfg, resources: str, own_interpreter: bool = False):
 
 
 def _fmi2_instantiate(instance_name: str, resources: str, logging_on: int, visible: int, started: int = 0):
-    """Entry point of fmi2_cs.c: (OK, Binding) or (ERROR, message). ``started``: the binary started this
+    """Entry point of the binary: (OK, Binding) or (ERROR, message). ``started``: the binary started this
     interpreter (a C host)."""
     global _OWN_BINARY
     _OWN_BINARY = True
