@@ -12,7 +12,7 @@ Each FMU holds:
   resources/fmu_python.cfg           the Python that built the FMU: its libpython, version, home and the
                                      site-packages that hold numpy and scipy (read by the binary)
   resources/<script>_<h>.py          the slave script from fmu_src/ (declarations only)
-  resources/ancf_fmu_base_<h>.py     a renamed copy of fmu_src/ancf_fmu_base.py (all FMI logic)
+  resources/ancf_fmu_runtime_<h>/    a renamed copy of the runtime package fmu_src/runtime/ (all FMI logic)
   resources/ancf_model_<h>/          a renamed copy of the library modules the slave imports
   resources/pythonfmu_<h>/           a renamed copy of pythonfmu's Python side (the Fmi2Slave class)
 <h> is the first 10 hex digits of a sha256 over the bundled source files (relative path and content):
@@ -56,8 +56,13 @@ FMU_SRC = HERE / "fmu_src"
 C_DIR = FMU_SRC / "c"
 #: the sources of the FMI 2.0 binary: the model-agnostic core, the Python link, the FMI 2.0 layer
 FMI2_SOURCES = ("core.c", "python_link.c", "fmi2.c")
-BASE_MODULE = "ancf_fmu_base"
+REPO = HERE
 LIBRARY = "ancf_model"
+LIBRARY_DIR = HERE / LIBRARY
+RUNTIME = "fmu_src.runtime"          # how the slaves import the runtime
+RUNTIME_DIR = FMU_SRC / "runtime"
+RUNTIME_BUNDLE = "ancf_fmu_runtime"  # its name in an FMU, before the hash
+RUNTIME_ENTRY = "bootstrap"          # the runtime module the binary imports
 PYTHONFMU = "pythonfmu"
 CONFIG_FILE = "fmu_python.cfg"
 ENV_PYTHON = "ANCF_FMU_PYTHON"
@@ -105,30 +110,35 @@ UNITS: Dict[str, Dict[str, int]] = {
 # ----------------------------------------------------------------------------- renaming
 _IMPORT_RE = re.compile(r"^(?P<head>[ \t]*(?:from|import)[ \t]+)(?P<mod>[A-Za-z_][A-Za-z_0-9]*)(?P<tail>[ \t.].*)?$",
                         re.MULTILINE)
+_DOTTED_RE = re.compile(r"[A-Za-z_0-9.]*")
 
 
 def rename_imports(source: str, mapping: Dict[str, str], filename: str = "<source>") -> str:
-    """Rewrite absolute imports of the top-level modules in ``mapping``.
+    """Rewrite absolute imports of the modules in ``mapping`` (a key may be dotted: a subpackage).
 
     ``from ancf_model.x import y`` -> ``from ancf_model_sc.x import y``;
-    ``import ancf_model`` -> ``import ancf_model_sc as ancf_model``.
-    ``import ancf_model.x`` (binds the name ``ancf_model``) is refused.
+    ``import ancf_model`` -> ``import ancf_model_sc as ancf_model``;
+    ``from fmu_src.runtime import y`` (key ``fmu_src.runtime``) -> ``from ancf_fmu_runtime_sc import y``.
+    ``import ancf_model.x`` (binds the name ``ancf_model``) is refused, as is ``import fmu_src.runtime``.
     """
+    keys = sorted(mapping, key=len, reverse=True)
 
     def repl(m: re.Match) -> str:
-        mod = m.group("mod")
-        if mod not in mapping:
+        head, text = m.group("head"), m.group("mod") + (m.group("tail") or "")
+        dotted = _DOTTED_RE.match(text).group(0)
+        key = next((k for k in keys if dotted == k or dotted.startswith(k + ".")), None)
+        if key is None:
             return m.group(0)
-        head, tail = m.group("head"), m.group("tail") or ""
-        new = mapping[mod]
+        new, tail = mapping[key], text[len(key):]
         if head.lstrip().startswith("import"):
-            if tail.startswith("."):
-                raise ValueError(f"{filename}: 'import {mod}{tail.split()[0]}' cannot be renamed; "
-                                 f"use 'from {mod}... import ...' or a relative import")
+            if tail.startswith(".") or "." in key:
+                name = dotted.split(".")[0]
+                raise ValueError(f"{filename}: 'import {dotted}' cannot be renamed (it binds {name!r}); "
+                                 f"use 'from {dotted} import ...' or a relative import")
             if "," in tail:
-                raise ValueError(f"{filename}: split 'import {mod}, ...' into one import per line")
+                raise ValueError(f"{filename}: split 'import {key}, ...' into one import per line")
             if not tail.strip():
-                return f"{head}{new} as {mod}"
+                return f"{head}{new} as {key}"
         return f"{head}{new}{tail}"
 
     return _IMPORT_RE.sub(repl, source)
@@ -143,14 +153,23 @@ def source_hash(files: Dict[str, bytes]) -> str:
     return h.hexdigest()[:10]
 
 
+def _clean_env() -> Dict[str, str]:
+    env = dict(os.environ)
+    env.pop("PYTHONPATH", None)
+    return env
+
+
 # ----------------------------------------------------------------------------- what the slave imports
 _TRACE = r"""
-import importlib.util, json, os, sys
-script_dir, library_parent, script, names, fmu_src = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4].split(","), sys.argv[5]
-sys.path[:0] = [script_dir, fmu_src, library_parent]
-spec = importlib.util.spec_from_file_location("_trace_slave", os.path.join(script_dir, script))
+import importlib, importlib.util, json, os, sys
+repo, library_parent, script, names, runtime_entry = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4].split(","), sys.argv[5]
+sys.path.insert(0, repo)
+import fmu_src                              # the runtime from this repository, the library from library_parent
+sys.path.insert(0, library_parent)
+spec = importlib.util.spec_from_file_location("_trace_slave", script)
 module = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(module)
+importlib.import_module(runtime_entry)      # the runtime's own imports (the FMU always carries it)
 out = {}
 for name, mod in sorted(sys.modules.items()):
     root = name.split(".")[0]
@@ -160,15 +179,13 @@ print(json.dumps(out))
 """
 
 
-def imported_files(script: Path, library_dir: Path = HERE / LIBRARY) -> Dict[str, Dict[str, bytes]]:
-    """package -> {relative path: source} of the library and pythonfmu modules the slave script imports
-    (in a fresh interpreter). Only those are bundled: not the CLI, the studies, the figures."""
-    env = dict(os.environ)
-    env.pop("PYTHONPATH", None)
+def imported_files(script: Path, library_dir: Path = LIBRARY_DIR) -> Dict[str, Dict[str, bytes]]:
+    """package -> {relative path: source} of the library and pythonfmu modules the slave script and the
+    runtime import (in a fresh interpreter). Only those are bundled: not the CLI, the studies, the figures."""
     script = Path(script).resolve()
-    proc = subprocess.run([sys.executable, "-c", _TRACE, str(script.parent), str(Path(library_dir).resolve().parent),
-                           script.name, f"{LIBRARY},{PYTHONFMU}", str(FMU_SRC)], capture_output=True, text=True,
-                          env=env)
+    proc = subprocess.run([sys.executable, "-c", _TRACE, str(REPO), str(Path(library_dir).resolve().parent),
+                           str(script), f"{LIBRARY},{PYTHONFMU}", f"{RUNTIME}.{RUNTIME_ENTRY}"],
+                          capture_output=True, text=True, env=_clean_env())
     if proc.returncode != 0:
         raise RuntimeError(f"importing {script} failed:\n{proc.stderr}")
     found = json.loads(proc.stdout)
@@ -187,20 +204,51 @@ def imported_files(script: Path, library_dir: Path = HERE / LIBRARY) -> Dict[str
     return out
 
 
+def runtime_files() -> Dict[str, bytes]:
+    """{relative path: source} of the runtime package (all of it: the binary calls its bootstrap)."""
+    return {p.relative_to(RUNTIME_DIR).as_posix(): p.read_bytes() for p in sorted(RUNTIME_DIR.rglob("*.py"))}
+
+
 # ----------------------------------------------------------------------------- staging
 @dataclass
 class Staged:
     stage: Path
     script_module: str
-    base_module: str
+    runtime_module: str
     library_module: str
     pythonfmu_module: str
     files: Dict[str, bytes]      # path in resources/ -> content
 
+    @property
+    def packages(self) -> Sequence[str]:
+        """The bundled packages, each imported whole when the FMU loads."""
+        return [p for p in (self.library_module, self.pythonfmu_module, self.runtime_module) if p]
+
+    @property
+    def entry_module(self) -> str:
+        """The module our binary imports (it calls its ``_fmi2_instantiate``)."""
+        return f"{self.runtime_module}.{RUNTIME_ENTRY}"
+
+
+def _build_markers(text: str, script_name: str, overrides: Dict[str, object], explicit: Sequence[str]) -> str:
+    """The slave script with the start-value overrides written into its BUILD_DEFAULTS / BUILD_EXPLICIT."""
+    for marker, value in (("BUILD_DEFAULTS: dict = {}", repr(dict(overrides))),
+                          ("BUILD_EXPLICIT: tuple = ()", repr(tuple(sorted(explicit))))):
+        if marker in text:
+            text = text.replace(marker, marker.split("=")[0] + "= " + value, 1)
+        elif overrides or explicit:
+            raise RuntimeError(f"{script_name}: marker {marker!r} not found")
+    return text
+
+
+def _renamed_package(prefix: str, files: Dict[str, bytes], mapping: Dict[str, str], label: str) -> Dict[str, bytes]:
+    return {f"{prefix}/{rel}": rename_imports(data.decode("utf-8"), mapping, f"{label}/{rel}").encode("utf-8")
+            for rel, data in files.items()}
+
 
 def stage_sources(script: Path, stage: Path, library_dir: Path, overrides: Dict[str, object],
                   explicit: Sequence[str]) -> Staged:
-    """Renamed copies of the slave script, the base module, the library and pythonfmu in ``stage``."""
+    """Renamed copies of the slave script, the runtime, the library and pythonfmu in ``stage``."""
     script = Path(script)
     packages = imported_files(script, library_dir)
     pfmu_name = f"{PYTHONFMU}_{source_hash(packages[PYTHONFMU])}"
@@ -208,30 +256,26 @@ def stage_sources(script: Path, stage: Path, library_dir: Path, overrides: Dict[
     mapping = {PYTHONFMU: pfmu_name}
     if lib_name:
         mapping[LIBRARY] = lib_name
-    base_text = rename_imports((FMU_SRC / f"{BASE_MODULE}.py").read_text(encoding="utf-8"), mapping, BASE_MODULE)
-    base_name = f"{BASE_MODULE}_{source_hash({BASE_MODULE + '.py': base_text.encode()})}"
-    mapping[BASE_MODULE] = base_name
-    text = rename_imports(script.read_text(encoding="utf-8"), mapping, script.name)
-    for marker, value in (("BUILD_DEFAULTS: dict = {}", repr(dict(overrides))),
-                          ("BUILD_EXPLICIT: tuple = ()", repr(tuple(sorted(explicit))))):
-        if marker in text:
-            text = text.replace(marker, marker.split("=")[0] + "= " + value, 1)
-        elif overrides or explicit:
-            raise RuntimeError(f"{script.name}: marker {marker!r} not found")
+    runtime = {rel: rename_imports(data.decode("utf-8"), mapping, f"runtime/{rel}").encode("utf-8")
+               for rel, data in runtime_files().items()}
+    runtime_name = f"{RUNTIME_BUNDLE}_{source_hash(runtime)}"
+    mapping[RUNTIME] = runtime_name
+    text = _build_markers(rename_imports(script.read_text(encoding="utf-8"), mapping, script.name), script.name,
+                          overrides, explicit)
     script_name = f"{script.stem}_{source_hash({script.name: text.encode()})}"
 
-    files: Dict[str, bytes] = {f"{script_name}.py": text.encode(), f"{base_name}.py": base_text.encode()}
+    files: Dict[str, bytes] = {f"{script_name}.py": text.encode()}
+    files.update({f"{runtime_name}/{rel}": data for rel, data in runtime.items()})
     for package, new in ((LIBRARY, lib_name), (PYTHONFMU, pfmu_name)):
-        for rel, data in packages.get(package, {}).items():
-            renamed = rename_imports(data.decode("utf-8"), mapping, f"{package}/{rel}")
-            files[f"{new}/{rel}"] = renamed.encode("utf-8")
+        files.update(_renamed_package(new, packages.get(package, {}), mapping, package))
     for rel, data in files.items():
         path = stage / rel
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_bytes(data)
-    return Staged(stage, script_name, base_name, lib_name, pfmu_name, files)
+    return Staged(stage, script_name, runtime_name, lib_name, pfmu_name, files)
 
 
+# ----------------------------------------------------------------------------- the staged copy
 _DESCRIBE = r"""
 import importlib, importlib.abc, json, pkgutil, sys
 stage, originals, script, class_name, packages = sys.argv[1], sys.argv[2].split(","), sys.argv[3], sys.argv[4], sys.argv[5].split(",")
@@ -269,12 +313,10 @@ def describe_staged(staged: Staged, class_name: str) -> dict:
     that no absolute import escaped the renaming) and return its model description and variable attributes.
     A library slave is also initialised and stepped twice there: that compiles the bundled library's
     kernels into its cache (keyed by the bundle's content, so the FMU finds it wherever it is unzipped)."""
-    env = dict(os.environ)
-    env.pop("PYTHONPATH", None)
-    packages = ",".join(p for p in (staged.library_module, staged.pythonfmu_module) if p)
-    proc = subprocess.run([sys.executable, "-c", _DESCRIBE, str(staged.stage), f"{LIBRARY},{BASE_MODULE},{PYTHONFMU}",
-                           staged.script_module, class_name, packages],
-                          capture_output=True, text=True, env=env, cwd=staged.stage)
+    originals = ",".join((LIBRARY, RUNTIME.split(".")[0], PYTHONFMU))
+    proc = subprocess.run([sys.executable, "-c", _DESCRIBE, str(staged.stage), originals, staged.script_module,
+                           class_name, ",".join(staged.packages)],
+                          capture_output=True, text=True, env=_clean_env(), cwd=staged.stage)
     if proc.returncode != 0:
         raise RuntimeError(f"{class_name}: the bundled modules are not self-contained:\n{proc.stderr}")
     return json.loads(proc.stdout.strip().splitlines()[-1])
@@ -392,10 +434,10 @@ def config_text(guid: str, record: Dict[str, object], staged: Staged, class_name
         f"libpython={record['libpython']}",
         f"home={record['home']}",
         *(f"site={s}" for s in record["site"]),
-        f"module={staged.base_module}",
+        f"module={staged.entry_module}",
         f"slave_module={staged.script_module}",
         f"slave_class={class_name}",
-        *(f"package={p}" for p in (staged.library_module, staged.pythonfmu_module) if p),
+        *(f"package={p}" for p in staged.packages),
     ]
     return "\n".join(lines) + "\n"
 
@@ -690,20 +732,10 @@ def reference_run(name: str, stop_time: float, output_interval: float, library_d
 
 
 def slave_class(name: str, library_dir: Path = HERE / LIBRARY):
-    """The slave class of ``name`` from fmu_src/, imported under a private module name
-    (never under the slave script's own name, which the FMU uses at run time)."""
-    import importlib.util
-
+    """The slave class of FMU ``name`` (module ``fmu_src.<script>``), with the library from library_dir."""
     _library(library_dir)
-    if str(FMU_SRC) not in sys.path:
-        sys.path.insert(0, str(FMU_SRC))
-    modname = f"_build_fmu_{FMUS[name].script_module}"
-    if modname not in sys.modules:
-        spec = importlib.util.spec_from_file_location(modname, FMU_SRC / FMUS[name].script)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[modname] = module
-        spec.loader.exec_module(module)
-    return getattr(sys.modules[modname], name)
+    module = importlib.import_module(f"fmu_src.{FMUS[name].script_module}")
+    return getattr(module, name)
 
 
 def fmu_parameters(name: str, overrides: Optional[Dict[str, object]] = None,

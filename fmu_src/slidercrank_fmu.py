@@ -1,12 +1,12 @@
 """pythonfmu slave: the paper's flexible slider-crank as an FMI 2.0 co-simulation FMU.
 
-Only declarations live here; the mapping is in ancf_fmu_base. build_fmu.py bundles this
+Only declarations live here; the mapping is in fmu_src/runtime. build_fmu.py bundles this
 script with the imports below rewritten to per-FMU module names.
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import (AncfSlaveBase, integrator_variables, int_param, real_input,
-                           real_output, real_param, str_param)
+from fmu_src.runtime import (AncfSlaveBase, integrator_variables, int_param, real_input,
+                             real_output, real_param, str_param)
 from ancf_model.forces import FORMULATIONS
 from ancf_model.integrators import METHODS
 from ancf_model.mechanisms import SLIDER_CRANK_MODELS, slider_crank

@@ -1,7 +1,7 @@
 """pythonfmu slave: a sampled PI speed controller (ancf_model.control) as an FMI 2.0 co-simulation FMU.
 
 Only declarations live here; the law is ancf_model.control.pi_sample (the one the library's monolithic
-SpeedControl uses), the FMI mapping is in ancf_fmu_base. build_fmu.py bundles this script with the imports
+SpeedControl uses), the FMI mapping is in fmu_src/runtime. build_fmu.py bundles this script with the imports
 below rewritten to per-FMU module names.
 
 fmi2DoStep(t, h) samples the inputs at t and holds the command until t + h; the torque output is that
@@ -13,7 +13,7 @@ The default gains close a stable loop around SliderCrank at its defaults.
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import AncfSlaveBase, int_param, real_input, real_output, real_param, str_param
+from fmu_src.runtime import AncfSlaveBase, int_param, real_input, real_output, real_param, str_param
 from ancf_model.control import (MAX_FILTER_ORDER, SETPOINT_PROFILE_DEFAULTS, SETPOINT_SOURCES,
                                 SPEED_CONTROL_DEFAULTS, SampledController, speed_controller)
 

@@ -1,6 +1,6 @@
 """pythonfmu slave: the spin-up beam (Simo & Vu-Quoc / Wu & Haug) as an FMI 2.0 co-simulation FMU.
 
-Only declarations live here; the mapping is in ancf_fmu_base. build_fmu.py bundles this
+Only declarations live here; the mapping is in fmu_src/runtime. build_fmu.py bundles this
 script with the imports below rewritten to per-FMU module names.
 
 The start values of the beam and profile data are the Simo & Vu-Quoc case's. With case = "wu", every one
@@ -8,8 +8,8 @@ of them that keeps its start value takes the Wu & Haug value; one set to another
 """
 from pythonfmu import DefaultExperiment
 
-from ancf_fmu_base import (AncfSlaveBase, integrator_variables, int_param, real_input,
-                           real_output, real_param, str_param)
+from fmu_src.runtime import (AncfSlaveBase, integrator_variables, int_param, real_input,
+                             real_output, real_param, str_param)
 from ancf_model.forces import FORMULATIONS
 from ancf_model.integrators import METHODS
 from ancf_model.mechanisms import SPIN_UP_CASES, SPIN_UP_MODELS, spin_up

@@ -55,7 +55,8 @@ def test_validate_and_bundle(fmus):
         assert f"binaries/linux64/{name}.so" in files
         assert entries["version"] == f"{sys.version_info[0]}.{sys.version_info[1]}"
         assert entries["guid"] == md.guid
-        assert f"resources/{lib}/__init__.py" in files and f"resources/{entries['module']}.py" in files
+        assert f"resources/{lib}/__init__.py" in files
+        assert f"resources/{entries['module'].replace('.', '/')}.py" in files       # the module the binary imports
         assert f"resources/{entries['slave_module']}.py" in files
         # the library modules the FMU never imports are not bundled, nor an un-renamed copy
         for unused in ("studies.py", "figures.py", "__main__.py"):
@@ -105,6 +106,20 @@ def test_rename_imports():
     assert out == "from ancf_model_x.a import b\nimport ancf_model_x as ancf_model\nfrom . import c\nx = 'ancf_model'\n"
     with pytest.raises(ValueError):
         build_fmu.rename_imports("import ancf_model.a\n", m)
+
+
+def test_rename_imports_of_the_runtime_subpackage():
+    """A dotted key renames the subpackage and what is under it, leaves its siblings alone (the describe step
+    then refuses them), and refuses ``import`` of it (that would bind the top-level name)."""
+    m = {"fmu_src.runtime": "ancf_fmu_runtime_x", "pythonfmu": "pythonfmu_y"}
+    src = ("from fmu_src.runtime import AncfSlaveBase\nfrom fmu_src.runtime.variables import Var\n"
+           "from fmu_src.packaging import build\nfrom pythonfmu import Fmi2Slave\n")
+    assert build_fmu.rename_imports(src, m) == ("from ancf_fmu_runtime_x import AncfSlaveBase\n"
+                                                "from ancf_fmu_runtime_x.variables import Var\n"
+                                                "from fmu_src.packaging import build\nfrom pythonfmu_y import Fmi2Slave\n")
+    for refused in ("import fmu_src.runtime\n", "import fmu_src.runtime.slave\n"):
+        with pytest.raises(ValueError):
+            build_fmu.rename_imports(refused, m)
 
 
 def test_source_hash():

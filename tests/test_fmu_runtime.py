@@ -1,4 +1,4 @@
-"""Our FMI binary (fmu_src/c/ + ancf_fmu_base.Binding) and a modelDescription that tells the truth.
+"""Our FMI binary (fmu_src/c/ + the runtime's Binding) and a modelDescription that tells the truth.
 
 * the status of each error case, through fmpy with a logger and loggingOn = fmi2False: the status is the
   one FMI 2.0 defines, the message reaches the logger and names the variable and its valid range, and a fresh

@@ -13,7 +13,7 @@
 /* statuses: the same numbers in FMI 2.0 (fmi2Status) and FMI 3.0 (fmi3Status) */
 enum { ST_OK = 0, ST_WARNING = 1, ST_DISCARD = 2, ST_ERROR = 3, ST_FATAL = 4 };
 
-/* instance states, as bits (ancf_fmu_base.PHASE_BITS uses the same values) */
+/* instance states, as bits (fmu_src/runtime/status.py: PHASE_BITS uses the same values) */
 enum { S_INSTANTIATED = 1, S_INIT = 2, S_STEP = 4, S_TERMINATED = 16, S_ERROR = 32, S_FATAL = 64 };
 #define S_ANY (S_INSTANTIATED | S_INIT | S_STEP | S_TERMINATED | S_ERROR)
 #define S_GET (S_INIT | S_STEP | S_TERMINATED | S_ERROR)

@@ -7,7 +7,7 @@
  *     cc -O2 -fPIC -shared -fvisibility=hidden -I<FMI 2.0 headers> core.c python_link.c fmi2.c -o <id>.so \
  *        -ldl -pthread
  *
- * The binary holds no model: every FMI call goes to the instance's Python Binding (ancf_fmu_base.Binding, bundled in resources/), which
+ * The binary holds no model: every FMI call goes to the instance's Python Binding (fmu_src/runtime/), which
  * returns a status. This layer checks each call against the FMI 2.0 state machine (a call in the wrong
  * state is fmi2Error and changes nothing) and the pointers it gets; fmi2Fatal only when Python itself
  * fails. Once a host interpreter has finalized, fmi2Terminate, fmi2FreeFMUstate and fmi2FreeInstance only

@@ -1,6 +1,6 @@
 /*
  * python_link.c - the FMU's Python runtime, seen from C: the C API by dlsym, starting or joining the
- * interpreter, the GIL, and calling the instance's Binding (ancf_fmu_base.Binding), which returns a
+ * interpreter, the GIL, and calling the instance's Binding (fmu_src/runtime/binding.py), which returns a
  * status for every call.
  *
  *   - No link against libpython, no Python headers: the functions of the C API used here are resolved

@@ -1,5 +1,5 @@
 /*
- * python_link.h - the link between a binary and the FMU's Python runtime (fmu_src/ancf_fmu_base.py): the CPython
+ * python_link.h - the link between a binary and the FMU's Python runtime (fmu_src/runtime/): the CPython
  * C API resolved with dlsym, starting or joining the interpreter, the GIL, and calling the runtime's
  * Binding object of an instance. No FMI version here: values are plain C types (double, int, const char *),
  * statuses the ST_* numbers of core.h.
