@@ -1,12 +1,13 @@
 """pythonfmu slave: the paper's flexible slider-crank as an FMI 2.0 co-simulation FMU.
 
-Only declarations live here; the mapping is in fmu_src/runtime. build_fmu.py bundles this
+Only declarations and data live here; the mapping is in fmu_src/runtime. The build bundles this
 script with the imports below rewritten to per-FMU module names.
 """
 from pythonfmu import DefaultExperiment
 
-from fmu_src.runtime import (AncfSlaveBase, integrator_variables, int_param, real_input,
+from fmu_src.runtime import (AncfSlaveBase, CrossCheck, integrator_variables, int_param, real_input,
                              real_output, real_param, str_param)
+from ancf_model.drives import crank_torque_law
 from ancf_model.forces import FORMULATIONS
 from ancf_model.integrators import METHODS
 from ancf_model.mechanisms import SLIDER_CRANK_MODELS, slider_crank
@@ -27,6 +28,8 @@ _FROM_AUTO = " (unless set: with model = auto, the selection's)"
 #: step until there are at most 1000 intervals). The torque sampled and held over 10 ms costs 8.8 % of the
 #: rod deflection's peak even with a converged model; over 1.6 ms 1.6-2.0 % (docs/stability.md, README).
 _STEP = FMU_DEFAULT_STEP["slider-crank"]
+#: the paper's crank torque law, 0 after its cut at t_off: the input of the cross-check files
+_TORQUE = crank_torque_law()
 
 
 def _make_system(**kwargs):
@@ -89,6 +92,7 @@ class SliderCrank(AncfSlaveBase):
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
     BUILD_EXPLICIT = BUILD_EXPLICIT
+    CROSS_CHECK = CrossCheck(inputs=lambda t: {"crank_torque": _TORQUE(t)}, events=(_TORQUE.t_off,))
 
     select = staticmethod(fmu_selection)
 

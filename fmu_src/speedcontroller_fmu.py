@@ -1,8 +1,8 @@
 """pythonfmu slave: a sampled PI speed controller (ancf_model.control) as an FMI 2.0 co-simulation FMU.
 
-Only declarations live here; the law is ancf_model.control.pi_sample (the one the library's monolithic
-SpeedControl uses), the FMI mapping is in fmu_src/runtime. build_fmu.py bundles this script with the imports
-below rewritten to per-FMU module names.
+Only declarations and data live here; the law is ancf_model.control.pi_sample (the one the library's
+monolithic SpeedControl uses), the FMI mapping is in fmu_src/runtime. The build bundles this script with the
+imports below rewritten to per-FMU module names.
 
 fmi2DoStep(t, h) samples the inputs at t and holds the command until t + h; the torque output is that
 command (0 before the first step), so setting an input changes the output only at the next fmi2DoStep:
@@ -13,7 +13,7 @@ The default gains close a stable loop around SliderCrank at its defaults.
 """
 from pythonfmu import DefaultExperiment
 
-from fmu_src.runtime import AncfSlaveBase, int_param, real_input, real_output, real_param, str_param
+from fmu_src.runtime import AncfSlaveBase, SspSystem, int_param, real_input, real_output, real_param, str_param
 from ancf_model.control import (MAX_FILTER_ORDER, SETPOINT_PROFILE_DEFAULTS, SETPOINT_SOURCES,
                                 SPEED_CONTROL_DEFAULTS, SampledController, speed_controller)
 
@@ -22,6 +22,7 @@ BUILD_EXPLICIT: tuple = ()  # names given at build time, written by build_fmu.py
 
 _GAINS = SPEED_CONTROL_DEFAULTS
 _PROFILE = SETPOINT_PROFILE_DEFAULTS
+_STOP = 40.0
 
 
 class SpeedController(AncfSlaveBase):
@@ -31,7 +32,7 @@ class SpeedController(AncfSlaveBase):
     description = ("PI speed controller (filter of first-order stages on the measured speed, torque limit with "
                    "conditional-integration anti-windup), sampled at every communication point. Its defaults "
                    "close the speed loop of the SliderCrank FMU at its defaults.")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=40.0, step_size=1e-3)
+    default_experiment = DefaultExperiment(start_time=0.0, stop_time=_STOP, step_size=1e-3)
 
     make_system = staticmethod(speed_controller)
     Simulation = SampledController
@@ -66,3 +67,12 @@ class SpeedController(AncfSlaveBase):
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
     BUILD_EXPLICIT = BUILD_EXPLICIT
+    #: the speed loop around SliderCrank (no cross-check files: the controller has no mechanism to check)
+    SSP_SYSTEMS = (SspSystem(
+        name="SliderCrankSpeedControl",
+        description="PI speed controller (SpeedController.fmu) closing the crank-speed loop of the flexible "
+                    "slider-crank (SliderCrank.fmu)",
+        components=("SpeedController", "SliderCrank"),
+        connections=(("SliderCrank", "crank_speed", "SpeedController", "measured_speed"),
+                     ("SpeedController", "torque", "SliderCrank", "crank_torque")),
+        stop_time=_STOP),)

@@ -1,6 +1,6 @@
 """pythonfmu slave: the spin-up beam (Simo & Vu-Quoc / Wu & Haug) as an FMI 2.0 co-simulation FMU.
 
-Only declarations live here; the mapping is in fmu_src/runtime. build_fmu.py bundles this
+Only declarations and data live here; the mapping is in fmu_src/runtime. The build bundles this
 script with the imports below rewritten to per-FMU module names.
 
 The start values of the beam and profile data are the Simo & Vu-Quoc case's. With case = "wu", every one
@@ -8,7 +8,7 @@ of them that keeps its start value takes the Wu & Haug value; one set to another
 """
 from pythonfmu import DefaultExperiment
 
-from fmu_src.runtime import (AncfSlaveBase, integrator_variables, int_param, real_input,
+from fmu_src.runtime import (AncfSlaveBase, CrossCheck, integrator_variables, int_param, real_input,
                              real_output, real_param, str_param)
 from ancf_model.forces import FORMULATIONS
 from ancf_model.integrators import METHODS
@@ -100,6 +100,8 @@ class SpinUp(AncfSlaveBase):
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
     BUILD_EXPLICIT = BUILD_EXPLICIT
+    #: the default drive is the built-in profile: the inputs are unused (zero)
+    CROSS_CHECK = CrossCheck(inputs=lambda t: {"hub_speed_command": 0.0, "hub_torque": 0.0})
 
     select = staticmethod(fmu_selection)
 

@@ -1,5 +1,7 @@
-"""Shared helpers of the FMU tests (test_fmu.py, test_fmu_runtime.py): one build of both FMUs per test
-session, an fmpy FMU2Slave wrapper that captures the log, the C host, and library runs to compare with."""
+"""Shared helpers of the FMU tests (test_fmu*.py, tests/test_cosim.py): one build of the FMUs per test session,
+an fmpy FMU2Slave wrapper that captures the log, the C host, and library runs to compare with.
+
+The build is fmu_src.packaging (imported from the repository's root, which this module puts on sys.path)."""
 import math
 import os
 import shutil
@@ -17,7 +19,12 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-import build_fmu  # noqa: E402
+from fmu_src.packaging.binary import find_c_compiler  # noqa: E402
+from fmu_src.packaging.build import build  # noqa: E402
+from fmu_src.packaging.cross_check import write_cross_check  # noqa: E402
+from fmu_src.packaging.python_config import ENV_PYTHON, ENV_SITE  # noqa: E402
+from fmu_src.packaging.slaves import fmu_parameters, with_cross_check  # noqa: E402
+from ancf_model.drives import crank_torque_law  # noqa: E402
 from ancf_model.mechanisms import slider_crank, spin_up  # noqa: E402
 from ancf_model.simulation import Simulation  # noqa: E402
 
@@ -34,15 +41,16 @@ def built_fmus(tmp_path_factory):
     """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) with our binary and short cross-check
     files of the mechanisms, built once per session."""
     if "fmus" not in _BUILT:
-        if build_fmu.find_c_compiler() is None:
+        if find_c_compiler() is None:
             import pytest
             pytest.skip("no C compiler (cc, gcc, clang) on PATH: our FMI binary cannot be built")
         dest = tmp_path_factory.mktemp("fmus")
-        paths = build_fmu.build(dest=dest, cross_check=False, verbose=False, binary="ours")
-        for name in build_fmu.CROSS_CHECK:
-            build_fmu.write_cross_check(name, dest, stop_time=SHORT[name])
+        paths = build(dest=dest, cross_check=False, verbose=False, binary="ours")
+        mechanisms = with_cross_check()
+        for name in mechanisms:
+            write_cross_check(name, dest, stop_time=SHORT[name])
         # the mechanisms; the SpeedController FMU and the SSP are in dest too (tests/test_cosim.py)
-        _BUILT["fmus"] = (dest, {name: paths[name] for name in build_fmu.CROSS_CHECK})
+        _BUILT["fmus"] = (dest, {name: paths[name] for name in mechanisms})
     return _BUILT["fmus"]
 
 
@@ -111,8 +119,8 @@ class Instance:
             self.fmu.freeInstance()
 
 
-def torque(t):
-    return build_fmu.slider_crank_torque(t)
+#: the paper's crank torque law M(t) = 0.01 (1 - exp(-t/0.167)) N m for t <= 0.7 s, 0 after
+torque = crank_torque_law()
 
 
 def lockstep(inst, sim, outputs, h, n, fmu_input, lib_input, law):
@@ -139,7 +147,7 @@ def fmpy_command():
 
 def lib_sim(name, mech=None, **integ):
     """A library Simulation with the FMU's default model and internal step unless given."""
-    params, defaults = build_fmu.fmu_parameters(name)        # the FMU's configuration at its start values
+    params, defaults = fmu_parameters(name)        # the FMU's configuration at its start values
     explicit = {k: v for k, v in params.items() if v is not None and k in ("model", "formulation")}
     if name == "SliderCrank":
         explicit.update({k: params[k] for k in ("crank_elements", "rod_elements", "rod_modes") if params.get(k)
@@ -157,7 +165,7 @@ def lib_sim(name, mech=None, **integ):
 
 # ----------------------------------------------------------------------------- the C host
 def c_compiler():
-    return build_fmu.find_c_compiler()
+    return find_c_compiler()
 
 
 def compile_c_host(dest):
@@ -173,7 +181,7 @@ def scrubbed_env(**extra):
     """The environment of a plain C tool: no LD_PRELOAD, no PYTHONPATH, no Python home or venv."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("LD_PRELOAD", "LD_LIBRARY_PATH", "PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV",
-                        "PYTHONSTARTUP", "PYTHONMALLOC", build_fmu.ENV_PYTHON, build_fmu.ENV_SITE)}
+                        "PYTHONSTARTUP", "PYTHONMALLOC", ENV_PYTHON, ENV_SITE)}
     env["PATH"] = "/usr/local/bin:/usr/bin:/bin"
     env.update(extra)
     return env
@@ -204,7 +212,7 @@ def max_rel_error(y, y_ref):
     return float(np.max(np.abs(y - y_ref)) / np.max(np.abs(y_ref)))
 
 
-__all__ = ["ROOT", "build_fmu", "SHORT", "FMI_OK", "FMI_WARNING", "FMI_DISCARD", "FMI_ERROR", "FMI_FATAL", "SC_OUT",
+__all__ = ["ROOT", "SHORT", "FMI_OK", "FMI_WARNING", "FMI_DISCARD", "FMI_ERROR", "FMI_FATAL", "SC_OUT",
            "SU_OUT", "built_fmus", "unzipped", "Instance", "torque", "lockstep", "fmpy_command", "lib_sim",
            "c_compiler", "compile_c_host", "scrubbed_env", "c_host_args", "parse_c_host", "max_rel_error",
            "slider_crank", "spin_up", "Simulation", "math", "shutil"]

@@ -243,14 +243,16 @@ def test_a_diverging_cosimulation_ends_with_a_message_and_finite_rows(dist, tmp_
 # ----------------------------------------------------------------------------- three masters, the SSP
 def test_the_ssp_is_valid_and_names_both_fmus_and_the_loop(dist):
     import zipfile
-    import build_fmu
+    from fmu_src.packaging.slaves import slave_class
+    from fmu_src.packaging.ssp import check_ssd
     with zipfile.ZipFile(dist / "SliderCrankSpeedControl.ssp") as z:
         names = set(z.namelist())
         ssd = z.read("SystemStructure.ssd")
     assert {"SystemStructure.ssd", "resources/SliderCrank.fmu", "resources/SpeedController.fmu"} <= names
-    build_fmu.check_ssd(ssd)                       # the SSP 1.0 schema (raises if invalid)
+    check_ssd(ssd)                                 # the SSP 1.0 schema (raises if invalid)
     text = ssd.decode()
-    for a, b in build_fmu.SSP_CONNECTIONS[0][:2], build_fmu.SSP_CONNECTIONS[1][:2]:
+    (system,) = slave_class("SpeedController").SSP_SYSTEMS       # the loop the controller's slave declares
+    for a, b in system.connections[0][:2], system.connections[1][:2]:
         assert f'startElement="{a}" startConnector="{b}"' in text
 
 

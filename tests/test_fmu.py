@@ -17,9 +17,13 @@ fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description  # noqa: E402
 from fmpy.util import read_csv, read_ref_opt_file, validate_result  # noqa: E402
 
-from fmu_support import (ROOT, SC_OUT, SHORT, SU_OUT, Instance, build_fmu, built_fmus, c_compiler,  # noqa: E402
+from fmu_support import (ROOT, SC_OUT, SHORT, SU_OUT, Instance, built_fmus, c_compiler,  # noqa: E402
                          c_host_args, compile_c_host, fmpy_command, lib_sim, lockstep, max_rel_error, parse_c_host,
                          scrubbed_env, torque)
+from fmu_src.packaging.build import build  # noqa: E402
+from fmu_src.packaging.cross_check import write_cross_check  # noqa: E402
+from fmu_src.packaging.slaves import with_cross_check  # noqa: E402
+from fmu_src.packaging.sources import rename_imports, source_hash  # noqa: E402
 
 
 @pytest.fixture(scope="session")
@@ -81,8 +85,8 @@ def test_module_names_are_content_hashes(fmus, tmp_path):
                                   line.startswith("#")) if k in ("module", "slave_module")} | \
             {"packages": sorted(line.split("=", 1)[1] for line in cfg.splitlines() if line.startswith("package="))}
 
-    again = build_fmu.build(["SliderCrank"], dest=tmp_path / "same", cross_check=False, verbose=False, binary="ours")
-    other = build_fmu.build(["SliderCrank"], dest=tmp_path / "other", overrides={"SliderCrank": {"E_rod": 1e8}},
+    again = build(["SliderCrank"], dest=tmp_path / "same", cross_check=False, verbose=False, binary="ours")
+    other = build(["SliderCrank"], dest=tmp_path / "other", overrides={"SliderCrank": {"E_rod": 1e8}},
                             cross_check=False, verbose=False, binary="ours")
     a, b, c = names(paths["SliderCrank"]), names(again["SliderCrank"]), names(other["SliderCrank"])
     assert a == b
@@ -102,10 +106,10 @@ def test_build_help():
 def test_rename_imports():
     m = {"ancf_model": "ancf_model_x"}
     src = "from ancf_model.a import b\nimport ancf_model\nfrom . import c\nx = 'ancf_model'\n"
-    out = build_fmu.rename_imports(src, m)
+    out = rename_imports(src, m)
     assert out == "from ancf_model_x.a import b\nimport ancf_model_x as ancf_model\nfrom . import c\nx = 'ancf_model'\n"
     with pytest.raises(ValueError):
-        build_fmu.rename_imports("import ancf_model.a\n", m)
+        rename_imports("import ancf_model.a\n", m)
 
 
 def test_rename_imports_of_the_runtime_subpackage():
@@ -114,25 +118,25 @@ def test_rename_imports_of_the_runtime_subpackage():
     m = {"fmu_src.runtime": "ancf_fmu_runtime_x", "pythonfmu": "pythonfmu_y"}
     src = ("from fmu_src.runtime import AncfSlaveBase\nfrom fmu_src.runtime.variables import Var\n"
            "from fmu_src.packaging import build\nfrom pythonfmu import Fmi2Slave\n")
-    assert build_fmu.rename_imports(src, m) == ("from ancf_fmu_runtime_x import AncfSlaveBase\n"
+    assert rename_imports(src, m) == ("from ancf_fmu_runtime_x import AncfSlaveBase\n"
                                                 "from ancf_fmu_runtime_x.variables import Var\n"
                                                 "from fmu_src.packaging import build\nfrom pythonfmu_y import Fmi2Slave\n")
     for refused in ("import fmu_src.runtime\n", "import fmu_src.runtime.slave\n"):
         with pytest.raises(ValueError):
-            build_fmu.rename_imports(refused, m)
+            rename_imports(refused, m)
 
 
 def test_source_hash():
-    a = build_fmu.source_hash({"x.py": b"1", "y.py": b"2"})
-    assert len(a) == 10 and a == build_fmu.source_hash({"y.py": b"2", "x.py": b"1"})
-    assert a != build_fmu.source_hash({"x.py": b"1", "y.py": b"3"})
-    assert a != build_fmu.source_hash({"x.py": b"1", "z.py": b"2"})        # the path counts too
+    a = source_hash({"x.py": b"1", "y.py": b"2"})
+    assert len(a) == 10 and a == source_hash({"y.py": b"2", "x.py": b"1"})
+    assert a != source_hash({"x.py": b"1", "y.py": b"3"})
+    assert a != source_hash({"x.py": b"1", "z.py": b"2"})        # the path counts too
 
 
 # ------------------------------------------------------------------- cross-check files
 def test_cross_check_layout(fmus):
     dest, _ = fmus
-    for name in build_fmu.CROSS_CHECK:         # the mechanism FMUs (the controller has no cross-check files)
+    for name in with_cross_check():         # the mechanism FMUs (the controller has no cross-check files)
         opt = read_ref_opt_file(str(dest / f"{name}_ref.opt"))
         assert opt["StopTime"] == SHORT[name] and opt["StartTime"] == 0.0
         ref = read_csv(str(dest / f"{name}_ref.csv"))
@@ -149,7 +153,7 @@ def test_cross_check_input_has_both_sides_of_the_torque_cut(tmp_path):
     """At t = 0.7 s the input file holds two rows: the last value of the law before the cut,
     0.01 (1 - exp(-0.7/0.167)) = 0.00985 N.m, then 0. (A file with 0 in both rows ramps the torque down over
     0.69..0.70 s: 8 % off the reference at a 1 ms interval.)"""
-    build_fmu.write_cross_check("SliderCrank", tmp_path, stop_time=0.72)
+    write_cross_check("SliderCrank", tmp_path, stop_time=0.72)
     inp = read_csv(str(tmp_path / "SliderCrank_in.csv"))
     at = np.flatnonzero(inp["time"] == 0.7)
     assert len(at) == 2 and at[1] == at[0] + 1

@@ -12,7 +12,8 @@ from fmpy import read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 
-from fmu_support import FMI_ERROR, Instance, build_fmu, built_fmus, fmpy_command, max_rel_error  # noqa: E402
+from fmu_support import FMI_ERROR, Instance, built_fmus, fmpy_command, max_rel_error  # noqa: E402
+from fmu_src.packaging.cross_check import write_input_file  # noqa: E402
 from ancf_model import selection  # noqa: E402
 
 #: the outputs the stated accuracy covers (the crank speed and slider velocity carry the links' unresolved
@@ -49,7 +50,7 @@ def test_slider_crank_defaults_meet_3_percent_through_fmpy_simulate(fmus, tmp_pa
     dest, paths = fmus
     md = read_model_description(str(paths["SliderCrank"]))
     assert float(md.defaultExperiment.stepSize) == 1.6e-3
-    inp = build_fmu.write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 1.6e-3)
+    inp = write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 1.6e-3)
     base = fmpy_command()
     for interval in (None, 1e-3):
         out = tmp_path / f"sc_{interval}.csv"
@@ -102,7 +103,7 @@ def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):
     """accuracy = 0.06 picks a cheaper configuration, which meets 6 % at 1 ms with the sampled torque; an
     accuracy that no measured configuration meets is an FMI error that names it and the smallest possible."""
     _, paths = fmus
-    inp = read_csv(str(build_fmu.write_input_file("SliderCrank", Path(paths["SliderCrank"]).parent / "sc_in_acc.csv",
+    inp = read_csv(str(write_input_file("SliderCrank", Path(paths["SliderCrank"]).parent / "sc_in_acc.csv",
                                                   1.6, 1.6e-3)))
     chosen = selection.fmu_selection("slider-crank", 0.06)
     default = selection.fmu_selection("slider-crank", 0.03)

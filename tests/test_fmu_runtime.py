@@ -29,9 +29,16 @@ from fmpy.fmi2 import FMU2Slave, fmi2LastSuccessfulTime, fmi2Terminated  # noqa:
 from fmpy.util import read_csv  # noqa: E402
 
 from fmu_support import (ROOT, FMI_DISCARD, FMI_ERROR, FMI_FATAL, FMI_OK, SC_OUT, SU_OUT, Instance,  # noqa: E402
-                         Simulation, build_fmu, built_fmus, c_compiler, c_host_args, compile_c_host,
+                         Simulation, built_fmus, c_compiler, c_host_args, compile_c_host,
                          max_rel_error, scrubbed_env, slider_crank, spin_up, unzipped)
 from ancf_model.mechanisms import SPIN_UP_CASES  # noqa: E402
+from fmu_src.packaging import binary  # noqa: E402
+from fmu_src.packaging.binary import compile_binary, prepare_binary, pythonfmu_binary  # noqa: E402
+from fmu_src.packaging.build import build, package  # noqa: E402
+from fmu_src.packaging.cross_check import write_input_file  # noqa: E402
+from fmu_src.packaging.model_description import package_version  # noqa: E402
+from fmu_src.packaging.python_config import CONFIG_FILE, ENV_PYTHON  # noqa: E402
+from fmu_src.packaging.slaves import fmu_parameters  # noqa: E402
 from ancf_model import selection  # noqa: E402
 from ancf_model.modes import MAX_MODES  # noqa: E402
 
@@ -75,7 +82,7 @@ def test_model_description_tells_the_truth(fmus, name):
     assert cosim.canInterpolateInputs and cosim.needsExecutionTool and cosim.maxOutputDerivativeOrder == 0
     assert cosim.canHandleVariableCommunicationStepSize and not cosim.canBeInstantiatedOnlyOncePerProcess
     assert float(md.defaultExperiment.tolerance) == float(var["tol"].start) == 1e-6
-    assert md.version == build_fmu.package_version() and md.license == "MIT" and md.copyright
+    assert md.version == package_version() and md.license == "MIT" and md.copyright
     outputs = [v for v in md.modelVariables if v.causality == "output"]
     inputs = {v.name for v in md.modelVariables if v.causality == "input"}
     parameters = {v.name for v in md.modelVariables if v.causality == "parameter"}
@@ -386,7 +393,7 @@ def test_fmu_state_errors(fmus):
 def _copy_with_config(fmu_path, dest, **changes):
     """An unzipped copy of the FMU with entries of resources/fmu_python.cfg replaced."""
     unzip = Path(extract(str(fmu_path), unzipdir=str(dest)))
-    cfg = unzip / "resources" / build_fmu.CONFIG_FILE
+    cfg = unzip / "resources" / CONFIG_FILE
     lines = []
     for line in cfg.read_text().splitlines():
         key = line.split("=", 1)[0]
@@ -419,7 +426,7 @@ def test_instantiate_fails_with_a_message_in_a_python_host(fmus, tmp_path):
     msgs = _instantiate_messages(path, unzipped(path), guid="{not-the-guid}")
     assert "GUID {not-the-guid} does not match" in msgs[0][2]
     unzip = _copy_with_config(path, tmp_path / "s")
-    (unzip / "resources" / build_fmu.CONFIG_FILE).unlink()
+    (unzip / "resources" / CONFIG_FILE).unlink()
     msgs = _instantiate_messages(path, unzip)
     assert "fmu_python.cfg" in msgs[0][2]
     assert fresh_instance_works(path, "SliderCrank")
@@ -432,13 +439,13 @@ def test_instantiate_fails_with_a_message_when_python_is_missing(fmus, c_host, t
     path = paths["SliderCrank"]
     missing = "/nonexistent/lib/libpython3.11.so.1.0"
     cases = [(_copy_with_config(path, tmp_path / "cfg", libpython=missing), {}),
-             (unzipped(path), {build_fmu.ENV_PYTHON: missing})]
+             (unzipped(path), {ENV_PYTHON: missing})]
     for unzip, env in cases:
         cmd = [str(c_host), "0.001", "0.001"] + c_host_args(path, "crank_torque", 0.0, SC_OUT, unzip=unzip)
         proc = subprocess.run(cmd, capture_output=True, text=True, env=scrubbed_env(**env), timeout=60)
         assert proc.returncode == 2, proc.stderr
         assert "fmi2Instantiate failed" in proc.stderr
-        assert missing in proc.stderr and build_fmu.ENV_PYTHON in proc.stderr, proc.stderr
+        assert missing in proc.stderr and ENV_PYTHON in proc.stderr, proc.stderr
 
 
 def test_a_broken_python_side_is_fatal_an_exception_is_an_error(fmus, tmp_path):
@@ -462,7 +469,7 @@ def test_a_broken_python_side_is_fatal_an_exception_is_an_error(fmus, tmp_path):
                     raise KeyboardInterrupt("the Python side stops")
                 return True
     '''))
-    fmu = build_fmu.package(script, "Broken", tmp_path / "fmu", binary=("ours", _our_binary(tmp_path)))
+    fmu = package(script, "Broken", tmp_path / "fmu", binary=("ours", _our_binary(tmp_path)))
     inst = Instance(fmu, logging_on=False)
     try:
         inst.step(0.1)
@@ -494,7 +501,7 @@ _BINARY = {}
 
 def _our_binary(tmp_path):
     if "so" not in _BINARY:
-        _BINARY["so"] = build_fmu.compile_binary(tmp_path / "fmi2_cs.so")
+        _BINARY["so"] = compile_binary(tmp_path / "fmi2_cs.so")
     return _BINARY["so"]
 
 
@@ -522,8 +529,8 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
     continuous inputs: it assigns the derivatives to an array of 9, "ValueError: Can only assign sequence of
     same size"; so this test does what that loop does, with FMU2Slave.)"""
     _, paths = fmus
-    inp = read_csv(str(build_fmu.write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 0.01)))
-    params, integ = build_fmu.fmu_parameters("SliderCrank")       # the FMU's default configuration
+    inp = read_csv(str(write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 0.01)))
+    params, integ = fmu_parameters("SliderCrank")       # the FMU's default configuration
     lib = Simulation(slider_crank(**params), **integ).run(1.6, 0.01)
     fine = Simulation(slider_crank(**params), **dict(integ, h_max=1e-4)).run(1.6, 0.01)
     outs = ("rod_midpoint_deflection", "crank_angle")
@@ -729,8 +736,8 @@ def test_valgrind_no_invalid_access_in_our_binary(c_host, tmp_path):
     valgrind = shutil.which("valgrind")
     if valgrind is None:
         pytest.skip("valgrind not found on PATH (Debian: apt-get install valgrind)")
-    fmu = build_fmu.package(ROOT / "benchmarks" / "trivial_slave.py", "Trivial", tmp_path / "trivial",
-                            binary=build_fmu.prepare_binary("ours", tmp_path))
+    fmu = package(ROOT / "benchmarks" / "trivial_slave.py", "Trivial", tmp_path / "trivial",
+                            binary=prepare_binary("ours", tmp_path))
     base = [valgrind, "--error-limit=no", "--num-callers=40"]
     py = base + [sys.executable, "-c", _WORKER, str(fmu), str(unzipped(fmu))]
     c = base + [str(c_host), "0.003", "0.001"] + c_host_args(fmu, "u", 0.5, ("y",))
@@ -749,12 +756,12 @@ def test_valgrind_no_invalid_access_in_our_binary(c_host, tmp_path):
 
 # ----------------------------------------------------------------------- no C compiler
 def test_fallback_to_pythonfmu_binary_without_a_compiler(tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(build_fmu, "find_c_compiler", lambda: None)
+    monkeypatch.setattr(binary, "find_c_compiler", lambda: None)
     with pytest.warns(RuntimeWarning, match="NO C COMPILER FOUND"):
-        paths = build_fmu.build(["SliderCrank"], dest=tmp_path, cross_check=False, verbose=False)
+        paths = build(["SliderCrank"], dest=tmp_path, cross_check=False, verbose=False)
     assert "NO C COMPILER FOUND" in capsys.readouterr().err
     with zipfile.ZipFile(paths["SliderCrank"]) as z:
-        assert z.read("binaries/linux64/SliderCrank.so") == build_fmu.pythonfmu_binary().read_bytes()
+        assert z.read("binaries/linux64/SliderCrank.so") == pythonfmu_binary().read_bytes()
     md = read_model_description(str(paths["SliderCrank"]), validate=True)
     assert not md.coSimulation.canInterpolateInputs          # pythonfmu's binary cannot
     # it still runs (in its own process: pythonfmu 0.7's binary may crash at exit)
@@ -763,7 +770,7 @@ def test_fallback_to_pythonfmu_binary_without_a_compiler(tmp_path, monkeypatch, 
                           capture_output=True, text=True, timeout=120)
     assert proc.stdout.startswith("ok"), proc.stderr[-2000:]
     with pytest.raises(RuntimeError, match="no C compiler"):
-        build_fmu.prepare_binary("ours")
+        prepare_binary("ours")
 
 
 def test_valgrind_filter_reports_errors_of_our_binary():

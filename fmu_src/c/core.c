@@ -202,7 +202,7 @@ static char *trim(char *s) {
     return s;
 }
 
-/* key=value lines (written by build_fmu.py) */
+/* key=value lines (written by the build, fmu_src/packaging/python_config.py) */
 int config_read(const char *resources, Config *cfg, char *err, size_t n_err) {
     memset(cfg, 0, sizeof *cfg);
     size_t len = strlen(resources) + sizeof(CONFIG_FILE) + 2;

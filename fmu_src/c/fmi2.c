@@ -1,7 +1,7 @@
 /*
  * fmi2.c - the FMI 2.0 co-simulation layer of the cms-ancf-fmu binaries (replaces pythonfmu's
  * libpythonfmu-export.so): every fmi2* function, over the model-agnostic core (core.c) and the Python
- * link (python_link.c). build_fmu.py compiles the three into
+ * link (python_link.c). The build (fmu_src/packaging/binary.py) compiles the three into
  * binaries/linux64/<modelIdentifier>.so:
  *
  *     cc -O2 -fPIC -shared -fvisibility=hidden -I<FMI 2.0 headers> core.c python_link.c fmi2.c -o <id>.so \

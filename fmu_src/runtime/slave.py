@@ -1,7 +1,7 @@
 """``AncfSlaveBase``: the FMI variables of one slave mapped onto one library ``Simulation``.
 
 A slave module (``fmu_src/<name>_fmu.py``) subclasses it with declarations only: its variables, the library
-function that builds its ``System``. A deliberate error (an invalid parameter, a bad
+function that builds its ``System``, and its build data. A deliberate error (an invalid parameter, a bad
 ``fmi2DoStep`` argument, a state of another FMU) raises ``FmiError`` with a message that names the variable
 and its valid range. A step that the integrator cannot complete is rolled back and reported as a discard
 (``_fmi_do_step`` returns False). The binding (``binding.py``) turns both into FMI statuses.
@@ -17,6 +17,7 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 from pythonfmu.variables import Integer, Real, String
 
 from . import pythonfmu_compat as compat
+from .build_data import CrossCheck, SspSystem
 from .state_format import FmuState
 from .status import FmiError
 from .variables import Var
@@ -31,6 +32,9 @@ class AncfSlaveBase(Fmi2Slave):
       BUILD_EXPLICIT: names whose start value was given at build time (never derived)
       make_system:    staticmethod(**kwargs) -> System (the mechanism function)
       Simulation:     the library's Simulation class
+    and, read by the build only (fmu_src/packaging):
+      CROSS_CHECK:    a CrossCheck (the FMI Cross-Check files' inputs and reference), or None: no files
+      SSP_SYSTEMS:    the SspSystem structures this FMU closes (built when all their components are)
     """
 
     VARIABLES: Tuple[Var, ...] = ()
@@ -38,6 +42,8 @@ class AncfSlaveBase(Fmi2Slave):
     BUILD_EXPLICIT: Tuple[str, ...] = ()
     make_system: Callable[..., Any] = None
     Simulation: Any = None
+    CROSS_CHECK: Optional[CrossCheck] = None
+    SSP_SYSTEMS: Tuple[SspSystem, ...] = ()
 
     license = "MIT"
     copyright = "Copyright (c) the cms-ancf-fmu authors"

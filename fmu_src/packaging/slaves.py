@@ -1,0 +1,132 @@
+"""The FMUs fmu_src declares (``fmu_src.SLAVES``) and their slave classes, imported into the build process.
+
+Everything the build knows of an FMU comes from its slave class: its variables, its DefaultExperiment, its
+cross-check inputs (``CROSS_CHECK``), the SSP systems it closes (``SSP_SYSTEMS``).
+"""
+from __future__ import annotations
+
+import importlib
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional, Sequence
+
+from fmu_src import SLAVES
+
+from .sources import FMU_SRC, LIBRARY_DIR
+
+
+@dataclass(frozen=True)
+class FmuSpec:
+    name: str            # FMU model name = class name = model identifier
+    script: str          # slave script in fmu_src/
+
+    @property
+    def script_module(self) -> str:
+        return Path(self.script).stem
+
+    @property
+    def path(self) -> Path:
+        return FMU_SRC / self.script
+
+
+FMUS: Dict[str, FmuSpec] = {name: FmuSpec(name, f"{module}.py") for name, module in SLAVES.items()}
+
+
+def use_library(library_dir: Path = LIBRARY_DIR):
+    """Make the library in ``library_dir`` importable (its parent on sys.path) for the build's own runs."""
+    parent = str(Path(library_dir).resolve().parent)
+    if parent not in sys.path:
+        sys.path.insert(0, parent)
+
+
+def slave_class(name: str, library_dir: Path = LIBRARY_DIR):
+    """The slave class of FMU ``name`` (module ``fmu_src.<script>``), with the library from library_dir."""
+    use_library(library_dir)
+    module = importlib.import_module(f"fmu_src.{FMUS[name].script_module}")
+    return getattr(module, name)
+
+
+def with_cross_check(names: Sequence[str] = tuple(FMUS), library_dir: Path = LIBRARY_DIR) -> List[str]:
+    """The FMUs among ``names`` whose slave declares FMI Cross-Check files (CROSS_CHECK)."""
+    return [name for name in names if slave_class(name, library_dir).CROSS_CHECK is not None]
+
+
+def configured(cls, overrides: Dict[str, object]):
+    """An instance of slave class ``cls`` as the FMU built with ``overrides`` starts."""
+    sub = type(cls.__name__, (cls,), {"BUILD_DEFAULTS": dict(overrides), "BUILD_EXPLICIT": tuple(overrides),
+                                      "__module__": cls.__module__})
+    return sub(instance_name="build_fmu")
+
+
+def build_defaults(name: str, overrides: Optional[Dict[str, object]] = None,
+                   library_dir: Path = LIBRARY_DIR) -> Dict[str, object]:
+    """The start-value overrides written into the FMU for ``overrides`` (by FMU variable name): the given
+    values, plus the values in use of the derived parameters that they change (e.g. SpinUp.case=wu changes
+    the start value of length to Wu & Haug's 8 m)."""
+    cls = slave_class(name, library_dir)
+    known = {v.name: v for v in cls.VARIABLES}
+    overrides = dict(overrides or {})
+    bad = [k for k in overrides if k not in known or known[k].kind == "output"]
+    if bad:
+        raise ValueError(f"{name}: unknown parameter/input in --set: {bad}; "
+                         f"known: {[v.name for v in cls.VARIABLES if v.kind != 'output']}")
+    values = {k: known[k].type(v) for k, v in overrides.items()}
+    if not values:
+        return {}
+    inst = configured(cls, values)
+    try:
+        inst._build(final=True)
+    except Exception as exc:  # noqa: BLE001 - FmiError from the slave
+        raise ValueError(f"{name}: --set {values}: {exc}") from None
+    out = dict(values)
+    for v in cls.VARIABLES:
+        if v.kind == "parameter" and v.derived and v.name not in values and getattr(inst, v.name) != v.start:
+            out[v.name] = getattr(inst, v.name)
+    return out
+
+
+def fmu_parameters(name: str, overrides: Optional[Dict[str, object]] = None, library_dir: Path = LIBRARY_DIR):
+    """(mechanism kwargs, Simulation kwargs) equal to what the FMU passes the library
+    at its start values (plus ``overrides``, by FMU variable name, as build_fmu --set would give them)."""
+    cls = slave_class(name, library_dir)
+    inst = configured(cls, build_defaults(name, overrides, library_dir) if overrides else {})
+    return inst._configuration()        # with model = "auto": the selection's configuration
+
+
+def check_against_library(cls, overrides):
+    """The FMU's declared outputs/inputs exist in the library's System with the same units."""
+    system = cls.make_system(**configured(cls, overrides or {})._configuration()[0])
+    signals = {**getattr(system, "input_signals", {}), **getattr(system, "output_signals", {})}
+    problems = []
+    for var in cls.VARIABLES:
+        if var.kind == "output" and var.library_name not in system.output_names:
+            problems.append(f"output {var.name}: not an output of the library system")
+        sig = signals.get(var.library_name)
+        if var.kind in ("input", "output") and sig is not None and getattr(sig, "unit", var.unit) not in ("", var.unit):
+            problems.append(f"{var.name}: unit {var.unit!r} but the library says {sig.unit!r}")
+    if problems:
+        raise RuntimeError(f"{cls.__name__}: " + "; ".join(problems))
+
+
+def parse_value(text: str):
+    """``--set`` values: an int, else a float, else the text."""
+    for conv in (int, float):
+        try:
+            return conv(text)
+        except ValueError:
+            pass
+    return text
+
+
+def parse_sets(items: Sequence[str]) -> Dict[str, Dict[str, object]]:
+    """``["FMU.variable=value", ...]`` (build_fmu --set) -> {FMU: {variable: value}}."""
+    result: Dict[str, Dict[str, object]] = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        fmu, dot, var = key.partition(".")
+        if not sep or not dot or fmu not in FMUS:
+            raise SystemExit(f"--set expects FMU.variable=value with FMU in {list(FMUS)}, got {item!r}")
+        result.setdefault(fmu, {})[var] = parse_value(value)
+    return result
+
