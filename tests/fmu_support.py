@@ -1,4 +1,4 @@
-"""Shared helpers of the FMU tests (test_fmu*.py, tests/test_cosim.py): one build of the FMUs per test session,
+"""Shared helpers of the FMU tests (tests/fmu/, tests/test_cosim.py): one build of the FMUs per test session,
 an fmpy FMU2Slave wrapper that captures the log, the C host, and library runs to compare with.
 
 The build is fmu_src.packaging (imported from the repository's root, which this module puts on sys.path)."""
@@ -119,6 +119,44 @@ class Instance:
             self.fmu.freeInstance()
 
 
+def fresh_instance_works(path, name):
+    """A new instance in this process initializes and steps (after an error in another one)."""
+    inst = Instance(path, name="fresh", logging_on=False)
+    try:
+        if name == "SliderCrank":
+            inst.set(crank_torque=0.01)
+        inst.step(1e-3)
+        inst.step(1e-3)
+        return all(np.isfinite(inst.get(SC_OUT if name == "SliderCrank" else SU_OUT))) and not inst.errors()
+    finally:
+        inst.close()
+
+
+#: a Python host (fmpy's FMU2Slave) in its own process: argv = fmu path, unzip dir, ...; prints "ok" and the
+#: first output of each after three steps
+FMPY_WORKER = r"""
+import sys
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+out = []
+for path, unzip in zip(sys.argv[1::2], sys.argv[2::2]):
+    md = read_model_description(path)
+    vr = [v.valueReference for v in md.modelVariables if v.causality == "output"]
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="p")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    for k in range(3):
+        fmu.doStep(k * 1e-3, 1e-3)
+    out.append(fmu.getReal(vr)[0])
+    fmu.terminate()
+    fmu.freeInstance()
+print("ok", *out)
+"""
+
+
 #: the paper's crank torque law M(t) = 0.01 (1 - exp(-t/0.167)) N m for t <= 0.7 s, 0 after
 torque = crank_torque_law()
 
@@ -213,6 +251,6 @@ def max_rel_error(y, y_ref):
 
 
 __all__ = ["ROOT", "SHORT", "FMI_OK", "FMI_WARNING", "FMI_DISCARD", "FMI_ERROR", "FMI_FATAL", "SC_OUT",
-           "SU_OUT", "built_fmus", "unzipped", "Instance", "torque", "lockstep", "fmpy_command", "lib_sim",
-           "c_compiler", "compile_c_host", "scrubbed_env", "c_host_args", "parse_c_host", "max_rel_error",
-           "slider_crank", "spin_up", "Simulation", "math", "shutil"]
+           "SU_OUT", "built_fmus", "unzipped", "Instance", "fresh_instance_works", "FMPY_WORKER", "torque", "lockstep",
+           "fmpy_command", "lib_sim", "c_compiler", "compile_c_host", "scrubbed_env", "c_host_args", "parse_c_host",
+           "max_rel_error", "slider_crank", "spin_up", "Simulation", "math", "shutil"]

@@ -12,19 +12,17 @@ from fmpy import read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 
-from fmu_support import FMI_ERROR, Instance, built_fmus, fmpy_command, max_rel_error  # noqa: E402
+from fmu_support import FMI_ERROR, Instance, fmpy_command, max_rel_error  # noqa: E402
 from fmu_src.packaging.cross_check import write_input_file  # noqa: E402
 from ancf_model import selection  # noqa: E402
+
 
 #: the outputs the stated accuracy covers (the crank speed and slider velocity carry the links' unresolved
 #: vibration after the torque cut, and are not covered; README)
 SC_STATED = ("rod_midpoint_deflection", "crank_angle", "slider_position")
+
+
 SU_STATED = ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_drive_torque")
-
-
-@pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    return built_fmus(tmp_path_factory)
 
 
 @pytest.fixture(scope="module")
