@@ -24,9 +24,9 @@ _AUTO = fmu_selection("slider-crank", _ACCURACY)     # the start values of the d
 _COUNTS = {"crank": (_AUTO.crank_elements, 0), "rod": (_AUTO.elements, _AUTO.modes)}
 _FROM_MODEL = " (unless set: the model's; with model = auto, the selection's)"
 _FROM_AUTO = " (unless set: with model = auto, the selection's)"
-#: DefaultExperiment step: 1.6 ms = stop time / 1000, the smallest interval fmpy uses by default (it doubles a
-#: step until there are at most 1000 intervals). The torque sampled and held over 10 ms costs 8.8 % of the
-#: rod deflection's peak even with a converged model; over 1.6 ms 1.6-2.0 % (docs/stability.md, README).
+#: DefaultExperiment step: stop time / 1000, the smallest interval fmpy uses by default (it doubles a step
+#: until there are at most 1000 intervals). A master holds the torque over each step: the shorter the step,
+#: the closer the held torque to the law (docs/stability.md).
 _STEP = FMU_DEFAULT_STEP["slider-crank"]
 #: the paper's crank torque law, 0 after its cut at t_off: the input of the cross-check files
 _TORQUE = crank_torque_law()

@@ -250,7 +250,7 @@ def describe_staged(staged: Staged, class_name: str) -> dict:
 def bytecode(files: Dict[str, bytes]) -> Dict[str, bytes]:
     """__pycache__ entries for the bundled .py files, for this Python: hash-based .pyc (PEP 552), valid
     however the unzipped files' times are set (a host unzips the FMU afresh, often on every run, and
-    Python would otherwise compile every bundled module each time: about 0.1 s per process)."""
+    Python would otherwise compile every bundled module each time)."""
     import importlib.util
     import py_compile
     out = {}

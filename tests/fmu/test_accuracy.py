@@ -27,8 +27,8 @@ SU_STATED = ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_dr
 
 @pytest.fixture(scope="module")
 def slider_crank_reference():
-    """exudyn's ANCF cable (crank 2, rod 16 elements, h = 5e-5 s): independent code, 0.56 % of the rod
-    deflection's peak from our own 32-element reference (after the torque cut; 0.02 % before)."""
+    """exudyn's ANCF cable (crank 2, rod 16 elements, h = 5e-5 s): independent code, close to our own
+    32-element reference."""
     exudyn_cable = pytest.importorskip("ancf_model.peers.exudyn_cable")
     if not exudyn_cable.exudyn_available():
         pytest.skip("exudyn is not installed (pip install -e '.[peers]')")
@@ -44,7 +44,7 @@ def _errors(result, reference, outputs):
 def test_slider_crank_defaults_meet_3_percent_through_fmpy_simulate(fmus, tmp_path, slider_crank_reference):
     """`fmpy simulate` with the cross-check input (the paper's torque law on the DefaultExperiment grid, both
     sides of the cut at 0.7 s) at fmpy's default interval (the DefaultExperiment step, 1.6 ms) and at 1 ms,
-    the torque held over each step. Measured: rod deflection 1.96 % and 1.64 % of its peak."""
+    the torque held over each step."""
     dest, paths = fmus
     md = read_model_description(str(paths["SliderCrank"]))
     assert float(md.defaultExperiment.stepSize) == 1.6e-3
@@ -67,7 +67,7 @@ def test_slider_crank_defaults_meet_3_percent_through_fmpy_simulate(fmus, tmp_pa
 def test_spin_up_defaults_meet_3_percent_through_fmpy(fmus):
     """SpinUp (Eq. 56 profile, no input) through fmpy's simulate_fmu at its default interval (40 ms, the
     whole 30 s) and at 1 ms (the spin-up phase, 0..15 s), against the Green-Lagrange reference (16 elements,
-    h = 1 ms; exudyn's cable agrees with it to 0.01 % of the tip deflections' peaks)."""
+    h = 1 ms; exudyn's cable agrees with it)."""
     _, paths = fmus
     reference = selection.reference_run("spin-up-simo", dt_out=0.01)
     for interval, stop in ((None, 30.0), (1e-3, 15.0)):

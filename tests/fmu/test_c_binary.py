@@ -138,9 +138,9 @@ def test_valgrind_no_invalid_access_in_our_binary(c_host, tmp_path):
 
     The slave is the trivial y = u one (benchmarks/trivial_slave.py), packed by the build with our binary: the
     binary is the same in every FMU, and under valgrind the mechanism FMUs' numba import alone takes many
-    minutes. (Run by hand on SliderCrank and SpinUp; see the README. Measured: the runs report invalid reads
-    inside ld.so's own rpath handling and uninitialised values inside CPython, none with a frame of ours;
-    pythonfmu 0.7's binary shows an invalid read in its finalizer.)"""
+    minutes. (Run by hand on SliderCrank and SpinUp, the runs report invalid reads inside ld.so's own rpath
+    handling and uninitialised values inside CPython, none with a frame of ours; pythonfmu 0.7's binary shows
+    an invalid read in its finalizer.)"""
     valgrind = shutil.which("valgrind")
     if valgrind is None:
         pytest.skip("valgrind not found on PATH (Debian: apt-get install valgrind)")

@@ -31,7 +31,7 @@ def test_cross_check_layout(fmus):
 def test_cross_check_input_has_both_sides_of_the_torque_cut(tmp_path):
     """At t = 0.7 s the input file holds two rows: the last value of the law before the cut,
     0.01 (1 - exp(-0.7/0.167)) = 0.00985 N.m, then 0. (A file with 0 in both rows ramps the torque down over
-    0.69..0.70 s: 8 % off the reference at a 1 ms interval.)"""
+    the last interval before the cut, far off the reference.)"""
     write_cross_check("SliderCrank", tmp_path, stop_time=0.72)
     inp = read_csv(str(tmp_path / "SliderCrank_in.csv"))
     at = np.flatnonzero(inp["time"] == 0.7)
@@ -51,11 +51,10 @@ def test_fmpy_simulate_cli_matches_reference(fmus, tmp_path, name):
     """fmpy simulate with the cross-check input at a 1 ms interval against the library's converged reference.
 
     fmpy's validate_result only counts samples outside a band of +-10 % of the signal's range around the
-    reference, widened by +-10 of 1000 samples in time: errors of several per cent pass it (8 % did, with
+    reference, widened by +-10 of 1000 samples in time: errors of several per cent pass it (they did, with
     the torque cut missing from the input file). So this test bounds the maximum error relative to the peak
-    of each output too. Measured over these short horizons (model = auto): SliderCrank 1.9 % (slider velocity;
-    rod deflection 1.2 %: the input is held over each 1 ms step while the reference samples it every
-    0.25 ms), SpinUp 1.1e-5 (the FMU steps 1 ms, the reference h_max/4 = 2.5 ms)."""
+    of each output too: wider for SliderCrank, whose input is held over each 1 ms step while the reference
+    samples it every h_max/4, than for SpinUp, which has no input (model = auto)."""
     dest, paths = fmus
     out = tmp_path / f"{name}_out.csv"
     cmd = fmpy_command() + ["simulate", str(paths[name]), "--input-file", str(dest / f"{name}_in.csv"),

@@ -23,12 +23,12 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
     """SliderCrank at a 10 ms communication step, driven by the cross-check input file (the paper's torque
     law every 10 ms, both sides of the cut at 0.7 s) with the torque's value and its slope given at each step
     (fmi2SetRealInputDerivatives), against the library run with the continuous torque law at the same
-    internal step (the default configuration, model = auto: h_max = 1 ms). Measured: the rod midpoint
-    deflection is 0.040 % of its peak off for t <= 0.7 s; holding the torque over each step instead costs 9.3 %
-    over the run. After the cut the FMU's step starts from accelerations consistent with the new torque
-    (ga_load_jump), while the library's torque law jumps inside its own step: the whole run is therefore
-    compared with a converged library run (h_max = 0.1 ms): the FMU with derivatives is 0.53 % off (crank
-    angle 0.033 %), closer than the library run at 1 ms (1.26 %, 0.052 %).
+    internal step (the default configuration, model = auto): for t <= 0.7 s the rod midpoint deflection
+    agrees closely, while holding the torque over each step instead is far off over the run. After the cut
+    the FMU's step starts from accelerations consistent with the new torque (ga_load_jump), while the
+    library's torque law jumps inside its own step: the whole run is therefore compared with a converged
+    library run (h_max = 0.1 ms), which the FMU with derivatives is closer to than the library run at the
+    default step.
 
     (fmpy 0.3.32's simulate_fmu(set_input_derivatives=True) cannot drive an FMU that has not exactly 9
     continuous inputs: it assigns the derivatives to an array of 9, "ValueError: Can only assign sequence of
@@ -64,7 +64,7 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
     assert to_fine < 1e-2 and to_fine < max_rel_error(lib["rod_midpoint_deflection"], fine["rod_midpoint_deflection"])
     angle_to_fine = max_rel_error(runs[True][:, 1], fine["crank_angle"])
     assert angle_to_fine < 1e-3 and angle_to_fine < max_rel_error(lib["crank_angle"], fine["crank_angle"]), errors
-    assert errors[False]["rod_midpoint_deflection"][0] > 0.05, errors       # held: the 10 % of the issue
+    assert errors[False]["rod_midpoint_deflection"][0] > 0.05, errors       # held over each step: far off
 
 
 def test_speed_drive_follows_a_ramp_exactly_with_its_derivative(fmus):
