@@ -47,35 +47,41 @@ static char py_version[16] = ""; /* major.minor of that interpreter */
         }                                                                                            \
     } while (0)
 
-static int python_load(const Config *cfg, char *err, size_t n_err) {
-    void *h = NULL;
-    const char *where = "of the host process";
+/* The Python library to use: the host's (RTLD_DEFAULT), else the one the environment or the configuration
+ * names, dlopened. 0 and ``err`` on failure. */
+static int python_open(const Config *cfg, void **h, const char **where, int *from_env, char *err, size_t n_err) {
     const char *env = getenv(ENV_PYTHON);
-    int from_env = 0;
+    *where = "of the host process";
+    *from_env = 0;
     if (dlsym(RTLD_DEFAULT, "Py_IsInitialized")) {
-        h = RTLD_DEFAULT; /* the host has a Python: use (and join) it */
-    } else {
-        const char *path = (env && *env) ? env : cfg->libpython;
-        from_env = env && *env;
-        if (!path || !*path) {
-            snprintf(err, n_err,
-                     "no Python library to load: the Python %s that built this FMU has no shared libpython. "
-                     "Set %s to the path of a shared libpython%s (with numpy and scipy installed for it)",
-                     cfg->version, ENV_PYTHON, cfg->version);
-            return 0;
-        }
-        h = dlopen(path, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE);
-        if (!h) {
-            snprintf(err, n_err,
-                     "cannot load Python: dlopen(\"%s\") failed: %s. Set %s to the shared library of a "
-                     "Python %s that has numpy and scipy (find it with: python%s -c \"import sysconfig, os; "
-                     "print(os.path.join(sysconfig.get_config_var('LIBDIR'), "
-                     "sysconfig.get_config_var('INSTSONAME')))\")",
-                     path, dlerror(), ENV_PYTHON, cfg->version, cfg->version);
-            return 0;
-        }
-        where = path;
+        *h = RTLD_DEFAULT; /* the host has a Python: use (and join) it */
+        return 1;
     }
+    const char *path = (env && *env) ? env : cfg->libpython;
+    *from_env = env && *env;
+    if (!path || !*path) {
+        snprintf(err, n_err,
+                 "no Python library to load: the Python %s that built this FMU has no shared libpython. "
+                 "Set %s to the path of a shared libpython%s (with numpy and scipy installed for it)",
+                 cfg->version, ENV_PYTHON, cfg->version);
+        return 0;
+    }
+    *h = dlopen(path, RTLD_NOW | RTLD_GLOBAL | RTLD_NODELETE);
+    if (!*h) {
+        snprintf(err, n_err,
+                 "cannot load Python: dlopen(\"%s\") failed: %s. Set %s to the shared library of a "
+                 "Python %s that has numpy and scipy (find it with: python%s -c \"import sysconfig, os; "
+                 "print(os.path.join(sysconfig.get_config_var('LIBDIR'), "
+                 "sysconfig.get_config_var('INSTSONAME')))\")",
+                 path, dlerror(), ENV_PYTHON, cfg->version, cfg->version);
+        return 0;
+    }
+    *where = path;
+    return 1;
+}
+
+/* The C API from the library ``h`` into ``py``. 0 and ``err`` if a symbol is missing. */
+static int python_symbols(void *h, const char *where, char *err, size_t n_err) {
     SYM(IsInitialized, "Py_IsInitialized");
     SYM(InitializeEx, "Py_InitializeEx");
     SYM(DecodeLocale, "Py_DecodeLocale");
@@ -113,7 +119,11 @@ static int python_load(const Config *cfg, char *err, size_t n_err) {
     *(void **)(&py.SetPythonHome) = dlsym(h, "Py_SetPythonHome");
     *(void **)(&py.IsFinalizing) = dlsym(h, "Py_IsFinalizing");
     if (!py.IsFinalizing) *(void **)(&py.IsFinalizing) = dlsym(h, "_Py_IsFinalizing");
+    return 1;
+}
 
+/* py_version: the library's major.minor; 0 and ``err`` if it is not the one that built the FMU. */
+static int python_version_matches(const Config *cfg, int host, const char *where, char *err, size_t n_err) {
     /* "3.11.7 (main, ...)" -> "3.11" */
     const char *v = py.GetVersion();
     size_t i = 0;
@@ -124,30 +134,43 @@ static int python_load(const Config *cfg, char *err, size_t n_err) {
         i++;
     }
     py_version[i] = '\0';
-    if (strcmp(py_version, cfg->version) != 0) {
-        snprintf(err, n_err,
-                 "this FMU was built for Python %s, but the Python %s is %s: the bundled code, numpy and "
-                 "scipy need the Python minor version that built the FMU. %s",
-                 cfg->version, h == RTLD_DEFAULT ? "running in this process" : where, py_version,
-                 h == RTLD_DEFAULT ? "Load it in a process that runs that Python, or rebuild the FMU with "
-                                     "this one (python build_fmu.py)."
-                                   : "Set " ENV_PYTHON " to a libpython of that version.");
-        py_version[0] = '\0';
+    if (strcmp(py_version, cfg->version) == 0) return 1;
+    snprintf(err, n_err,
+             "this FMU was built for Python %s, but the Python %s is %s: the bundled code, numpy and "
+             "scipy need the Python minor version that built the FMU. %s",
+             cfg->version, host ? "running in this process" : where, py_version,
+             host ? "Load it in a process that runs that Python, or rebuild the FMU with "
+                    "this one (python build_fmu.py)."
+                  : "Set " ENV_PYTHON " to a libpython of that version.");
+    py_version[0] = '\0';
+    return 0;
+}
+
+/* Start the interpreter unless one runs (a C host); it then runs without the GIL held. */
+static int python_start(const Config *cfg, int from_env, const char *where, char *err, size_t n_err) {
+    if (py.IsInitialized()) return 1;
+    if (!from_env && cfg->home && *cfg->home && py.SetPythonHome) {
+        wchar_t *home = py.DecodeLocale(cfg->home, NULL); /* kept for the life of the process */
+        if (home) py.SetPythonHome(home);
+    }
+    py.InitializeEx(0);
+    if (!py.IsInitialized()) {
+        snprintf(err, n_err, "Py_InitializeEx failed for the Python library %s", where);
         return 0;
     }
-    if (!py.IsInitialized()) {
-        if (!from_env && cfg->home && *cfg->home && py.SetPythonHome) {
-            wchar_t *home = py.DecodeLocale(cfg->home, NULL); /* kept for the life of the process */
-            if (home) py.SetPythonHome(home);
-        }
-        py.InitializeEx(0);
-        if (!py.IsInitialized()) {
-            snprintf(err, n_err, "Py_InitializeEx failed for the Python library %s", where);
-            return 0;
-        }
-        py.EvalSaveThread(); /* release the GIL; every FMI call takes it with PyGILState_Ensure */
-        py_started = 1;
-    }
+    py.EvalSaveThread(); /* release the GIL; every FMI call takes it with PyGILState_Ensure */
+    py_started = 1;
+    return 1;
+}
+
+static int python_load(const Config *cfg, char *err, size_t n_err) {
+    void *h = NULL;
+    const char *where;
+    int from_env;
+    if (!python_open(cfg, &h, &where, &from_env, err, n_err) || !python_symbols(h, where, err, n_err) ||
+        !python_version_matches(cfg, h == RTLD_DEFAULT, where, err, n_err) ||
+        !python_start(cfg, from_env, where, err, n_err))
+        return 0;
     py_ready = 1;
     return 1;
 }
