@@ -509,27 +509,15 @@ fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time) {
     NOT_ME("fmi2SetTime");
 }
 
-fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t nx) {
-    (void)x, (void)nx;
-    NOT_ME("fmi2SetContinuousStates");
-}
+/* the model-exchange functions on an array of values */
+#define NOT_ME_ARRAY(fn, TYPE)                                   \
+    fmi2Status fn(fmi2Component comp, TYPE values[], size_t n) { \
+        (void)values, (void)n;                                   \
+        NOT_ME(#fn);                                             \
+    }
 
-fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t nx) {
-    (void)derivatives, (void)nx;
-    NOT_ME("fmi2GetDerivatives");
-}
-
-fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[], size_t ni) {
-    (void)eventIndicators, (void)ni;
-    NOT_ME("fmi2GetEventIndicators");
-}
-
-fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx) {
-    (void)x, (void)nx;
-    NOT_ME("fmi2GetContinuousStates");
-}
-
-fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nominal[], size_t nx) {
-    (void)x_nominal, (void)nx;
-    NOT_ME("fmi2GetNominalsOfContinuousStates");
-}
+NOT_ME_ARRAY(fmi2SetContinuousStates, const fmi2Real)
+NOT_ME_ARRAY(fmi2GetDerivatives, fmi2Real)
+NOT_ME_ARRAY(fmi2GetEventIndicators, fmi2Real)
+NOT_ME_ARRAY(fmi2GetContinuousStates, fmi2Real)
+NOT_ME_ARRAY(fmi2GetNominalsOfContinuousStates, fmi2Real)

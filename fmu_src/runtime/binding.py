@@ -247,11 +247,16 @@ class Binding:
             self.time = float(start_time)
         return status
 
-    def enter_initialization_mode(self):
-        status = self._call("fmi2EnterInitializationMode", self.slave.enter_initialization_mode)
+    def _call_and_enter(self, fname, fn, phase):
+        """``fn()`` as ``_call``; on OK the instance enters ``phase``."""
+        status = self._call(fname, fn)
         if status == OK:
-            self._enter("initialization")
+            self._enter(phase)
         return status
+
+    def enter_initialization_mode(self):
+        return self._call_and_enter("fmi2EnterInitializationMode", self.slave.enter_initialization_mode,
+                                    "initialization")
 
     def exit_initialization_mode(self):
         status = self._call("fmi2ExitInitializationMode", self.slave.exit_initialization_mode)
@@ -275,10 +280,7 @@ class Binding:
         return DISCARD
 
     def terminate(self):
-        status = self._call("fmi2Terminate", self.slave.terminate)
-        if status == OK:
-            self._enter("terminated")
-        return status
+        return self._call_and_enter("fmi2Terminate", self.slave.terminate, "terminated")
 
     def reset(self):
         """A fresh slave with the start values (pythonfmu's own binary also re-creates the object)."""
