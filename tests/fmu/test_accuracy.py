@@ -12,25 +12,24 @@ from fmpy import read_model_description, simulate_fmu  # noqa: E402
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 
-from fmu_support import FMI_ERROR, Instance, build_fmu, built_fmus, fmpy_command, max_rel_error  # noqa: E402
+from fmu_support import FMI_ERROR, Instance, fmpy_command, max_rel_error  # noqa: E402
+from fmu_src.packaging.cross_check import write_input_file  # noqa: E402
 from ancf_model import selection  # noqa: E402
 from ancf_studies import selection_gen  # noqa: E402
+
 
 #: the outputs the stated accuracy covers (the crank speed and slider velocity carry the links' unresolved
 #: vibration after the torque cut, and are not covered; README)
 SC_STATED = ("rod_midpoint_deflection", "crank_angle", "slider_position")
+
+
 SU_STATED = ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_drive_torque")
 
 
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
-    return built_fmus(tmp_path_factory)
-
-
-@pytest.fixture(scope="module")
 def slider_crank_reference():
-    """exudyn's ANCF cable (crank 2, rod 16 elements, h = 5e-5 s): independent code, 0.56 % of the rod
-    deflection's peak from our own 32-element reference (after the torque cut; 0.02 % before)."""
+    """exudyn's ANCF cable (crank 2, rod 16 elements, h = 5e-5 s): independent code, close to our own
+    32-element reference."""
     exudyn_cable = pytest.importorskip("ancf_studies.peers.exudyn_cable")
     if not exudyn_cable.exudyn_available():
         pytest.skip("exudyn is not installed (pip install -e '.[peers]')")
@@ -46,11 +45,11 @@ def _errors(result, reference, outputs):
 def test_slider_crank_defaults_meet_3_percent_through_fmpy_simulate(fmus, tmp_path, slider_crank_reference):
     """`fmpy simulate` with the cross-check input (the paper's torque law on the DefaultExperiment grid, both
     sides of the cut at 0.7 s) at fmpy's default interval (the DefaultExperiment step, 1.6 ms) and at 1 ms,
-    the torque held over each step. Measured: rod deflection 1.96 % and 1.64 % of its peak."""
+    the torque held over each step."""
     dest, paths = fmus
     md = read_model_description(str(paths["SliderCrank"]))
     assert float(md.defaultExperiment.stepSize) == 1.6e-3
-    inp = build_fmu.write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 1.6e-3)
+    inp = write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 1.6e-3)
     base = fmpy_command()
     for interval in (None, 1e-3):
         out = tmp_path / f"sc_{interval}.csv"
@@ -69,7 +68,7 @@ def test_slider_crank_defaults_meet_3_percent_through_fmpy_simulate(fmus, tmp_pa
 def test_spin_up_defaults_meet_3_percent_through_fmpy(fmus):
     """SpinUp (Eq. 56 profile, no input) through fmpy's simulate_fmu at its default interval (40 ms, the
     whole 30 s) and at 1 ms (the spin-up phase, 0..15 s), against the Green-Lagrange reference (16 elements,
-    h = 1 ms; exudyn's cable agrees with it to 0.01 % of the tip deflections' peaks)."""
+    h = 1 ms; exudyn's cable agrees with it)."""
     _, paths = fmus
     reference = selection_gen.reference("spin-up-simo", dt_out=0.01)
     for interval, stop in ((None, 30.0), (1e-3, 15.0)):
@@ -103,7 +102,7 @@ def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):
     """accuracy = 0.06 picks a cheaper configuration, which meets 6 % at 1 ms with the sampled torque; an
     accuracy that no measured configuration meets is an FMI error that names it and the smallest possible."""
     _, paths = fmus
-    inp = read_csv(str(build_fmu.write_input_file("SliderCrank", Path(paths["SliderCrank"]).parent / "sc_in_acc.csv",
+    inp = read_csv(str(write_input_file("SliderCrank", Path(paths["SliderCrank"]).parent / "sc_in_acc.csv",
                                                   1.6, 1.6e-3)))
     chosen = selection.fmu_selection("slider-crank", 0.06)
     default = selection.fmu_selection("slider-crank", 0.03)
