@@ -3,7 +3,7 @@
     python benchmarks/fmu.py [--repeat 3] [--steps 20000] [--stop-sc 1.6] [--stop-su 30]
 
 1. The FMI path alone: a trivial slave (benchmarks/trivial_slave.py, y = u) built twice, with pythonfmu
-   0.7's binary and with ours (fmu_src/fmi2_cs.c). Per call through fmpy's FMU2Slave: fmi2DoStep alone, and
+   0.7's binary and with ours (fmu_src/c). Per call through fmpy's FMU2Slave: fmi2DoStep alone, and
    a setReal + doStep + getReal cycle; each binary in its own process (pythonfmu's may crash at exit),
    alternating, best of --repeat.
 2. Loading: fmi2Instantiate, initialization and a first doStep of SliderCrank and SpinUp in a fresh process
@@ -121,9 +121,9 @@ def fmu_run(path, step, stop, inputs):
 
 
 def library_run(name, step, stop, inputs):
-    import build_fmu
-    cls = build_fmu.slave_class(name)
-    mech, integ = build_fmu.fmu_parameters(name)
+    from fmu_src.packaging.slaves import fmu_parameters, slave_class
+    cls = slave_class(name)
+    mech, integ = fmu_parameters(name)
     sim = cls.Simulation(cls.make_system(**mech), **integ)
     lib_inputs = {next(v.library_name for v in cls.VARIABLES if v.name == k): f for k, f in inputs.items()}
     n = int(round(stop / step))
@@ -149,17 +149,20 @@ def main(argv=None):
                     "DefaultExperiment, 30)")
     args = ap.parse_args(argv)
 
-    import build_fmu
+    from fmu_src.packaging.binary import compile_binary
+    from fmu_src.packaging.build import build, package
+    from fmu_src.packaging.slaves import slave_class
+    from ancf_model.drives import crank_torque_law
     from pythonfmu import FmuBuilder
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        paths = build_fmu.build(dest=tmp / "fmus", cross_check=False, verbose=False, binary="ours")
+        paths = build(dest=tmp / "fmus", cross_check=False, verbose=False, binary="ours")
         trivial = {
             "pythonfmu 0.7": Path(FmuBuilder.build_FMU(ROOT / "benchmarks" / "trivial_slave.py",
                                                        dest=tmp / "pythonfmu" / "Trivial.fmu")),
-            "ours": build_fmu.package(ROOT / "benchmarks" / "trivial_slave.py", "Trivial", tmp / "ours",
-                                      binary=("ours", build_fmu.compile_binary(tmp / "fmi2_cs.so"))),
+            "ours": package(ROOT / "benchmarks" / "trivial_slave.py", "Trivial", tmp / "ours",
+                                      binary=("ours", compile_binary(tmp / "fmi2_cs.so"))),
         }
         # 1. the FMI path alone
         best = {k: {"doStep": float("inf"), "cycle": float("inf"), "instantiate": float("inf")} for k in trivial}
@@ -198,13 +201,13 @@ def main(argv=None):
               f"instance {cold[1][0] * 1e3:6.1f} ms (+ {cold[1][1] * 1e3:.1f} ms, + {cold[1][2] * 1e3:.1f} ms)")
 
         # 3. the whole default experiment
-        cases = [("SliderCrank", args.stop_sc, {"crank_torque": build_fmu.slider_crank_torque}),
+        cases = [("SliderCrank", args.stop_sc, {"crank_torque": crank_torque_law()}),
                  ("SpinUp", args.stop_su, {})]
         print(f"\nWhole default experiment at the DefaultExperiment step, best of {args.repeat} (interleaved):")
         print(f"  {'FMU':<12} {'span':>10} {'comm step':>9} {'steps':>6} {'fmpy/doStep':>12} {'library/step':>13} "
               f"{'overhead':>9} {'RTF (FMU)':>10} {'RTF (lib)':>10}")
         for name, stop, inputs in cases:
-            experiment = build_fmu.slave_class(name).default_experiment
+            experiment = slave_class(name).default_experiment
             step = experiment.step_size
             stop = experiment.stop_time if stop is None else stop
             fmu_best = lib_best = float("inf")
@@ -222,7 +225,7 @@ def main(argv=None):
         # 4. SliderCrank at a 1 ms communication step (one internal step per doStep), against the floor
         best_1ms = float("inf")
         for _ in range(args.repeat):
-            wall, n = fmu_run(paths["SliderCrank"], 1e-3, 1.6, {"crank_torque": build_fmu.slider_crank_torque})
+            wall, n = fmu_run(paths["SliderCrank"], 1e-3, 1.6, {"crank_torque": crank_torque_law()})
             best_1ms = min(best_1ms, wall / n)
         floor = best["ours"]["cycle"]
         print(f"\nSliderCrank at a 1 ms communication step, 0-1.6 s, best of {args.repeat}: set crank_torque + doStep + "

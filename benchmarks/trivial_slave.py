@@ -1,6 +1,6 @@
 """A trivial pythonfmu slave, y = u: what an FMI call costs with nothing to compute.
 
-benchmarks/fmu.py builds it twice, with pythonfmu's own binary and with ours (fmu_src/fmi2_cs.c), and
+benchmarks/fmu.py builds it twice, with pythonfmu's own binary and with ours (fmu_src/c), and
 times fmi2DoStep through fmpy's FMU2Slave for both in the same run.
 """
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
