@@ -100,9 +100,13 @@ def slider_crank_run(tmp_path_factory):
 
 
 # ------------------------------------------------------------------ the numbers
-def test_c_host_steps_bit_identical_to_the_library(standin_build, native_host, slider_crank_run):
+@pytest.mark.parametrize("linked_by", ["standin_build", "gcc_build"])
+def test_c_host_steps_bit_identical_to_the_library(linked_by, request, native_host, slider_crank_run):
+    build = request.getfixturevalue(linked_by)
+    build = build[0] if linked_by == "gcc_build" else build
     directory, steps, Y_lib, names = slider_crank_run
-    proc = subprocess.run([str(native_host), str(standin_build.shared), str(directory), "mechanism", repr(H),
+    (directory / "Y.bin").unlink(missing_ok=True)
+    proc = subprocess.run([str(native_host), str(build.shared), str(directory), "mechanism", repr(H),
                            str(steps)], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     Y = np.fromfile(directory / "Y.bin").reshape(Y_lib.shape)
