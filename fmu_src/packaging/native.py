@@ -163,9 +163,12 @@ def _digest(parts) -> str:
 
 
 def _files_digest(files) -> List[bytes]:
+    """Each file's path (relative to the checkout or to where the library is installed) and content."""
+    roots = [REPO_ROOT, library_dir().parent]
     out = []
     for path in files:
-        out += [str(path.name).encode(), path.read_bytes()]
+        label = next((path.relative_to(r) for r in roots if r in path.parents), path)
+        out += [str(label).encode(), path.read_bytes()]
     return out
 
 
