@@ -49,15 +49,21 @@ def model(F, I):
 
 @njit
 def sizes_of(F, I):
-    """(nS, nSI, nW, nWI, n_inputs, n_outputs, n_info, abi_version) (plan.sizes)."""
+    """(nS, nSI, nW, nWI, n_inputs, n_outputs, n_info, abi_version); nS, nSI as plan.state_sizes."""
     _, Im, _, _, _, _ = model(F, I)
     nz, m, nq, nd = Im[H_NZ], Im[H_NM], Im[H_NQ], Im[H_NDMAX]
     n = nz + m
     nctrl, nin, nlaw = max(1, Im[H_NCTRL]), Im[H_NIN], Im[H_NLAW]
     nX = 5 * nz + m + N_SCALARS + n * n
-    nW = (8 * nz + 2 * m + nz + 3 * nz * nz + m * nz + 3 * m + 3 * n + 2 * nq + 3 * nd + 2 * nd * nd
-          + 8 * nd + 16 + nctrl * LAW_PARAMS + nz + n * n + 3 * n + nz + 6 * max(1, nin) + nX
-          + nlaw * LAW_PARAMS + 3 * max(1, nin))
+    nW = (8 * nz + 2 * m                     # z1 v1 ab1 a1 a_const pz pv pab | plam lam1
+          + nz + 3 * nz * nz + m * nz + 3 * m  # Q K D H G C Ct gam
+          + 3 * n                            # rhs xp dx
+          + 2 * nq + 3 * nd + 2 * nd * nd + 8 * nd + 16   # assembly.work: q qd e Qe f Ke ke W
+          + nctrl * LAW_PARAMS               # the controllers' saved parameters
+          + nz + n * n + 3 * n + nz          # the load jump: Q1 A rhs xp dx Q0
+          + 6 * max(1, nin)                  # the inputs before this step, and the new ones
+          + nX                               # backup of X, scalars, LU
+          + nlaw * LAW_PARAMS + 3 * max(1, nin))   # backup of the laws' parameters and the inputs
     return nX + I[7], n + 5, nW, nd + 2 * n, nin, I[7], N_INFO, STANDIN_ABI
 
 

@@ -13,8 +13,7 @@ import os
 
 import numpy as np
 
-from ancf_model.compiled.layout import H_INPUTS, H_NCTRL, H_NDMAX, H_NIN, H_NLAW, H_NM, H_NQ, H_NZ
-from ancf_model.drives import LAW_PARAMS
+from ancf_model.compiled.layout import H_INPUTS, H_NIN, H_NM, H_NZ
 from ancf_model.integrators.generalized_alpha.method import N_SCALARS
 
 N_HEADER = 8
@@ -24,22 +23,11 @@ N_INFO = 8
  INFO_FACTORIZATIONS) = range(N_INFO)
 
 
-def sizes(I_model, n_outputs):
-    """(nS, nSI, nW, nWI) of the model whose int array is ``I_model``."""
-    nz, m, nq, nd = (int(I_model[k]) for k in (H_NZ, H_NM, H_NQ, H_NDMAX))
+def state_sizes(I_model, n_outputs):
+    """(nS, nSI) of the model whose int array is ``I_model`` (the scratch sizes come from the entries)."""
+    nz, m = int(I_model[H_NZ]), int(I_model[H_NM])
     n = nz + m
-    nctrl, nin, nlaw = max(1, int(I_model[H_NCTRL])), int(I_model[H_NIN]), int(I_model[H_NLAW])
-    nX = 5 * nz + m + N_SCALARS + n * n
-    nW = (8 * nz + 2 * m                     # z1 v1 ab1 a1 a_const pz pv pab | plam lam1
-          + nz + 3 * nz * nz + m * nz + 3 * m  # Q K D H G C Ct gam
-          + 3 * n                            # rhs xp dx
-          + 2 * nq + 3 * nd + 2 * nd * nd + 8 * nd + 16   # assembly.work: q qd e Qe f Ke ke W
-          + nctrl * LAW_PARAMS               # the controllers' saved parameters
-          + nz + n * n + 3 * n + nz          # the load jump: Q1 A rhs xp dx Q0
-          + 6 * max(1, nin)                  # the inputs before this step, and the new ones
-          + nX                               # backup of X, scalars, LU
-          + nlaw * LAW_PARAMS + 3 * max(1, nin))   # backup of the laws' parameters and the inputs
-    return nX + n_outputs, n + 5, nW, nd + 2 * n
+    return 5 * nz + m + N_SCALARS + n * n + n_outputs, n + 5
 
 
 def buffers(sim):
@@ -62,7 +50,7 @@ def buffers(sim):
                       dtype=np.int64)
     I = np.concatenate([header, I_model, np.asarray(OI, dtype=np.int64), flags])
     I[1], I[2] = F.size, I.size
-    nS, nSI, _, _ = sizes(I_model, len(names))
+    nS, nSI = state_sizes(I_model, len(names))
     nz = system.n_reduced
     S0, SI0 = np.zeros(nS), np.zeros(nSI, dtype=np.int64)
     S0[:nz], S0[nz:2 * nz] = sim.state.z, sim.state.v
