@@ -223,12 +223,14 @@ def compile_entries(name: str, obj_dir: Path, numba_cache: Path) -> dict:
 def link(entries: dict, entries_o: Path, out: Path, tc: tools.Toolchain):
     """The link stage into ``out``: ancf_native.o, libancf_native.so, the header, build.json; checked."""
     start = time.perf_counter()
+    shutil.copyfile(tools.C_NATIVE_DIR / HEADER, out / HEADER)
+    check_header(entries["entries"], (out / HEADER).read_text())
     support = tools.compile_support(tc, out / "numba_rt.o")
     obj = tools.partial_link(tc, [entries_o, support], out / OBJECT)
     support.unlink()
+    undefined = check_object(set(entries["entries"]), obj)     # before the link would stumble on a symbol
     shared = tools.link_shared(tc, obj, out / SHARED)
-    shutil.copyfile(tools.C_NATIVE_DIR / HEADER, out / HEADER)
-    undefined = check(entries["entries"], obj, shared, (out / HEADER).read_text())
+    check_shared(set(entries["entries"]), shared)
     floor = (tools.glibc_versions(shared) or [""])[-1]      # "": no versioned glibc symbol at all
     manifest = dict(symbols=sorted(entries["entries"]), floor=floor, toolchain=tc.identity, undefined=undefined,
                     compile_seconds=entries["compile_seconds"], link_seconds=round(time.perf_counter() - start, 1),
@@ -236,10 +238,9 @@ def link(entries: dict, entries_o: Path, out: Path, tc: tools.Toolchain):
     (out / "build.json").write_text(json.dumps(manifest, indent=1))
 
 
-def check(entries: Dict[str, list], obj: Path, shared: Path, header: str) -> List[str]:
-    """The rules of the native object (see the module's docstring); returns its undefined symbols."""
+def check_object(names, obj: Path) -> List[str]:
+    """The rules of the object (see the module's docstring); returns its undefined symbols."""
     table = tools.symbols(obj)
-    names = set(entries)
     exported = set(tools.exported(table))
     if exported != names:
         raise NativeBuildError(f"{obj.name} exports {sorted(exported)}, expected exactly the entries {sorted(names)}")
@@ -247,14 +248,16 @@ def check(entries: Dict[str, list], obj: Path, shared: Path, header: str) -> Lis
     if stray:
         raise NativeBuildError(f"{obj.name} has global hidden symbols left: {stray}")
     undefined = check_undefined(obj, table)
-    dynamic = set(tools.dynamic_symbols(shared, defined=True))
-    if dynamic != names:
-        raise NativeBuildError(f"{shared.name} exports {sorted(dynamic)}, expected exactly {sorted(names)}")
     vector = tools.vector_extension_instructions(obj)
     if vector:
         raise NativeBuildError(f"{obj.name} has instructions beyond the baseline x86-64: " + "; ".join(vector))
-    check_header(entries, header)
     return undefined
+
+
+def check_shared(names, shared: Path):
+    dynamic = set(tools.dynamic_symbols(shared, defined=True))
+    if dynamic != names:
+        raise NativeBuildError(f"{shared.name} exports {sorted(dynamic)}, expected exactly {sorted(names)}")
 
 
 def check_undefined(obj: Path, table=None) -> List[str]:
