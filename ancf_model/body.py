@@ -10,6 +10,7 @@ import numpy as np
 from .element import BeamElement, _check_positive
 from .forces import formulation as formulation_class
 from .mass import element_matrices
+from .portable_math import cos, sin
 
 
 class Body:
@@ -22,6 +23,11 @@ class Body:
 
     def reference_coordinates(self) -> np.ndarray:  # pragma: no cover - contract
         raise NotImplementedError
+
+    def mass_blocks(self):
+        """The mass matrix as blocks [(body coordinates, square matrix on them), ...] whose sum (in this
+        order) is ``mass_matrix()``: what a system assembles its reduced mass from."""
+        return [(np.arange(self.n_coordinates), self.mass_matrix())]
 
 
 class FlexibleBeam(Body):
@@ -76,7 +82,7 @@ class FlexibleBeam(Body):
         return np.asarray(q_body)[self.element_dofs]
 
     def reference_coordinates(self) -> np.ndarray:
-        t = np.array([np.cos(self.angle), np.sin(self.angle)])
+        t = np.array([cos(self.angle), sin(self.angle)])
         q = np.zeros(self.n_coordinates)
         for n in range(self.n_nodes):
             q[4 * n:4 * n + 2] = self.origin + n * self.element.length * t
@@ -84,11 +90,15 @@ class FlexibleBeam(Body):
         return q
 
     def mass_matrix(self) -> np.ndarray:
-        Me = element_matrices(self.element.length, self.n_modes).mass_matrix(self.density * self.area)
         M = np.zeros((self.n_coordinates, self.n_coordinates))
-        for dofs in self.element_dofs:
+        for dofs, Me in self.mass_blocks():
             M[np.ix_(dofs, dofs)] += Me
         return M
+
+    def mass_blocks(self):
+        """The element mass matrices (Eq. 7), one block per element on its coordinates."""
+        Me = element_matrices(self.element.length, self.n_modes).mass_matrix(self.density * self.area)
+        return [(dofs, Me) for dofs in self.element_dofs]
 
     def locate(self, x: float):
         """(element, xi) of the material point at arc length ``x`` (0 <= x <= length) of the undeformed beam."""

@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .modes import check_mode_count, mode_shapes
+from .portable_math import cos, sin
 
 
 def _check_positive(name, value):
@@ -56,10 +57,12 @@ class BeamElement:
         """d^m n / d xi^m at the points ``xi``, shape (len(xi), 4 + k) (m = 0, 1, 2; Eq. 2, 4)."""
         xi = np.atleast_1d(np.asarray(xi, dtype=float))
         l = self.length
+        xi2 = xi * xi
+        xi3 = xi2 * xi                # products, not numpy's power (whose kernels differ by CPU)
         if derivative == 0:
-            poly = [1 - 3 * xi**2 + 2 * xi**3, l * (xi - 2 * xi**2 + xi**3), 3 * xi**2 - 2 * xi**3, l * (xi**3 - xi**2)]
+            poly = [1 - 3 * xi2 + 2 * xi3, l * (xi - 2 * xi2 + xi3), 3 * xi2 - 2 * xi3, l * (xi3 - xi2)]
         elif derivative == 1:
-            poly = [-6 * xi + 6 * xi**2, l * (1 - 4 * xi + 3 * xi**2), 6 * xi - 6 * xi**2, l * (3 * xi**2 - 2 * xi)]
+            poly = [-6 * xi + 6 * xi2, l * (1 - 4 * xi + 3 * xi2), 6 * xi - 6 * xi2, l * (3 * xi2 - 2 * xi)]
         elif derivative == 2:
             poly = [-6 + 12 * xi, l * (-4 + 6 * xi), 6 - 12 * xi, l * (6 * xi - 2)]
         else:
@@ -73,7 +76,7 @@ class BeamElement:
 
     def reference_coordinates(self, origin=(0.0, 0.0), angle: float = 0.0) -> np.ndarray:
         """Coordinates of the straight, unstrained element starting at ``origin`` at ``angle``."""
-        t = np.array([np.cos(angle), np.sin(angle)])
+        t = np.array([cos(angle), sin(angle)])
         a = np.asarray(origin, dtype=float)
         e = np.zeros(self.n_dof)
         e[0:2], e[2:4], e[4:6], e[6:8] = a, t, a + self.length * t, t

@@ -8,7 +8,8 @@ the library's node-wise coordinate order (see ``element``). The scalar matrices 
     bending_scalar = int_0^1 n'' n''^T d xi           ([K_B K_E; K_E^T K_F], Eq. 29, 32, 33)
 
 integrated by an 80-point Gauss rule, which is exact for the polynomial part and accurate to round-off
-for the modes (checked against 120 points in the tests).
+for the modes (checked against 120 points in the tests). The sums run over the Gauss points in order, in
+plain arithmetic (no BLAS, whose kernels and summation order differ by CPU): the same bits everywhere.
 """
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -32,11 +33,10 @@ class ElementMatrices:
         xi, w = gauss_legendre(EXACT_POINTS)
         n0, n1, n2 = (self.element.scalar_shape(xi, d) for d in (0, 1, 2))
         for name, a in (("mass_scalar", n0), ("axial_scalar", n1), ("bending_scalar", n2)):
-            m = a.T @ (w[:, None] * a)
-            m = 0.5 * (m + m.T)
+            m = gauss_products(w, a)
             m.setflags(write=False)
             object.__setattr__(self, name, m)
-        s = w @ n0  # int_0^1 n d xi, used for distributed loads
+        s = np.array([_ordered_sum(w.tolist(), column) for column in n0.T.tolist()])  # int_0^1 n d xi (loads)
         s.setflags(write=False)
         object.__setattr__(self, "shape_integral", s)
 
@@ -52,6 +52,27 @@ class ElementMatrices:
             "K_A": self.axial_scalar[p, p], "K_C": self.axial_scalar[p, m], "K_D": self.axial_scalar[m, m],
             "K_B": self.bending_scalar[p, p], "K_E": self.bending_scalar[p, m], "K_F": self.bending_scalar[m, m],
         }
+
+
+def _ordered_sum(w, f):
+    acc = 0.0
+    for wg, fg in zip(w, f):
+        acc += wg * fg
+    return acc
+
+
+def gauss_products(w, a):
+    """int n_i n_j = sum_g w_g a[g, i] a[g, j] (a: the functions at the Gauss points, one row per point),
+    summed over g in order; symmetric by construction."""
+    columns = np.asarray(a, dtype=float).T.tolist()
+    weights = [float(x) for x in w]
+    n = len(columns)
+    m = np.empty((n, n))
+    for i in range(n):
+        wa = [wg * ag for wg, ag in zip(weights, columns[i])]
+        for j in range(i, n):
+            m[i, j] = m[j, i] = _ordered_sum(wa, columns[j])
+    return m
 
 
 @lru_cache(maxsize=None)

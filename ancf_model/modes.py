@@ -10,11 +10,14 @@ The printed sinh/cosh form cancels catastrophically for large l (all digits are 
 modes are evaluated in exponential form:
     cosh(x) - sigma sinh(x) = (1 - sigma)/2 e^x + (1 + sigma)/2 e^-x,
 with (1 - sigma) e^(l xi) = 2 (cos l - sin l - e^-l) e^(l (xi - 1)) / (1 - e^-2l - 2 e^-l sin l), which never
-overflows and never cancels.
+overflows and never cancels. The roots are a table and exp, sin, cos come from ``portable_math``, so that the
+modes have the same bits on every CPU.
 """
 from functools import lru_cache
 
 import numpy as np
+
+from .portable_math import cos, exp, sin
 
 MAX_MODES = 10
 
@@ -25,41 +28,30 @@ def check_mode_count(n_modes):
         raise ValueError(f"n_modes must be an integer in 0..{MAX_MODES}, got {n_modes!r}")
 
 
-@lru_cache(maxsize=None)
-def _root(k: int) -> float:
-    """f(l) = cos(l) - 1/cosh(l) has one simple root in ((k + 1/2) pi - 0.5, (k + 1/2) pi + 0.5) for k >= 1:
-    bisection to the last bit (a dependency-free 60 halvings of a unit bracket)."""
-    f = lambda lam: np.cos(lam) - 1.0 / np.cosh(lam)
-    a, b = (k + 0.5) * np.pi - 0.5, (k + 0.5) * np.pi + 0.5
-    fa = f(a)
-    for _ in range(200):
-        m = 0.5 * (a + b)
-        if m <= a or m >= b:
-            break
-        fm = f(m)
-        if fm == 0.0:
-            return float(m)
-        if (fm > 0) == (fa > 0):
-            a, fa = m, fm
-        else:
-            b = m
-    return float(0.5 * (a + b))
+#: lambda_1..lambda_10, the roots of cos(l) cosh(l) = 1 (Eq. 13), correctly rounded (computed once by Newton's
+#: method in 60-digit decimal arithmetic): a table, so that every machine uses the same bits
+ROOTS = (4.730040744862704, 7.853204624095838, 10.995607838001671, 14.137165491257464, 17.27875965739948,
+         20.42035224562606, 23.561944902040455, 26.703537555508188, 29.845130209103253, 32.98672286269282)
 
 
 def roots(n_modes: int) -> np.ndarray:
     """lambda_1..lambda_n, roots of cos(l) cosh(l) = 1 (Eq. 13): 4.730041, 7.853205, 10.995608, ..."""
     check_mode_count(n_modes)
-    return np.array([_root(k) for k in range(1, n_modes + 1)])
+    return np.array(ROOTS[:n_modes])
 
 
 @lru_cache(maxsize=None)
 def _coefficients(n_modes: int):
-    lam = roots(n_modes)
-    em = np.exp(-lam)
-    denom = 1.0 - em * em - 2.0 * em * np.sin(lam)          # (sinh l - sin l) * 2 e^-l
-    sigma = (1.0 + em * em - 2.0 * em * np.cos(lam)) / denom  # (cosh l - cos l)/(sinh l - sin l)
-    growth = (np.cos(lam) - np.sin(lam) - em) * 2.0 / denom   # (1 - sigma) e^l
-    return lam, sigma, growth
+    """(lambda_k, sigma_k, (1 - sigma_k) e^lambda_k) for k = 1..n_modes (``portable_math``: the same bits
+    on every CPU)."""
+    out = []
+    for lam in ROOTS[:n_modes]:
+        em = exp(-lam)
+        denom = 1.0 - em * em - 2.0 * em * sin(lam)          # (sinh l - sin l) * 2 e^-l
+        sigma = (1.0 + em * em - 2.0 * em * cos(lam)) / denom  # (cosh l - cos l)/(sinh l - sin l)
+        growth = (cos(lam) - sin(lam) - em) * 2.0 / denom      # (1 - sigma) e^l
+        out.append((lam, sigma, growth))
+    return tuple(out)
 
 
 def mode_shapes(xi, n_modes: int, derivative: int = 0) -> np.ndarray:
@@ -70,16 +62,19 @@ def mode_shapes(xi, n_modes: int, derivative: int = 0) -> np.ndarray:
     check_mode_count(n_modes)
     if derivative not in (0, 1, 2):
         raise ValueError(f"derivative must be 0, 1 or 2, got {derivative!r}")
-    xi = np.atleast_1d(np.asarray(xi, dtype=float))[:, None]
-    if n_modes == 0:
-        return np.zeros((xi.shape[0], 0))
-    lam, sigma, growth = _coefficients(n_modes)
-    x = lam * xi
-    up = 0.5 * growth * np.exp(lam * (xi - 1.0))   # (1 - sigma)/2 e^(l xi)
-    down = 0.5 * (1.0 + sigma) * np.exp(-x)         # (1 + sigma)/2 e^(-l xi)
-    c, s = np.cos(x), np.sin(x)
-    if derivative == 0:
-        return up + down - c + sigma * s
-    if derivative == 1:
-        return lam * (up - down + s + sigma * c)
-    return lam ** 2 * (up + down + c - sigma * s)
+    xi = np.atleast_1d(np.asarray(xi, dtype=float))
+    out = np.zeros((xi.shape[0], n_modes))
+    for k, (lam, sigma, growth) in enumerate(_coefficients(n_modes)):
+        scale = 1.0 if derivative == 0 else (lam if derivative == 1 else lam * lam)
+        for i, x_i in enumerate(xi.tolist()):
+            x = lam * x_i
+            up = 0.5 * growth * exp(lam * (x_i - 1.0))   # (1 - sigma)/2 e^(l xi)
+            down = 0.5 * (1.0 + sigma) * exp(-x)          # (1 + sigma)/2 e^(-l xi)
+            c, s = cos(x), sin(x)
+            if derivative == 0:
+                out[i, k] = up + down - c + sigma * s
+            elif derivative == 1:
+                out[i, k] = scale * (up - down + s + sigma * c)
+            else:
+                out[i, k] = scale * (up + down + c - sigma * s)
+    return out

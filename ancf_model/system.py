@@ -6,8 +6,8 @@ outputs use.
 
 Absolute coordinates q (Eq. 53) are the bodies' coordinates one after another. Linear joints are
 eliminated once: every absolute coordinate is either fixed or equal to one reduced coordinate,
-q = T z + q_fixed with a constant 0/1 matrix T, so the reduced mass M_z = T^T M T is constant and
-symmetric. The remaining joints are constraints with Lagrange multipliers (Eq. 54). Elastic forces are
+q = T z + q_fixed with a constant 0/1 matrix T (never formed: ``z_index`` maps each absolute coordinate to its
+reduced one), so the reduced mass M_z = T^T M T is constant and symmetric. The remaining joints are constraints with Lagrange multipliers (Eq. 54). Elastic forces are
 assembled over elements straight into the reduced vector and matrix (no dense matrix of the whole
 mechanism is formed in the hot loop).
 """
@@ -166,15 +166,7 @@ class System:
         self.z_index, self.q_fixed = z_index, q_fixed
         self._free = np.flatnonzero(z_index >= 0)
         self._zfree = z_index[self._free]
-        T = np.zeros((nq, nz))
-        T[self._free, self._zfree] = 1.0
-        self.T = T
-        M = np.zeros((nq, nq))
-        for b in self.bodies:
-            i = self.index(b, np.arange(b.n_coordinates))
-            M[np.ix_(i, i)] = b.mass_matrix()
-        self.mass_full = M
-        self.mass = T.T @ M @ T
+        self.mass = self._reduced_mass()
         self.constraint_joints = [j for j in self.joints if j.n_constraints > 0]
         self.n_constraints = sum(j.n_constraints for j in self.constraint_joints)
         self._lam_slices, k = {}, 0
@@ -186,6 +178,19 @@ class System:
         self.length_scale = max([b.length for b in self.bodies if isinstance(b, FlexibleBeam)] or [1.0])
         self._final = True
         return self
+
+    def _reduced_mass(self):
+        """M_z = T^T M T, accumulated block by block (each body's ``mass_blocks``, in order) through the
+        elimination map: no dense T, no matrix product (the same sums in the same order on every CPU)."""
+        nz = self.n_reduced
+        mass = np.zeros((nz, nz))
+        for b in self.bodies:
+            for local, block in b.mass_blocks():
+                z = self.z_index[self.index(b, np.asarray(local))]
+                keep = np.flatnonzero(z >= 0)
+                rows = z[keep]
+                np.add.at(mass, (rows[:, None], rows[None, :]), np.asarray(block, dtype=float)[np.ix_(keep, keep)])
+        return mass
 
     @property
     def compiled(self) -> CompiledModel:
