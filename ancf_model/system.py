@@ -376,7 +376,7 @@ class System:
         model = self.compiled
         model.sync()
         out = np.empty(len(self._outputs))
-        assembly.outputs(model.F, model.I, OI, OF, np.ascontiguousarray(z, dtype=float),
+        assembly.outputs(model.F, model.I, model.dyn, OI, OF, np.ascontiguousarray(z, dtype=float),
                          np.ascontiguousarray(v, dtype=float), float(t), np.ascontiguousarray(lam, dtype=float), out)
         if python:
             q, qd = self.full(z), self.full_velocity(v)
@@ -394,7 +394,7 @@ class System:
         model.sync()
         mag = 0.0
         if spec.law is not None:
-            mag = float(assembly.law_entry(model.F, model.I, model.law_number(spec.law), float(t), 0))
+            mag = model.law_value(spec.law, t)
         from .outputs import output_value
         return float(output_value(code, np.asarray(idx, dtype=np.int64), np.asarray(data, dtype=float),
                                   np.asarray(q, dtype=float), np.asarray(qd, dtype=float),

@@ -11,8 +11,11 @@ constraint rows from ``joints.constraint_row``, laws from ``drives.law_eval``. E
 are assembled straight into the reduced vector and matrix through the elimination map; eliminated
 coordinates (fixed values) drop out.
 
-``views(F, I)`` makes the shaped views of F once (per Python call, or per ``advance``) and ``work(I)``
-the scratch arrays, so that an evaluation inside the Newton loop neither allocates nor reshapes.
+``views(F, I, dyn)`` makes the shaped views of F once (per Python call, or per ``advance``) and ``work(I)``
+the scratch arrays, so that an evaluation inside the Newton loop neither allocates nor reshapes; the
+views end with ``dyn``, the dynamic block (``layout``: load factor, inputs, changing law parameters).
+The ``*_entry`` functions are for calls from Python (they allocate their scratch); ``native`` carves the
+same scratch from its work buffers.
 
 Stiffness-proportional (Rayleigh) damping of a body with coefficient beta adds the force
 -beta K_e(e) e' per element (K_e the element's tangent at its current state, so that a rigid motion,
@@ -33,24 +36,30 @@ from .layout import (BODY_W, CON_W, CTRL_W, EL_W, H_BODY, H_CON, H_CTRL, H_DAMPE
 
 
 @njit
-def views(F, I):
-    """(Ka, Kb, N1, N2, w) stacked over the bodies, and the inputs: shaped views of F."""
+def body_views(F, I):
+    """(Ka, Kb, N1, N2, w) stacked over the bodies: shaped views of F."""
     nb, nv, ng = max(1, I[H_NBODY]), I[H_NVMAX], I[H_NGMAX]
     Ka = F[I[H_KA]:I[H_KA] + nb * nv * nv].reshape((nb, nv, nv))
     Kb = F[I[H_KB]:I[H_KB] + nb * nv * nv].reshape((nb, nv, nv))
     N1 = F[I[H_N1]:I[H_N1] + nb * ng * nv].reshape((nb, ng, nv))
     N2 = F[I[H_N2]:I[H_N2] + nb * ng * nv].reshape((nb, ng, nv))
     w = F[I[H_GW]:I[H_GW] + nb * ng].reshape((nb, ng))
-    inputs = F[I[H_INPUTS]:I[H_INPUTS] + 3 * max(1, I[H_NIN])]
-    return Ka, Kb, N1, N2, w, inputs
+    return Ka, Kb, N1, N2, w
+
+
+@njit
+def views(F, I, dyn):
+    """(Ka, Kb, N1, N2, w, dyn): the bodies' views of F and the dynamic block."""
+    Ka, Kb, N1, N2, w = body_views(F, I)
+    return Ka, Kb, N1, N2, w, dyn
 
 
 @njit
 def work(I):
-    """Scratch arrays of ``assemble``: q, qd, e, Qe, f, Ke, ke, W, zi."""
+    """Scratch arrays of ``assemble`` and ``constraints``: q, qd, e, Qe, f, Ke, ke, W, zi, drive (3)."""
     nq, nd = I[H_NQ], I[H_NDMAX]
     return (np.empty(nq), np.empty(nq), np.empty(nd), np.empty(nd), np.empty(nd), np.empty((nd, nd)),
-            np.empty((nd, nd)), np.empty(8 * nd + 16), np.empty(nd, dtype=np.int64))
+            np.empty((nd, nd)), np.empty(8 * nd + 16), np.empty(nd, dtype=np.int64), np.empty(3))
 
 
 @njit
@@ -71,11 +80,14 @@ def full_velocities(F, I, v, qd):
 
 
 @njit
-def law_value(F, I, inputs, law, t, deriv):
-    """Value (deriv 0) or time derivative (1, 2) of law number ``law`` at time t."""
+def law_value(F, I, dyn, law, t, deriv):
+    """Value (deriv 0) or time derivative (1, 2) of law number ``law`` at time t (its parameters in F, or in
+    ``dyn`` for a law that changes during a run; the inputs from ``dyn``)."""
     row = I[H_LAW] + LAW_W * law
     o = I[row + 1]
-    return law_eval(I[row], F[o:o + LAW_PARAMS], t, deriv, inputs)
+    p = dyn[o:o + LAW_PARAMS] if I[row + 2] != 0 else F[o:o + LAW_PARAMS]
+    oi = I[H_INPUTS]
+    return law_eval(I[row], p, t, deriv, dyn[oi:oi + 3 * max(1, I[H_NIN])])
 
 
 @njit
@@ -84,8 +96,8 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
     V = views(F, I), Wk = work(I)."""
     nz = I[H_NZ]
     oz = I[H_ZIDX]
-    KA, KB, N1, N2, GW, inputs = V
-    q, qd, e, Qe, f, Km, km, W, zi = Wk
+    KA, KB, N1, N2, GW, dyn = V
+    q, qd, e, Qe, f, Km, km, W, zi = Wk[0], Wk[1], Wk[2], Wk[3], Wk[4], Wk[5], Wk[6], Wk[7], Wk[8]
     full_coordinates(F, I, z, q)
     damped = I[H_DAMPED] != 0
     if damped:
@@ -132,20 +144,20 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
                         K[a, b] += Km[i, j]
                         if beta > 0.0:
                             D[a, b] += beta * Km[i, j]
-    add_loads(F, I, inputs, q, t, Q, K, f, km, tangent)
+    add_loads(F, I, dyn, q, t, Q, K, f, km, tangent)
 
 
 @njit
-def add_loads(F, I, inputs, q, t, Q, K, f, km, tangent):
+def add_loads(F, I, dyn, q, t, Q, K, f, km, tangent):
     """Add the applied loads at absolute coordinates q and time t to Q (and, if ``tangent``, their
     stiffness to K)."""
     oz = I[H_ZIDX]
-    factor = F[I[H_SCALE]]
+    factor = dyn[I[H_SCALE]]
     for ld in range(I[H_NLOAD]):
         row = I[H_LOAD] + LOAD_W * ld
         code = I[row]
-        m0 = law_value(F, I, inputs, I[row + 1], t, 0) if I[row + 1] >= 0 else 0.0
-        m1 = law_value(F, I, inputs, I[row + 2], t, 0) if I[row + 2] >= 0 else 0.0
+        m0 = law_value(F, I, dyn, I[row + 1], t, 0) if I[row + 1] >= 0 else 0.0
+        m1 = law_value(F, I, dyn, I[row + 2], t, 0) if I[row + 2] >= 0 else 0.0
         n = I[row + 4]
         idx = I[I[row + 3]:I[row + 3] + n]
         data = F[I[row + 5]:I[row + 5] + I[row + 6]]
@@ -179,15 +191,14 @@ def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
     d(G^T lambda)/dz into H (nz, nz; added to, not overwritten) and gamma (m)."""
     nq, nz, m = I[H_NQ], I[H_NZ], I[H_NM]
     oz = I[H_ZIDX]
-    inputs = V[5]
-    q, qd, g, Hr = Wk[0], Wk[1], Wk[4], Wk[6]
+    dyn = V[5]
+    q, qd, g, Hr, drive = Wk[0], Wk[1], Wk[4], Wk[6], Wk[9]
     full_coordinates(F, I, z, q)
     if want_gamma:
         full_velocities(F, I, v, qd)
     else:
         for i in range(nq):
             qd[i] = 0.0
-    drive = np.zeros(3)
     for r in range(m):
         row = I[H_CON] + CON_W * r
         code, law = I[row], I[row + 1]
@@ -196,7 +207,7 @@ def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
         data = F[I[row + 4]:I[row + 4] + I[row + 5]]
         if law >= 0:
             for d in range(3):
-                drive[d] = law_value(F, I, inputs, law, t, d)
+                drive[d] = law_value(F, I, dyn, law, t, d)
         c, ct, gm = constraint_row(code, idx, data, drive, q, qd, g, Hr)
         C[r] = c
         Ct[r] = ct
@@ -216,55 +227,59 @@ def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
 
 
 @njit
-def outputs(F, I, OI, OF, z, v, t, lam, out):
-    """Every compiled output (table OI rows [code, law, I@idx, n_idx, F@data, n_data] into OI/OF)."""
-    nq = I[H_NQ]
-    q = np.empty(nq)
-    qd = np.empty(nq)
+def outputs_into(F, I, dyn, OI, OF, z, v, t, lam, q, qd, out):
+    """Every compiled output (table OI rows [code, law, I@idx, n_idx, F@data, n_data] into OI/OF) into
+    ``out``, with scratch q, qd (nq)."""
     full_coordinates(F, I, z, q)
     full_velocities(F, I, v, qd)
-    inputs = F[I[H_INPUTS]:I[H_INPUTS] + 3 * max(1, I[H_NIN])]
     for k in range(out.shape[0]):
         r = 6 * k
         code, law = OI[r], OI[r + 1]
         idx = OI[OI[r + 2]:OI[r + 2] + OI[r + 3]]
         data = OF[OI[r + 4]:OI[r + 4] + OI[r + 5]]
-        mag = law_value(F, I, inputs, law, t, 0) if code == MAGNITUDE else 0.0
+        mag = law_value(F, I, dyn, law, t, 0) if code == MAGNITUDE else 0.0
         out[k] = output_value(code, idx, data, q, qd, lam, mag)
+
+
+@njit
+def outputs(F, I, dyn, OI, OF, z, v, t, lam, out):
+    """``outputs_into`` with its own scratch (for calls from Python)."""
+    outputs_into(F, I, dyn, OI, OF, z, v, t, lam, np.empty(I[H_NQ]), np.empty(I[H_NQ]), out)
 
 
 @njit
 def sample_controllers(F, I, V, Wk, z, v, lam, t, saved):
     """Sample every ``control.SpeedControl`` at time t from the state (z, v, lam): its command is then held
-    over the step. The controllers' arrays before the sample go to ``saved`` (to take a rejected step back)."""
-    inputs = V[5]
+    over the step. The controllers' arrays (in the dynamic block) before the sample go to ``saved`` (to take a
+    rejected step back)."""
+    dyn = V[5]
     q, qd = Wk[0], Wk[1]
     full_coordinates(F, I, z, q)
     full_velocities(F, I, v, qd)
     for c in range(I[H_NCTRL]):
         row = I[H_CTRL] + CTRL_W * c
         o = I[I[H_LAW] + LAW_W * I[row] + 1]
-        p = F[o:o + LAW_PARAMS]
+        p = dyn[o:o + LAW_PARAMS]
         for k in range(LAW_PARAMS):
             saved[c, k] = p[k]
         idx = I[I[row + 3]:I[row + 3] + I[row + 4]]
         data = F[I[row + 5]:I[row + 5] + I[row + 6]]
         measured = output_value(I[row + 2], idx, data, q, qd, lam, 0.0)
-        pi_sample(p, law_value(F, I, inputs, I[row + 1], t, 0), measured, t)
+        pi_sample(p, law_value(F, I, dyn, I[row + 1], t, 0), measured, t)
 
 
 @njit
-def restore_controllers(F, I, saved):
+def restore_controllers(F, I, dyn, saved):
     for c in range(I[H_NCTRL]):
         o = I[I[H_LAW] + LAW_W * I[I[H_CTRL] + CTRL_W * c] + 1]
         for k in range(LAW_PARAMS):
-            F[o + k] = saved[c, k]
+            dyn[o + k] = saved[c, k]
 
 
 @njit
 def energy(F, I, z):
     """Strain energy summed over every element."""
-    KA, KB, N1, N2, GW, _ = views(F, I)
+    KA, KB, N1, N2, GW = body_views(F, I)
     q = np.empty(I[H_NQ])
     full_coordinates(F, I, z, q)
     e = np.empty(I[H_NDMAX])
@@ -283,16 +298,16 @@ def energy(F, I, z):
 
 
 @njit
-def forces_entry(F, I, z, v, t, Q, K, D, tangent):
+def forces_entry(F, I, dyn, z, v, t, Q, K, D, tangent):
     """``assemble`` with its own views and scratch (for calls from Python)."""
-    assemble(F, I, views(F, I), work(I), z, v, t, Q, K, D, tangent)
+    assemble(F, I, views(F, I, dyn), work(I), z, v, t, Q, K, D, tangent)
 
 
 @njit
-def constraints_entry(F, I, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma):
-    constraints(F, I, views(F, I), work(I), z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
+def constraints_entry(F, I, dyn, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma):
+    constraints(F, I, views(F, I, dyn), work(I), z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
 
 
 @njit
-def law_entry(F, I, law, t, deriv):
-    return law_value(F, I, views(F, I)[5], law, t, deriv)
+def law_entry(F, I, dyn, law, t, deriv):
+    return law_value(F, I, dyn, law, t, deriv)

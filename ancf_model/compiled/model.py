@@ -1,18 +1,21 @@
 """``CompiledModel``: the flat arrays of one finalized ``System`` (see ``layout``), built once by
 ``System.finalize``, and the Python entry points to the kernels of ``assembly``.
 
-The model's Python objects stay the source of truth for what changes during a run (the inputs, a held
-speed drive, Python time functions); ``sync`` copies them into ``F`` before a kernel runs.
+``F`` and ``I`` are constant. What changes during a run sits in a dynamic block (``layout``): ``dyn0`` is
+its initial content, ``dyn`` the model's own copy for calls from Python, for which the model's Python
+objects stay the source of truth (the inputs, a held speed drive, Python time functions): ``sync`` copies
+them into ``dyn`` before a kernel runs. A native state (``native``) carries its own copy instead.
 """
 import numpy as np
 
 from ..body import FlexibleBeam
-from ..drives import CONTROLLED, LAW_PARAMS, InputSignal, PythonLaw
+from ..drives import CONTROLLED, LAW_PARAMS, HeldSpeedDrive, InputSignal, PythonLaw
 from . import assembly
-from .layout import (BODY_W, CON_W, CTRL_W, EL_W, H_BODY, H_CTRL, H_NCTRL, H_CON, H_DAMPED, H_EL, H_GW, H_INPUTS, H_KA, H_KB, H_KL, H_KU,
-                     H_LAW, H_LOAD, H_MASS, H_MCOL, H_MPTR, H_MVAL, H_N1, H_N2, H_NBODY, H_NCON, H_NDMAX, H_NEL,
-                     H_NGMAX, H_NIN, H_NLAW, H_NLOAD, H_NM, H_NQ, H_NVMAX, H_NZ, H_PERM, H_QFIX, H_SCALE, H_ZIDX,
-                     LAW_W, LOAD_W, Layout)
+from .layout import (BODY_W, CON_W, CTRL_W, DRIVE_W, EL_W, H_BODY, H_CTRL, H_NCTRL, H_CON, H_DAMPED, H_DRIVE,
+                     H_EL, H_GW, H_INPUTS, H_KA, H_KB, H_KL, H_KU, H_LAW, H_LOAD, H_MASS, H_MCOL, H_MPTR, H_MVAL,
+                     H_N1, H_N2, H_NBODY, H_NCON, H_ND, H_NDMAX, H_NDRIVE, H_NEL, H_NGMAX, H_NIN, H_NLAW,
+                     H_NLOAD, H_NM, H_NQ, H_NVMAX, H_NZ, H_OPTS, H_OUT, H_OUTF, H_PERM, H_QFIX, H_SCALE,
+                     H_UNWRAP, H_ZIDX, LAW_W, LOAD_W, Layout)
 from .linalg import bandwidths, reverse_cuthill_mckee
 
 
@@ -24,8 +27,10 @@ class CompiledModel:
         header[H_QFIX] = L.floats(system.q_fixed)
         header[H_ZIDX] = L.ints(system.z_index)
         header[H_MASS] = L.floats(system.mass)
-        header[H_SCALE] = L.floats([1.0])            # load factor (statics applies loads in steps)
-        self._scale_offset = header[H_SCALE]
+        header[H_SCALE] = 0                          # dyn: the load factor (statics applies loads in steps)
+        nin = len(system.input_names)
+        header[H_INPUTS] = 1                         # dyn: the inputs
+        self._dyn_size = 1 + 3 * max(1, nin)
         # time laws: every magnitude of a load, every constraint drive, every Magnitude output
         self.laws, self._law_index = [], {}
         self.input_names = list(system.input_names)
@@ -84,16 +89,19 @@ class CompiledModel:
         assert len(con_rows) == m
         header[H_NCON] = m
         header[H_CON] = L.ints(np.array(con_rows, dtype=np.int64).reshape(-1, CON_W)) if con_rows else 0
-        # laws and inputs
+        # laws (those that change during a run in dyn) and inputs
         law_rows, self._mutable = [], []
         for law in self.laws:
             p = np.zeros(LAW_PARAMS)
             values = law.params()
             p[:len(values)] = values
-            off = L.floats(p)
-            law_rows.append([law.code, off])
             if law.mutable:
+                off = self._dyn_size
+                self._dyn_size += LAW_PARAMS
                 self._mutable.append((law, off))
+            else:
+                off = L.floats(p)
+            law_rows.append([law.code, off, int(law.mutable)])
         header[H_NLAW] = len(law_rows)
         header[H_LAW] = L.ints(np.array(law_rows, dtype=np.int64).reshape(-1, LAW_W)) if law_rows else 0
         ctrl_rows = []
@@ -104,8 +112,16 @@ class CompiledModel:
         header[H_NCTRL] = len(ctrl_rows)
         header[H_CTRL] = L.ints(np.array(ctrl_rows, dtype=np.int64).reshape(-1, CTRL_W)) if ctrl_rows else 0
         self._controller_offsets = [off for law, off in self._mutable if law.code == CONTROLLED]
-        header[H_NIN] = len(self.input_names)
-        header[H_INPUTS] = L.floats(np.zeros(3 * max(1, len(self.input_names))))
+        header[H_NIN] = nin
+        # held-speed drives: the law and the input it integrates (begin_interval, compiled in native)
+        self.drives = [d for d in system.drives if isinstance(d, HeldSpeedDrive) and id(d) in self._law_index]
+        drive_rows = [[self._law_index[id(d)], self.input_names.index(d.input_name)] for d in self.drives
+                      if d.input_name in self.input_names]
+        self.native_drives = len(drive_rows) == len(system.drives)   # every drive of the system has a row
+        header[H_NDRIVE] = len(drive_rows)
+        header[H_DRIVE] = L.ints(np.array(drive_rows, dtype=np.int64).reshape(-1, DRIVE_W)) if drive_rows else 0
+        header[H_ND] = self._dyn_size
+        header[H_OPTS] = header[H_OUT] = header[H_OUTF] = header[H_UNWRAP] = -1
         # the mass as CSR rows, and the band of the Newton iteration matrix [[M, K], G^T; G, 0]
         mass = np.asarray(system.mass)
         nzr, nzc = np.nonzero(mass)
@@ -123,11 +139,16 @@ class CompiledModel:
         header[H_KL], header[H_KU], header[H_PERM] = kl, ku, L.ints(positions)
         self.band, self.positions = (kl, ku), positions
         self.F, self.I = L.finish(header)
-        self._inputs_offset = header[H_INPUTS]
-        self._python = [law for law in self.laws if isinstance(law, PythonLaw)]
-        self.fully_compiled = not self._python
         self.system = system
         self.nz, self.m, self.nq = nz, m, nq
+        self._inputs_offset = header[H_INPUTS]
+        self._scale_offset = header[H_SCALE]
+        self.dyn = np.zeros(self._dyn_size)
+        self.dyn[self._scale_offset] = 1.0
+        self.sync()
+        self.dyn0 = self.dyn.copy()
+        self._python = [law for law in self.laws if isinstance(law, PythonLaw)]
+        self.fully_compiled = not self._python
 
     @staticmethod
     def _pattern(system):
@@ -173,33 +194,39 @@ class CompiledModel:
         return self._law_index[id(law)]
 
     # ------------------------------------------------------------------ sync
-    def sync(self, t=None):
-        """Copy the inputs and the changing law parameters into F; with ``t``, also evaluate the Python
-        time functions at t (they are then constant over the evaluation)."""
-        system, F, o = self.system, self.F, self._inputs_offset
+    def sync(self, t=None, dyn=None):
+        """Copy the inputs and the changing law parameters into ``dyn`` (default: the model's own); with
+        ``t``, also evaluate the Python time functions at t (they are then constant over the evaluation)."""
+        system, o = self.system, self._inputs_offset
+        dyn = self.dyn if dyn is None else dyn
         values, slopes, times = system.inputs, system.input_slopes, system.input_times
         for k, name in enumerate(self.input_names):
-            F[o + 3 * k] = values[name]
-            F[o + 3 * k + 1] = slopes[name]
-            F[o + 3 * k + 2] = times[name]
+            dyn[o + 3 * k] = values[name]
+            dyn[o + 3 * k + 1] = slopes[name]
+            dyn[o + 3 * k + 2] = times[name]
         for law, off in self._mutable:
             if t is not None and isinstance(law, PythonLaw):
                 law.update(t)
             p = law.params()
-            F[off:off + len(p)] = p
+            dyn[off:off + len(p)] = p
 
-    def input_array(self):
+    def input_array(self, dyn=None):
         """A copy of the inputs as the kernels see them: [value, slope, time set] per input."""
         o = self._inputs_offset
-        return self.F[o:o + 3 * len(self.input_names)].copy()
+        return (self.dyn if dyn is None else dyn)[o:o + 3 * len(self.input_names)].copy()
 
-    def readback(self):
-        """Copy the controllers' state, which the compiled step advances in F, back to their objects."""
+    def readback(self, dyn=None):
+        """Copy the state of the controllers and the held-speed drives, which compiled code advances in
+        ``dyn`` (default: the model's own), back to their objects."""
+        dyn = self.dyn if dyn is None else dyn
         for control, off in zip(self.controllers, self._controller_offsets):
-            control.p[:] = self.F[off:off + LAW_PARAMS]
+            control.p[:] = dyn[off:off + LAW_PARAMS]
+        for law, off in self._mutable:
+            if isinstance(law, HeldSpeedDrive):
+                law.set_state(tuple(float(x) for x in dyn[off:off + 4]))
 
     def set_load_factor(self, factor):
-        self.F[self._scale_offset] = float(factor)
+        self.dyn[self._scale_offset] = float(factor)
 
     # --------------------------------------------------------- entry points
     def forces(self, z, v, t, tangent=True):
@@ -208,7 +235,7 @@ class CompiledModel:
         Q = np.empty(nz)
         K = np.empty((nz, nz)) if tangent else np.empty((1, 1))
         D = np.empty((nz, nz)) if tangent else np.empty((1, 1))
-        assembly.forces_entry(self.F, self.I, np.ascontiguousarray(z, dtype=float),
+        assembly.forces_entry(self.F, self.I, self.dyn, np.ascontiguousarray(z, dtype=float),
                               np.ascontiguousarray(v, dtype=float), float(t), Q, K, D, bool(tangent))
         return Q, (K if tangent else None), (D if tangent else None)
 
@@ -218,10 +245,14 @@ class CompiledModel:
         C, G, Ct, gam = np.empty(m), np.empty((m, nz)), np.empty(m), np.empty(m)
         H = np.zeros((nz, nz)) if hessian else np.zeros((1, 1))
         lam = np.zeros(m) if lam is None else np.ascontiguousarray(lam, dtype=float)
-        assembly.constraints_entry(self.F, self.I, np.ascontiguousarray(z, dtype=float),
+        assembly.constraints_entry(self.F, self.I, self.dyn, np.ascontiguousarray(z, dtype=float),
                                    np.ascontiguousarray(v, dtype=float), float(t), lam, C, G, H, Ct, gam,
                                    bool(hessian), bool(gamma))
         return C, G, (H if hessian else None), Ct, gam
 
     def strain_energy(self, z):
         return float(assembly.energy(self.F, self.I, np.ascontiguousarray(z, dtype=float)))
+
+    def law_value(self, law, t, deriv=0):
+        """Value (or time derivative) of one of the model's laws at t, with the model's dyn."""
+        return float(assembly.law_entry(self.F, self.I, self.dyn, self.law_number(law), float(t), deriv))

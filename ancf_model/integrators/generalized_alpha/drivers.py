@@ -1,6 +1,9 @@
 """The compiled drivers: a whole ``advance`` interval (``ga_advance``) or a grid of output times
 (``ga_run``) in one call, the scratch arrays they share (``ga_work``), and the entries the Python driver
-calls (the load jump of a changed input, the applied loads)."""
+calls (the load jump of a changed input, the applied loads). ``dyn`` is the model's dynamic block
+(``compiled.layout``: the inputs, the controllers' states, ...), which the compiled step reads and the
+sampled controllers write. ``ga_advance_with`` is the one loop; ``native`` calls it with scratch carved
+from its work buffers."""
 import math
 
 import numpy as np
@@ -16,10 +19,10 @@ from .step import ga_load_jump, ga_load_jump_undo, ga_step
 
 
 @njit
-def ga_load_jump_entry(F, I, X, t, Q0):
+def ga_load_jump_entry(F, I, dyn, X, t, Q0):
     """``ga_load_jump`` on the packed state X (for calls from Python)."""
     nz, m = I[H_NZ], I[H_NM]
-    work = ga_work(F, I)
+    work = ga_work(F, I, dyn)
     V, Wk = work[21], work[22]
     Q1, A, piv, rhs, xp, dx = work[24], work[25], work[26], work[27], work[28], work[29]
     z, v, a = X[0:nz], X[nz:2 * nz], X[2 * nz:3 * nz]
@@ -29,35 +32,48 @@ def ga_load_jump_entry(F, I, X, t, Q0):
 
 
 @njit
-def ga_input_jump(F, I, X, t, old):
-    """The inputs in F (their value at t: value + slope (t - time set)) differ from ``old``, those the
-    accelerations in X hold for: shift X by ``ga_load_jump`` (the applied loads with ``old`` against those
-    with F's). One call from Python; returns whether the inputs jumped."""
+def inputs_jumped(I, dyn, old, t):
+    """Whether the inputs in ``dyn`` have another value at t (value + slope (t - time set)) than ``old``."""
     o, k = I[H_INPUTS], I[H_NIN]
-    same = True
     for j in range(k):
         b = o + 3 * j
-        if old[3 * j] + old[3 * j + 1] * (t - old[3 * j + 2]) != F[b] + F[b + 1] * (t - F[b + 2]):
-            same = False
-    if same:
+        if old[3 * j] + old[3 * j + 1] * (t - old[3 * j + 2]) != dyn[b] + dyn[b + 1] * (t - dyn[b + 2]):
+            return True
+    return False
+
+
+@njit
+def swap_inputs(I, dyn, other):
+    """Exchange the inputs in ``dyn`` with ``other`` (3 floats per input)."""
+    o = I[H_INPUTS]
+    for j in range(3 * I[H_NIN]):
+        dyn[o + j], other[j] = other[j], dyn[o + j]
+
+
+@njit
+def ga_input_jump(F, I, dyn, X, t, old):
+    """The inputs in ``dyn`` (their value at t) differ from ``old``, those the accelerations in X hold for:
+    shift X by ``ga_load_jump`` (the applied loads with ``old`` against those with dyn's). One call from
+    Python; returns whether the inputs jumped."""
+    if not inputs_jumped(I, dyn, old, t):
         return False
     nz = I[H_NZ]
-    new = F[o:o + 3 * k].copy()
-    F[o:o + 3 * k] = old
+    other = old.copy()
+    swap_inputs(I, dyn, other)
     Q0 = np.empty(nz)
-    assembly.applied_loads(F, I, assembly.views(F, I), assembly.work(I), X[:nz], t, Q0)
-    F[o:o + 3 * k] = new
-    ga_load_jump_entry(F, I, X, t, Q0)
+    assembly.applied_loads(F, I, assembly.views(F, I, dyn), assembly.work(I), X[:nz], t, Q0)
+    swap_inputs(I, dyn, other)
+    ga_load_jump_entry(F, I, dyn, X, t, Q0)
     return True
 
 
 @njit
-def applied_loads_entry(F, I, z, t, Q):
-    assembly.applied_loads(F, I, assembly.views(F, I), assembly.work(I), z, t, Q)
+def applied_loads_entry(F, I, dyn, z, t, Q):
+    assembly.applied_loads(F, I, assembly.views(F, I, dyn), assembly.work(I), z, t, Q)
 
 
 @njit
-def ga_work(F, I):
+def ga_work(F, I, dyn):
     """The scratch arrays of ``ga_step`` for this system (allocated once per call from Python)."""
     nz, m = I[H_NZ], I[H_NM]
     n = nz + m
@@ -65,31 +81,37 @@ def ga_work(F, I):
             np.empty(nz), np.empty(nz), np.empty(nz), np.empty(m), np.empty(m),
             np.empty(nz), np.empty((nz, nz)), np.empty((nz, nz)), np.zeros((nz, nz)),
             np.zeros((m, nz)), np.empty(m), np.empty(m), np.empty(m),
-            np.empty(n), np.empty(n), np.empty(n), assembly.views(F, I), assembly.work(I),
+            np.empty(n), np.empty(n), np.empty(n), assembly.views(F, I, dyn), assembly.work(I),
             np.empty((max(1, I[H_NCTRL]), LAW_PARAMS)),
             np.empty(nz), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n),
             np.empty(nz))
 
 
 @njit
-def ga_advance(F, I, X, LU, piv, scal, cnt, opts, t_target):
+def ga_advance(F, I, dyn, X, LU, piv, scal, cnt, opts, t_target):
     """Advance the state (X = [z, v, a, lambda, abar, a_prev], scal) to t_target in compiled code.
     On failure X and scal[S_T] hold the last good state, scal[S_FAILT], scal[S_FAILH] where it failed."""
-    return ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, ga_work(F, I))
+    return ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, ga_work(F, I, dyn))
 
 
 @njit
-def ga_run(F, I, OI, OF, X, LU, piv, scal, cnt, opts, times, out):
-    """``ga_advance`` to each of ``times`` in turn, writing every compiled output (tables OI, OF) there into
-    the rows of ``out``. Returns (status, number of times reached)."""
+def ga_run_with(F, I, OI, OF, X, LU, piv, scal, cnt, opts, times, out, work):
+    """``ga_advance_with`` to each of ``times`` in turn, writing every compiled output (tables OI, OF) there
+    into the rows of ``out``. Returns (status, number of times reached)."""
     nz, m = I[H_NZ], I[H_NM]
-    work = ga_work(F, I)
+    V, Wk = work[21], work[22]
     for k in range(times.shape[0]):
         status = ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, times[k], work)
         if status != OK:
             return status, k
-        assembly.outputs(F, I, OI, OF, X[0:nz], X[nz:2 * nz], scal[S_T], X[3 * nz:3 * nz + m], out[k])
+        assembly.outputs_into(F, I, V[5], OI, OF, X[0:nz], X[nz:2 * nz], scal[S_T], X[3 * nz:3 * nz + m],
+                              Wk[0], Wk[1], out[k])
     return OK, times.shape[0]
+
+
+@njit
+def ga_run(F, I, dyn, OI, OF, X, LU, piv, scal, cnt, opts, times, out):
+    return ga_run_with(F, I, OI, OF, X, LU, piv, scal, cnt, opts, times, out, ga_work(F, I, dyn))
 
 
 @njit
@@ -159,7 +181,7 @@ def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
         scal[S_FAILT] = t + h_try
         scal[S_FAILH] = h_try
         if controlled:
-            assembly.restore_controllers(F, I, csave)
+            assembly.restore_controllers(F, I, V[5], csave)
             if jumped:
                 ga_load_jump_undo(jdx, a, abar, a_prev, lam)
         if status != OK:

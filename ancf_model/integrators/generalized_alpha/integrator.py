@@ -8,8 +8,10 @@ from .method import (OK, H_MIN, O_AM, O_AF, O_GAMMA, O_BETA, O_HMAX, O_HMIN, O_T
                     O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE, O_HFIXED, N_OPTIONS, S_T, S_HPREV,
                     S_HASPREV, S_LUH, S_LUVALID, S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE,
                     N_SCALARS, C_STEPS, C_REJECTED, C_NEWTON, C_FACTOR, C_FORCE, MESSAGES, ga_parameters)
+from ...native.abi import N_INFO, format_message
 from .drivers import ga_advance, ga_input_jump, ga_run
 from .python_driver import PythonDriver
+from .report import ga_report
 
 
 class GeneralizedAlpha(PythonDriver, Integrator):
@@ -68,7 +70,7 @@ class GeneralizedAlpha(PythonDriver, Integrator):
         old = state.extra.get("inputs")
         if old is None or not model.input_names:
             return
-        ga_input_jump(model.F, model.I, X, state.t, old)
+        ga_input_jump(model.F, model.I, model.dyn, X, state.t, old)
 
     # ------------------------------------------------------------ state <-> arrays
     @property
@@ -126,13 +128,10 @@ class GeneralizedAlpha(PythonDriver, Integrator):
         return IntegratorState(float(scal[S_T]), z, v, a, lam, extra)
 
     def _message(self, status, scal):
-        if status == H_MIN or status < 0:
-            reason = f"error estimate {scal[S_ERR]:.3g} > 1" if status == H_MIN else \
-                MESSAGES[-status].format(it=self.max_iterations)
-            return (f"step size {scal[S_FAILH]:.3g} below h_min={self.h_min:.3g} at t={scal[S_T]:.6g}: "
-                    f"{reason} at t={scal[S_FAILT]:.6g}")
-        text = MESSAGES[status].format(it=self.max_iterations)
-        return f"{text} at t={scal[S_FAILT]:.6g} (h={scal[S_FAILH]:.3g})"
+        """The message of a failed advance (the native ABI's templates, ``native.abi``)."""
+        info = np.zeros(N_INFO)
+        ga_report(status, scal, self._opts, info)
+        return format_message(info)
 
     # --------------------------------------------------------------- contract
     def step(self, state, h):
@@ -161,7 +160,8 @@ class GeneralizedAlpha(PythonDriver, Integrator):
         X, LU, piv, scal = self._pack(state)
         model.sync()
         self._input_jump(state, X)
-        status, reached = ga_run(model.F, model.I, OI, OF, X, LU, piv, scal, self._cnt, self._opts, times, out)
+        status, reached = ga_run(model.F, model.I, model.dyn, OI, OF, X, LU, piv, scal, self._cnt, self._opts, times,
+                                 out)
         if model.controllers:
             model.readback()
         new = self._unpack(X, LU, piv, scal)
@@ -178,7 +178,7 @@ class GeneralizedAlpha(PythonDriver, Integrator):
             X, LU, piv, scal = self._pack(state)
             model.sync()
             self._input_jump(state, X)
-            status = ga_advance(model.F, model.I, X, LU, piv, scal, self._cnt, opts, t_target)
+            status = ga_advance(model.F, model.I, model.dyn, X, LU, piv, scal, self._cnt, opts, t_target)
             if model.controllers:
                 model.readback()
         else:

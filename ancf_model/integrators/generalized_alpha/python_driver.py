@@ -4,7 +4,7 @@ import numpy as np
 
 from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION,
                     CONVERGED, GROWING, REJECT, O_HFIXED, S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID,
-                    S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, FRESH_STARTS, C_STEPS, C_REJECTED,
+                    S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, S_INC, S_TOL, FRESH_STARTS, C_STEPS, C_REJECTED,
                     C_NEWTON, C_FACTOR, C_FORCE)
 from .drivers import applied_loads_entry, ga_load_jump_entry
 from .newton import (ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_next_step, ga_predict, ga_undo,
@@ -96,10 +96,10 @@ class PythonDriver:
         before = (X[2 * nz:3 * nz].copy(), X[3 * nz + m:4 * nz + m].copy(), X[4 * nz + m:].copy(), lam.copy())
         Q0 = np.empty(nz)
         model.sync(t)
-        applied_loads_entry(model.F, model.I, z, t, Q0)
+        applied_loads_entry(model.F, model.I, model.dyn, z, t, Q0)
         self.system.sample_controllers(z, v, lam, t)
         model.sync(t)
-        ga_load_jump_entry(model.F, model.I, X, t, Q0)
+        ga_load_jump_entry(model.F, model.I, model.dyn, X, t, Q0)
         return saved, before
 
     def _step_python(self, t, h, z, v, a, lam, abar, a_prev, LU, piv, scal, mass, zeros, am, af, gm, bt):
@@ -119,7 +119,7 @@ class PythonDriver:
         late = False
         scale = self.system.length_scale + np.max(np.abs(z1))
         tol, floor = max(self.newton_tol * np.max(np.abs(z1 - z)), 1e-15 * scale), 1e-13 * scale
-        previous, growth, any_fresh = -1.0, 0, False
+        previous, growth, any_fresh, size = -1.0, 0, False, 0.0
         rhs, xp, dx = np.empty(nz + m), np.empty(nz + m), np.empty(nz + m)
         mptr, mcol, mval, kl, ku, pos = self._sparse
         predictor = (z1.copy(), v1.copy(), ab1.copy(), lam1.copy())
@@ -157,6 +157,7 @@ class PythonDriver:
                 converged = True
                 break
             if verdict == GROWING:
+                scal[S_INC], scal[S_TOL] = size, tol
                 return (DIVERGED,) + fail[1:]
             if verdict == REJECT:
                 if any_fresh:
@@ -169,6 +170,7 @@ class PythonDriver:
                 continue
             previous = size
         if not converged:
+            scal[S_INC], scal[S_TOL] = size, tol
             return (MAX_ITERATIONS,) + fail[1:]
         if late and not fresh_start:
             scal[S_LATE] = FRESH_STARTS

@@ -8,7 +8,7 @@ from ...compiled.layout import H_KL, H_KU, H_MASS, H_MCOL, H_MPTR, H_MVAL, H_NM,
 from ...compiled.linalg import lu_solve
 from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, CONVERGED, GROWING, REJECT,
                     O_AM, O_AF, O_GAMMA, O_BETA, O_TOL, O_NTOL, O_MAXIT, O_NEWTON, O_REFRESH,
-                    O_ADAPTIVE, O_SCALE, S_LUH, S_LUVALID, S_ERR, S_LATE, FRESH_STARTS, C_STEPS,
+                    O_ADAPTIVE, O_SCALE, S_LUH, S_LUVALID, S_ERR, S_LATE, S_INC, S_TOL, FRESH_STARTS, C_STEPS,
                     C_NEWTON, C_FACTOR, C_FORCE)
 from .newton import ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_predict, ga_undo, ga_verdict
 
@@ -59,6 +59,7 @@ def ga_step(F, I, t, h, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, piv, s
     max_it = int(opts[O_MAXIT])
     it = 0                       # iterations that count: a taken-back correction does not
     converged = False
+    size = 0.0
     while it < max_it:
         fresh = need
         any_fresh = any_fresh or fresh
@@ -90,6 +91,8 @@ def ga_step(F, I, t, h, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, piv, s
             converged = True
             break
         if verdict == GROWING:
+            scal[S_INC] = size
+            scal[S_TOL] = tol
             return DIVERGED
         if verdict == REJECT:
             if any_fresh:
@@ -103,6 +106,8 @@ def ga_step(F, I, t, h, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, piv, s
             continue
         previous = size
     if not converged:
+        scal[S_INC] = size
+        scal[S_TOL] = tol
         return MAX_ITERATIONS
     if late and not fresh_start:
         scal[S_LATE] = FRESH_STARTS

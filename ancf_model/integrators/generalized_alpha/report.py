@@ -1,0 +1,37 @@
+"""The report of an advance: its status and the integrator's scalars into the native ABI's ``info`` slots
+(``native.abi``), from which ``abi.format_message`` makes the message. The integrator (from Python) and
+the native entries (compiled) both use it, so that a failure reads the same on either path."""
+from ...compiled.jit import njit
+from ...native.abi import (H_MIN, INFO_DETAIL, INFO_ERROR, INFO_FAIL_H, INFO_FAIL_T, INFO_H_MIN, INFO_INCREMENT,
+                           INFO_MAX_ITERATIONS, INFO_MESSAGE, INFO_STATUS, INFO_T, INFO_T_REACHED, INFO_TOLERANCE,
+                           INFO_UNKNOWN, MAX_ITERATIONS, DIVERGED, MSG_H_MIN_AFTER, OK)
+from .method import O_HMIN, O_MAXIT, S_ERR, S_FAILH, S_FAILT, S_INC, S_T, S_TOL
+
+
+@njit
+def ga_report(status, scal, opts, info):
+    """Fill ``info`` from an advance's ``status`` (a negative one: h_min reached because of the failure
+    -status) and the scalars ``scal`` it left; returns the ABI status (> 0 for every failure)."""
+    code = status
+    detail = 0
+    message = status
+    if status < 0:
+        code = H_MIN
+        detail = -status
+        message = MSG_H_MIN_AFTER - status
+    info[INFO_STATUS] = code
+    info[INFO_DETAIL] = detail
+    info[INFO_MESSAGE] = message
+    info[INFO_T] = scal[S_T]
+    info[INFO_T_REACHED] = scal[S_T]
+    info[INFO_ERROR] = scal[S_ERR]
+    info[INFO_MAX_ITERATIONS] = opts[O_MAXIT]
+    info[INFO_H_MIN] = opts[O_HMIN]
+    if status != OK:
+        info[INFO_FAIL_T] = scal[S_FAILT]
+        info[INFO_FAIL_H] = scal[S_FAILH]
+    newton = status == DIVERGED or status == MAX_ITERATIONS or status == -DIVERGED or status == -MAX_ITERATIONS
+    info[INFO_UNKNOWN] = 0.0 if newton else -1.0
+    info[INFO_INCREMENT] = scal[S_INC] if newton else 0.0
+    info[INFO_TOLERANCE] = scal[S_TOL] if newton else 0.0
+    return code

@@ -1,0 +1,97 @@
+"""The native ABI's constants, defined once: version, families, the slots of ``I`` every family shares, the
+``sizes`` and ``info`` slots, the statuses, and the message templates.
+
+Entries (the same signature for every family; in C ``int64_t ancf_<family>_<entry>(...)`` with pointers):
+
+    <family>_sizes(F, I, sizes)                                  sizes[SZ_*]
+    <family>_init(F, I, S, SI, W, WI, t0, u, du, y, info)        the consistent state at t0, outputs y
+    <family>_step(F, I, S, SI, W, WI, t, h, u, du, y, info)      one communication step t -> t + h
+
+Return value: ``OK``; > 0 the step failed (S and SI are as before the call, the reason is in info); < 0 a
+bad argument (nothing changed). ``info`` (float64, ``N_INFO`` slots, fixed meaning ``INFO_*``) carries
+the details; ``info[INFO_MESSAGE]`` names the template (``TEMPLATES``: a printf format with only double
+conversions, and the info slots of its arguments), so that a C caller formats the message with
+``snprintf(buf, n, text, info[a0], info[a1], ...)`` and Python with ``format_message(info)``: the same text.
+"""
+
+ABI_VERSION = 1
+FAMILY_MECHANISM, FAMILY_CONTROLLER = 1, 2
+FAMILIES = {"mechanism": FAMILY_MECHANISM, "controller": FAMILY_CONTROLLER}
+
+# the first slots of I, the same for every family: the ABI version, the family, len(F), len(I)
+I_ABI, I_FAMILY, I_NF, I_NI = range(4)
+N_ABI_SLOTS = 4
+
+# sizes[]: the lengths of S, SI, W, WI, u (= du), y, info, and the ABI version
+SZ_NS, SZ_NSI, SZ_NW, SZ_NWI, SZ_NIN, SZ_NOUT, SZ_NINFO, SZ_ABI = range(8)
+N_SIZES = 8
+
+# statuses: 0 ok; > 0 the step failed (the generalized-alpha statuses); < 0 a bad argument
+OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION = range(7)
+BAD_BUFFERS, BAD_TIME, BAD_STEP, BAD_INPUT = -1, -2, -3, -4
+
+# info[]
+(INFO_STATUS,          # the status returned
+ INFO_DETAIL,          # H_MIN: the failure that drove the step below h_min (0: the error estimate);
+                       # BAD_INPUT: the index of the input
+ INFO_MESSAGE,         # the template of the message (index into TEMPLATES)
+ INFO_T,               # the time of the state in S on return
+ INFO_T_REACHED,       # how far the integrator got (the last accepted sub-step)
+ INFO_FAIL_T,          # the end time of the step that failed
+ INFO_FAIL_H,          # its size
+ INFO_STEPS,           # steps attempted in this call
+ INFO_REJECTED,        # steps rejected (shortened) in this call
+ INFO_NEWTON,          # Newton iterations in this call
+ INFO_FACTORIZATIONS,  # iteration matrices factored in this call
+ INFO_ERROR,           # the local error estimate of the last step (adaptive stepping; 0 otherwise)
+ INFO_UNKNOWN,         # the unknown whose Newton increment did not converge: 0 the coordinates z; -1 none
+ INFO_INCREMENT,       # its last increment (max |dz|)
+ INFO_TOLERANCE,       # the tolerance it was tested against
+ INFO_MAX_ITERATIONS,  # the integrator's max_iterations
+ INFO_H_MIN,           # the integrator's h_min
+ INFO_ARG,             # a bad argument's value (t, h, an input)
+ INFO_EXPECTED,        # what it should have been (the state's time)
+ ) = range(19)
+N_INFO = 24
+
+_AT = " at t=%.6g (h=%.3g)"
+_HMIN = "step size %.3g below h_min=%.3g at t=%.6g: "
+_FAILED = (INFO_FAIL_T, INFO_FAIL_H)
+_FAILED_HMIN = (INFO_FAIL_H, INFO_H_MIN, INFO_T_REACHED)
+#: the reasons of the failure statuses (their texts alone; the templates add where)
+REASONS = {DIVERGED: ("Newton iteration diverged", ()),
+           MAX_ITERATIONS: ("Newton iteration did not converge in %.0f iterations", (INFO_MAX_ITERATIONS,)),
+           NON_FINITE: ("non-finite state", ()),
+           SINGULAR: ("singular or non-finite iteration matrix", ()),
+           EVALUATION: ("the model could not be evaluated", ())}
+
+
+def _templates():
+    out = [("ok", ())] + [None] * 6
+    for status, (text, args) in REASONS.items():
+        out[status] = (text + _AT, args + _FAILED)
+    out[H_MIN] = (_HMIN + "error estimate %.3g > 1 at t=%.6g", _FAILED_HMIN + (INFO_ERROR, INFO_FAIL_T))
+    for status in (DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION):   # H_MIN after a failure
+        text, args = REASONS.get(status, ("error estimate %.3g > 1", (INFO_ERROR,)))
+        out.append((_HMIN + text + " at t=%.6g", _FAILED_HMIN + args + (INFO_FAIL_T,)))
+    out += [("the buffers are not a model of this family at ABI version %.0f", (INFO_ARG,)),
+            ("t=%.17g is not the time of the state, %.17g", (INFO_ARG, INFO_EXPECTED)),
+            ("the step h=%.17g is not a finite number >= 0", (INFO_ARG,)),
+            ("input %.0f is not finite: %.17g", (INFO_DETAIL, INFO_ARG)),
+            ("no consistent accelerations at t=%.6g: the mass matrix, augmented with the constraint Jacobian, "
+             "is singular (a body without mass and without a drive?)", (INFO_T,))]
+    return tuple(out)
+
+
+#: (printf format, info slots of its arguments) by message number
+TEMPLATES = _templates()
+#: message numbers: a failure status is its own; H_MIN after a failure status k is MSG_H_MIN_AFTER + k
+MSG_H_MIN_AFTER = 6
+MSG_BAD_BUFFERS, MSG_BAD_TIME, MSG_BAD_STEP, MSG_BAD_INPUT, MSG_INCONSISTENT = range(13, 18)
+assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 18
+
+
+def format_message(info) -> str:
+    """The message of ``info`` (what a C caller gets from ``snprintf`` with the same template)."""
+    text, args = TEMPLATES[int(info[INFO_MESSAGE])]
+    return text % tuple(float(info[slot]) for slot in args)
