@@ -12,6 +12,12 @@ on: u(t) = value + derivative (t - t_set) (first-order input interpolation, FMI'
 fmi2SetRealInputDerivatives). ``get_state``/``set_state`` copy the whole state (including the drives, the
 held inputs and the integrator's reusable factorization), so a restored simulation continues
 bit-identically; ``serialize_state``/``deserialize_state`` do the same through bytes.
+
+Generalized-alpha on a system whose laws and outputs are all compiled (the FMUs' case and most runs) runs
+on the native entries (``native``): the state is the flat buffers S, SI of the system's plan and
+``advance_to`` is one ``mechanism_step``, the same arithmetic as an FMU's C core calling the entry.
+Any other system (a Python time function or output, another method, a drive of its own) runs the
+integrator from Python (``native.plan.native_reason`` says why).
 """
 import math
 import pickle
@@ -20,6 +26,9 @@ import time
 import numpy as np
 
 from .integrators import METHODS, StepResult, make_integrator
+from .native.abi import OK
+from .native.engine import NativeMechanism
+from .native.plan import native_reason
 from .results import structured
 
 TWO_PI = 2.0 * math.pi
@@ -32,28 +41,54 @@ class Simulation:
         self.system = system.finalize()
         self.method = method
         self.integrator = make_integrator(self.system, method, rho_inf=rho_inf, h_max=h_max, tol=tol, **options)
-        self.state = self.integrator.initial_state(t0)
+        self.t0 = float(t0)
         self._unwrap = self.system.unwrapped_outputs()
         self._names = self.system.output_names
+        self._native = None if native_reason(self.system, self.integrator) else \
+            NativeMechanism(self.system, self.integrator, self.t0)
         self._last = {}
-        self._last = self._evaluate_outputs()
+        if self._native is not None:
+            self.integrator._cnt = self._native.counters       # the counters live in the state's SI
+        else:
+            self._state = self.integrator.initial_state(t0)
+            self._last = self._evaluate_outputs()
+
+    @property
+    def native(self):
+        """Whether the simulation runs on the native entries."""
+        return self._native is not None
 
     @property
     def t(self):
-        return self.state.t
+        return self._native.t if self._native is not None else self._state.t
+
+    @property
+    def state(self):
+        """The state as the integrator's ``IntegratorState`` (a copy on the native path)."""
+        return self._native.integrator_state() if self._native is not None else self._state
+
+    @state.setter
+    def state(self, state):
+        if self._native is not None:
+            self._native.set_integrator_state(state, self.integrator)
+        else:
+            self._state = state
 
     def set_input(self, name, value, derivative=0.0):
         """Set input ``name`` to ``value`` at the current time, with slope ``derivative`` [unit/s] from now on."""
-        self.system.held_inputs.set(name, value, derivative, self.state.t)
+        self.system.held_inputs.set(name, value, derivative, self.t)
 
     def input_value(self, name, t=None):
         """The value input ``name`` has at time t (default: now)."""
-        return self.system.input_value(name, self.state.t if t is None else t)
+        return self.system.input_value(name, self.t if t is None else t)
 
     def advance_to(self, t_target):
         """Advance to ``t_target`` (>= t). Returns the integrator's StepResult; rolls back on failure."""
-        if not np.isfinite(t_target) or t_target < self.state.t:
-            return StepResult(False, f"t_target must be finite and >= t={self.state.t}, got {t_target!r}", self.state)
+        if not np.isfinite(t_target) or t_target < self.t:
+            return StepResult(False, f"t_target must be finite and >= t={self.t}, got {t_target!r}", self.state)
+        if self._native is not None:
+            success, message, error = self._native.advance_to(float(t_target))
+            return _Result(success, message, error, self._native)
         # integrator states are never changed in place, so keeping the reference is a snapshot
         saved = (self.state, self.system.aux_state(), self._last)
         if self.system.begin_interval(self.state.t):
@@ -71,7 +106,7 @@ class Simulation:
 
     def outputs(self):
         """The outputs at the current state (evaluated once per ``advance_to``; a copy)."""
-        return dict(self._last)
+        return self._native.outputs() if self._native is not None else dict(self._last)
 
     def _evaluate_outputs(self):
         s = self.state
@@ -83,9 +118,18 @@ class Simulation:
 
     def get_state(self):
         s = self.system
+        if self._native is not None:
+            return ("native",) + self._native.get_state() + (s.held_inputs.get_state(),)
         return self.state.copy(), s.aux_state(), s.held_inputs.get_state(), dict(self._last)
 
     def set_state(self, saved):
+        if self._native is not None:
+            if not (isinstance(saved, tuple) and len(saved) == 4 and isinstance(saved[0], str)):
+                raise ValueError("not a state of a simulation on the native entries (get_state)")
+            _, S, SI, inputs = saved
+            self._native.set_state((S, SI))
+            self.system.held_inputs.set_state(inputs)
+            return
         state, aux, inputs, last = saved
         self.state = state.copy()
         self.system.set_aux_state(aux)
@@ -133,32 +177,45 @@ class Simulation:
         return structured(names, rows)
 
     def _compiled_run_possible(self):
-        """Whole output grids in one compiled call: every law and output compiled, no drive that takes
-        inputs at interval starts."""
-        system = self.system
-        return (hasattr(self.integrator, "advance_through") and system.compiled.fully_compiled
-                and not system.drives and not system._tables()[2])
+        """Whole output grids in one compiled call: on the native entries, no drive that takes inputs at
+        interval starts."""
+        return self._native is not None and not self.system.drives
 
     def _run_compiled(self, times, progress):
         """The output rows at ``times``, advancing in compiled chunks (about 1 % of the run each, for the
         progress callback); raises RuntimeError with the integrator's reason if a step fails."""
-        OI, OF, _ = self.system._tables()
         names = self.system.output_names
         unwrap = [names.index(name) for name in self._unwrap]
         chunk = max(1, len(times) // 100) if progress is not None else max(1, len(times))
+        native = self._native
         rows = []
         for c in range(0, len(times), chunk):
             part = times[c:c + chunk]
-            result, values, reached = self.integrator.advance_through(self.state, part, (OI, OF), len(names))
+            status, message, values = native.run(part)
+            reached = len(values)
             for j in unwrap:                       # continuous angles, continuing from the last output
-                column = np.unwrap(np.concatenate([[self._last[names[j]]], values[:, j]]))
+                column = np.unwrap(np.concatenate([[native.y_last[j]], values[:, j]]))
                 values[:, j] = column[1:]
             if reached:
-                self._last = dict(zip(names, values[reached - 1].tolist()))
+                native.y_last[:] = values[reached - 1]
             rows.extend([tk] + row for tk, row in zip(part[:reached], values.tolist()))
-            self.state = result.state
-            if not result.success:
-                raise RuntimeError(f"simulation failed: {result.message}")
+            if status != OK:
+                raise RuntimeError(f"simulation failed: {message}")
             if progress is not None:
                 progress((c + len(part)) / len(times))
         return rows
+
+
+class _Result(StepResult):
+    """The ``StepResult`` of a native step: its state (``IntegratorState``) is made when first read, from a
+    copy of the buffers taken at the step."""
+
+    def __init__(self, success, message, error, native):
+        self.success, self.message, self.error = success, message, error
+        self._native, self._saved, self._state = native, native.get_state(), None
+
+    @property
+    def state(self):
+        if self._state is None:
+            self._state = self._native.integrator_state(self._saved)
+        return self._state
