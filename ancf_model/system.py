@@ -6,10 +6,10 @@ outputs use.
 
 Absolute coordinates q (Eq. 53) are the bodies' coordinates one after another. Linear joints are
 eliminated once: every absolute coordinate is either fixed or equal to one reduced coordinate,
-q = T z + q_fixed with a constant 0/1 matrix T (never formed: ``z_index`` maps each absolute coordinate to its
-reduced one), so the reduced mass M_z = T^T M T is constant and symmetric. The remaining joints are constraints with Lagrange multipliers (Eq. 54). Elastic forces are
-assembled over elements straight into the reduced vector and matrix (no dense matrix of the whole
-mechanism is formed in the hot loop).
+q = T z + q_fixed with a constant 0/1 matrix T (never formed: ``z_index`` maps each absolute coordinate to
+its reduced one), so the reduced mass M_z = T^T M T is constant and symmetric. The remaining joints are
+constraints with Lagrange multipliers (Eq. 54). Elastic forces are assembled over elements straight into
+the reduced vector and matrix (no dense matrix of the whole mechanism is formed in the hot loop).
 """
 import numpy as np
 

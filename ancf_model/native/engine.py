@@ -45,7 +45,6 @@ class NativeMechanism:
                                 self.info)
         if status != OK:
             raise ValueError(format_message(self.info))
-        self._readback()
 
     def _views(self):
         (self.scal, self.X, self.dyn, self.hold, self.y_last, self.LU, self.piv,

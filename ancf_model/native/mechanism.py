@@ -38,7 +38,7 @@ from .abi import (ABI_VERSION, BAD_BUFFERS, FAMILY_MECHANISM, I_ABI, I_FAMILY, I
                   INFO_NEWTON, INFO_REJECTED, INFO_STEPS, INFO_T, MSG_INCONSISTENT, N_INFO, N_SIZES, OK, SINGULAR,
                   SZ_ABI, SZ_NIN, SZ_NINFO, SZ_NOUT, SZ_NS, SZ_NSI, SZ_NW, SZ_NWI)
 from .checks import check_inputs, check_step, clear, refuse, refuse_buffers
-from .buffers import N_COUNTERS, SI_ABI, SI_CNT, SI_HEADER, SI_NS, SI_NSI, carve, dims, offsets, state_layout, \
+from .buffers import N_COUNTERS, SI_ABI, SI_CNT, SI_NS, SI_NSI, carve, dims, offsets, state_layout, \
     state_views, work_sizes
 from .restart import begin_drives, consistent_accelerations, project_velocity
 
@@ -196,8 +196,9 @@ def mechanism_init(F, I, S, SI, W, WI, t0, u, du, y, info):
 
 
 @njit
-def _start_interval(F, I, work, X, scal, dyn, hold, other, t, h, opts):
-    """Steps 2 and 3 of a communication step (module docstring). Returns OK or SINGULAR."""
+def _start_interval(F, I, work, X, scal, dyn, hold, other, t, jump, opts):
+    """Steps 2 and 3 of a communication step (module docstring; ``jump``: step 3 applies). Returns OK or
+    SINGULAR."""
     if I[H_NDRIVE] > 0 and begin_drives(F, I, dyn, t):
         z, v, a, lam, abar, a_prev = _split(I, X)
         if not (project_velocity(F, I, work, z, v, t) and _consistent(F, I, work, X, t)):
@@ -205,7 +206,7 @@ def _start_interval(F, I, work, X, scal, dyn, hold, other, t, h, opts):
         _fresh_scalars(scal, t, opts[O_HMAX], scal[S_HNEXT], True)
         _hold_inputs(I, dyn, hold)
         return OK
-    if h > 0.0 and inputs_jumped(I, dyn, hold, t):
+    if jump and inputs_jumped(I, dyn, hold, t):
         z, v, a, lam, abar, a_prev = _split(I, X)
         V, Wk = work[21], work[22]
         for j in range(3 * I[H_NIN]):
@@ -253,7 +254,7 @@ def mechanism_step(F, I, S, SI, W, WI, t, h, u, du, y, info):
     for k in range(N_COUNTERS):
         cnt0[k] = cnt[k]
     _set_inputs(I, dyn, u, du, t0)
-    if _start_interval(F, I, work, X, scal, dyn, hold, other, t0, h, opts) != OK:
+    if _start_interval(F, I, work, X, scal, dyn, hold, other, t0, h > 0.0, opts) != OK:
         code = refuse(info, SINGULAR, MSG_INCONSISTENT, t0, 0.0, 0.0)     # a drive's restart
         return _restore(S, SI, s_copy, si_copy, cnt, cnt0, info, code)
     if h > 0.0:
@@ -270,8 +271,8 @@ def mechanism_step(F, I, S, SI, W, WI, t, h, u, du, y, info):
 
 @njit
 def mechanism_run(F, I, S, SI, W, WI, u, du, times, out, info):
-    """Advance through ``times`` (ascending, after the state's time; at least one) with the inputs u (slopes du) from the
-    state's time on, every output (not unwrapped) at each into the rows of ``out``: (status, times
+    """Advance through ``times`` (ascending, after the state's time; at least one) with the inputs u (slopes
+    du) from the state's time on, every output (not unwrapped) at each into the rows of ``out``: (status, times
     reached). No drives (their intervals are communication steps). On failure S holds the last good state
     (not the one before the call). The library's ``Simulation.run``; not an ABI entry."""
     status = _check(F, I, S, SI, W, WI, u, du, out[0], info, True)
@@ -285,7 +286,7 @@ def mechanism_run(F, I, S, SI, W, WI, u, du, times, out, info):
     for k in range(N_COUNTERS):
         cnt0[k] = cnt[k]
     _set_inputs(I, dyn, u, du, t0)
-    _start_interval(F, I, work, X, scal, dyn, hold, other, t0, 1.0, opts)
+    _start_interval(F, I, work, X, scal, dyn, hold, other, t0, True, opts)
     status, reached = ga_run_with(F, I, I[I[H_OUT]:], F[I[H_OUTF]:], X, LU, piv, scal, cnt, opts, times, out, work)
     _hold_inputs(I, dyn, hold)
     code = ga_report(status, scal, opts, info)

@@ -4,11 +4,11 @@ write."""
 import numpy as np
 
 from ..base import Integrator, IntegratorState, StepResult
-from .method import (OK, H_MIN, O_AM, O_AF, O_GAMMA, O_BETA, O_HMAX, O_HMIN, O_TOL, O_NTOL, O_MAXIT,
-                    O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE, O_HFIXED, N_OPTIONS, S_T, S_HPREV,
-                    S_HASPREV, S_LUH, S_LUVALID, S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE,
-                    N_SCALARS, C_STEPS, C_REJECTED, C_NEWTON, C_FACTOR, C_FORCE, MESSAGES, ga_parameters)
 from ...native.abi import N_INFO, format_message
+from .method import (OK, O_AM, O_AF, O_GAMMA, O_BETA, O_HMAX, O_HMIN, O_TOL, O_NTOL, O_MAXIT,
+                    O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE, O_HFIXED, N_OPTIONS, S_T, S_HPREV,
+                    S_HASPREV, S_LUH, S_LUVALID, S_HNEXT, S_ERR, S_LATE,
+                    N_SCALARS, C_STEPS, C_REJECTED, C_NEWTON, C_FACTOR, C_FORCE, ga_parameters)
 from .drivers import ga_advance, ga_input_jump, ga_run
 from .python_driver import PythonDriver
 from .report import ga_report
