@@ -107,12 +107,9 @@ def _reduce(x):
     return n, y0, (r - y0) - w
 
 
-def sin(x: float) -> float:
-    x = float(x)
-    if abs(x) <= PIO4:
-        return x if abs(x) < 2.0 ** -26 else _sin_kernel(x, 0.0, False)
-    n, y0, y1 = _reduce(x)
-    quadrant = n & 3
+def _turned(quadrant, y0, y1):
+    """sin(quadrant pi/2 + y0 + y1)."""
+    quadrant &= 3
     if quadrant == 0:
         return _sin_kernel(y0, y1, True)
     if quadrant == 1:
@@ -122,16 +119,16 @@ def sin(x: float) -> float:
     return -_cos_kernel(y0, y1)
 
 
+def sin(x: float) -> float:
+    x = float(x)
+    if abs(x) <= PIO4:
+        return x if abs(x) < 2.0 ** -26 else _sin_kernel(x, 0.0, False)
+    return _turned(*_reduce(x))
+
+
 def cos(x: float) -> float:
     x = float(x)
     if abs(x) <= PIO4:
         return 1.0 if abs(x) < 2.0 ** -27 else _cos_kernel(x, 0.0)
     n, y0, y1 = _reduce(x)
-    quadrant = n & 3
-    if quadrant == 0:
-        return _cos_kernel(y0, y1)
-    if quadrant == 1:
-        return -_sin_kernel(y0, y1, True)
-    if quadrant == 2:
-        return -_cos_kernel(y0, y1)
-    return _sin_kernel(y0, y1, True)
+    return _turned(n + 1, y0, y1)

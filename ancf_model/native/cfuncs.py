@@ -41,6 +41,27 @@ def _lengths(head, family):
     return head[I_NF], head[I_NI]
 
 
+@njit(cache=False)
+def _mechanism(F_, I_, S_, SI_, W_, WI_, u_, du_, y_):
+    """(is a mechanism, F, I, S, SI, W, WI, u, du, y): arrays over the pointers, of the lengths I gives."""
+    nF, nI = _lengths(carray(I_, N_ABI_SLOTS), FAMILY_MECHANISM)
+    F, I = carray(F_, nF), carray(I_, nI)
+    n = (-1, -1, -1, -1, -1, -1)
+    if nI > 0:
+        n = mechanism_lengths(F, I)
+    nS, nSI, nW, nWI, nin, nout = max(0, n[0]), max(0, n[1]), max(0, n[2]), max(0, n[3]), max(0, n[4]), max(0, n[5])
+    return (n[0] >= 0, F, I, carray(S_, nS), carray(SI_, nSI), carray(W_, nW), carray(WI_, nWI), carray(u_, nin),
+            carray(du_, nin), carray(y_, nout))
+
+
+@njit(cache=False)
+def _controller(F_, I_, S_, SI_, W_, WI_, u_, du_, y_):
+    """The same for a controller (its lengths are fixed)."""
+    nF, nI = _lengths(carray(I_, N_ABI_SLOTS), FAMILY_CONTROLLER)
+    return (nI > 0, carray(F_, nF), carray(I_, nI), carray(S_, _C_S), carray(SI_, _C_SI), carray(W_, 1),
+            carray(WI_, 1), carray(u_, _C_IN), carray(du_, _C_IN), carray(y_, _C_OUT))
+
+
 def mechanism_sizes_c(F_, I_, sizes_):
     nF, nI = _lengths(carray(I_, N_ABI_SLOTS), FAMILY_MECHANISM)
     if nI == 0:
@@ -49,29 +70,15 @@ def mechanism_sizes_c(F_, I_, sizes_):
 
 
 def mechanism_init_c(F_, I_, S_, SI_, W_, WI_, t0, u_, du_, y_, info_):
+    ok, F, I, S, SI, W, WI, u, du, y = _mechanism(F_, I_, S_, SI_, W_, WI_, u_, du_, y_)
     info = carray(info_, N_INFO)
-    nF, nI = _lengths(carray(I_, N_ABI_SLOTS), FAMILY_MECHANISM)
-    if nI == 0:
-        return refuse_buffers(info)
-    F, I = carray(F_, nF), carray(I_, nI)
-    nS, nSI, nW, nWI, nin, nout = mechanism_lengths(F, I)
-    if nS < 0:
-        return refuse_buffers(info)
-    return mechanism_init(F, I, carray(S_, nS), carray(SI_, nSI), carray(W_, nW), carray(WI_, nWI), t0,
-                          carray(u_, nin), carray(du_, nin), carray(y_, nout), info)
+    return mechanism_init(F, I, S, SI, W, WI, t0, u, du, y, info) if ok else refuse_buffers(info)
 
 
 def mechanism_step_c(F_, I_, S_, SI_, W_, WI_, t, h, u_, du_, y_, info_):
+    ok, F, I, S, SI, W, WI, u, du, y = _mechanism(F_, I_, S_, SI_, W_, WI_, u_, du_, y_)
     info = carray(info_, N_INFO)
-    nF, nI = _lengths(carray(I_, N_ABI_SLOTS), FAMILY_MECHANISM)
-    if nI == 0:
-        return refuse_buffers(info)
-    F, I = carray(F_, nF), carray(I_, nI)
-    nS, nSI, nW, nWI, nin, nout = mechanism_lengths(F, I)
-    if nS < 0:
-        return refuse_buffers(info)
-    return mechanism_step(F, I, carray(S_, nS), carray(SI_, nSI), carray(W_, nW), carray(WI_, nWI), t, h,
-                          carray(u_, nin), carray(du_, nin), carray(y_, nout), info)
+    return mechanism_step(F, I, S, SI, W, WI, t, h, u, du, y, info) if ok else refuse_buffers(info)
 
 
 def controller_sizes_c(F_, I_, sizes_):
@@ -82,21 +89,15 @@ def controller_sizes_c(F_, I_, sizes_):
 
 
 def controller_init_c(F_, I_, S_, SI_, W_, WI_, t0, u_, du_, y_, info_):
+    ok, F, I, S, SI, W, WI, u, du, y = _controller(F_, I_, S_, SI_, W_, WI_, u_, du_, y_)
     info = carray(info_, N_INFO)
-    nF, nI = _lengths(carray(I_, N_ABI_SLOTS), FAMILY_CONTROLLER)
-    if nI == 0:
-        return refuse_buffers(info)
-    return controller_init(carray(F_, nF), carray(I_, nI), carray(S_, _C_S), carray(SI_, _C_SI), carray(W_, 1),
-                           carray(WI_, 1), t0, carray(u_, _C_IN), carray(du_, _C_IN), carray(y_, _C_OUT), info)
+    return controller_init(F, I, S, SI, W, WI, t0, u, du, y, info) if ok else refuse_buffers(info)
 
 
 def controller_step_c(F_, I_, S_, SI_, W_, WI_, t, h, u_, du_, y_, info_):
+    ok, F, I, S, SI, W, WI, u, du, y = _controller(F_, I_, S_, SI_, W_, WI_, u_, du_, y_)
     info = carray(info_, N_INFO)
-    nF, nI = _lengths(carray(I_, N_ABI_SLOTS), FAMILY_CONTROLLER)
-    if nI == 0:
-        return refuse_buffers(info)
-    return controller_step(carray(F_, nF), carray(I_, nI), carray(S_, _C_S), carray(SI_, _C_SI), carray(W_, 1),
-                           carray(WI_, 1), t, h, carray(u_, _C_IN), carray(du_, _C_IN), carray(y_, _C_OUT), info)
+    return controller_step(F, I, S, SI, W, WI, t, h, u, du, y, info) if ok else refuse_buffers(info)
 
 
 #: entry name -> (Python function over pointers, numba signature)
