@@ -88,22 +88,18 @@ def _reduce(x):
     fn = x * INV_PIO2 + ROUND - ROUND
     n = int(fn)
     ex = math.frexp(x)[1]
-    (p1, p1t), (p2, p2t), (p3, p3t) = PIO2
-    r = x - fn * p1
-    w = fn * p1t
+    head, tail = PIO2[0]
+    r = x - fn * head
+    w = fn * tail
     y0 = r - w
-    if ex - math.frexp(y0)[1] > 16:
+    for (head, tail), cancelled in zip(PIO2[1:], (16, 49)):     # more bits where the first rounds cancel
+        if ex - math.frexp(y0)[1] <= cancelled:
+            break
         t = r
-        w = fn * p2
+        w = fn * head
         r = t - w
-        w = fn * p2t - ((t - r) - w)
+        w = fn * tail - ((t - r) - w)
         y0 = r - w
-        if ex - math.frexp(y0)[1] > 49:
-            t = r
-            w = fn * p3
-            r = t - w
-            w = fn * p3t - ((t - r) - w)
-            y0 = r - w
     return n, y0, (r - y0) - w
 
 
