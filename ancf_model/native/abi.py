@@ -52,7 +52,7 @@ BAD_BUFFERS, BAD_TIME, BAD_STEP, BAD_INPUT = -1, -2, -3, -4
  INFO_ARG,             # a bad argument's value (t, h, an input)
  INFO_EXPECTED,        # what it should have been (the state's time)
  ) = range(19)
-N_INFO = 24
+N_INFO = 24                # the slots after INFO_EXPECTED are reserved
 
 _AT = " at t=%.6g (h=%.3g)"
 _HMIN = "step size %.3g below h_min=%.3g at t=%.6g: "

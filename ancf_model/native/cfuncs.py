@@ -1,8 +1,8 @@
 """The C-ABI wrappers of the native entries: a registry of plain Python functions over pointers (numba
 ``carray`` inside, the lengths from I and from the family's sizes) with their numba signatures, and
 ``compile_cfuncs()``, which turns them into ``numba.cfunc`` objects (``.address``: the C function pointer;
-``.ctypes``: a ctypes callable). Nothing compiles at import: a cfunc takes tens of seconds to compile. The
-FMU build compiles the registry ahead of time (with NUMBA_CPU_NAME=generic); the tests once per session.
+``.ctypes``: a ctypes callable). Nothing compiles at import (compiling the cfuncs takes long). The FMU
+build compiles the registry ahead of time (with NUMBA_CPU_NAME=generic); the tests once per session.
 
     CFUNCS = {"ancf_mechanism_sizes": (function, signature), "ancf_mechanism_init": ..., ...}
 

@@ -10,7 +10,7 @@ import math
 import numpy as np
 
 from ..integrators.base import IntegratorState
-from ..integrators.generalized_alpha.method import (N_SCALARS, S_ERR, S_HASPREV, S_HNEXT, S_HPREV, S_LATE, S_LUH,
+from ..integrators.generalized_alpha.method import (N_SCALARS, S_HASPREV, S_HNEXT, S_HPREV, S_LATE, S_LUH,
                                                    S_LUVALID, S_T)
 from .abi import INFO_ERROR, N_INFO, OK, format_message
 from .buffers import N_COUNTERS, SI_CNT, SI_DYN, SI_HOLD, SI_LU, SI_PIV, SI_X, SI_Y
@@ -125,7 +125,3 @@ class NativeMechanism:
         old = state.extra.get("inputs")
         if old is not None:
             self.hold[:len(old)] = old
-
-    @property
-    def error(self):
-        return float(self.scal[S_ERR])

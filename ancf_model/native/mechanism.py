@@ -57,14 +57,10 @@ def _check(F, I, S, SI, W, WI, u, du, y, info, header):
     (``header``: also SI's header), or BAD_INPUT for an input that is not finite."""
     if not clear(info):
         return BAD_BUFFERS
-    if not _is_mechanism(F, I):
-        return refuse_buffers(info)
-    nz, m, n, nin, nout = dims(I)
-    lay = offsets(I)
-    n_w, n_wi = work_sizes(I, lay[5], lay[8])
-    if S.shape[0] != lay[5] or SI.shape[0] != lay[8] or W.shape[0] < n_w or WI.shape[0] < n_wi \
+    n_s, n_si, n_w, n_wi, nin, nout = mechanism_lengths(F, I)
+    if n_s < 0 or S.shape[0] != n_s or SI.shape[0] != n_si or W.shape[0] < n_w or WI.shape[0] < n_wi \
             or u.shape[0] < nin or du.shape[0] < nin or y.shape[0] < nout \
-            or (header and (SI[SI_ABI] != ABI_VERSION or SI[SI_NS] != lay[5] or SI[SI_NSI] != lay[8])):
+            or (header and (SI[SI_ABI] != ABI_VERSION or SI[SI_NS] != n_s or SI[SI_NSI] != n_si)):
         return refuse_buffers(info)
     return check_inputs(u, du, nin, info)
 
@@ -75,17 +71,17 @@ def mechanism_lengths(F, I):
     if not _is_mechanism(F, I):
         return -1, -1, -1, -1, -1, -1
     nz, m, n, nin, nout = dims(I)
-    lay = offsets(I)
-    n_w, n_wi = work_sizes(I, lay[5], lay[8])
-    return lay[5], lay[8], n_w, n_wi, nin, nout
+    o_x, o_dyn, o_hold, o_y, o_lu, n_s, o_piv, o_cnt, n_si = offsets(I)
+    n_w, n_wi = work_sizes(I, n_s, n_si)
+    return n_s, n_si, n_w, n_wi, nin, nout
 
 
 @njit
 def mechanism_sizes(F, I, sizes):
     """sizes[SZ_*] = len(S), len(SI), len(W), len(WI), inputs, outputs, len(info), the ABI version."""
-    if sizes.shape[0] < N_SIZES or not _is_mechanism(F, I):
-        return BAD_BUFFERS
     n_s, n_si, n_w, n_wi, nin, nout = mechanism_lengths(F, I)
+    if sizes.shape[0] < N_SIZES or n_s < 0:
+        return BAD_BUFFERS
     sizes[SZ_NS], sizes[SZ_NSI], sizes[SZ_NW], sizes[SZ_NWI] = n_s, n_si, n_w, n_wi
     sizes[SZ_NIN], sizes[SZ_NOUT], sizes[SZ_NINFO], sizes[SZ_ABI] = nin, nout, N_INFO, ABI_VERSION
     return OK
@@ -208,14 +204,14 @@ def _start_interval(F, I, work, X, scal, dyn, hold, other, t, jump, opts):
         return OK
     if jump and inputs_jumped(I, dyn, hold, t):
         z, v, a, lam, abar, a_prev = _split(I, X)
-        V, Wk = work[21], work[22]
+        H, G, C, Ct, gam, V, Wk = work[13], work[14], work[15], work[16], work[17], work[21], work[22]
+        jQ1, jA, jpiv, jrhs, jxp, jdx, jQ0 = work[24], work[25], work[26], work[27], work[28], work[29], work[30]
         for j in range(3 * I[H_NIN]):
             other[j] = hold[j]
         swap_inputs(I, dyn, other)                    # the loads with the inputs the accelerations hold for
-        assembly.applied_loads(F, I, V, Wk, z, t, work[30])
+        assembly.applied_loads(F, I, V, Wk, z, t, jQ0)
         swap_inputs(I, dyn, other)
-        ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, work[30], work[24], work[25], work[26], work[27],
-                     work[28], work[29], work[15], work[14], work[13], work[16], work[17])
+        ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, jQ0, jQ1, jA, jpiv, jrhs, jxp, jdx, C, G, H, Ct, gam)
     return OK
 
 
@@ -271,10 +267,10 @@ def mechanism_step(F, I, S, SI, W, WI, t, h, u, du, y, info):
 
 @njit
 def mechanism_run(F, I, S, SI, W, WI, u, du, times, out, info):
-    """Advance through ``times`` (ascending, after the state's time; at least one) with the inputs u (slopes
-    du) from the state's time on, every output (not unwrapped) at each into the rows of ``out``: (status, times
-    reached). No drives (their intervals are communication steps). On failure S holds the last good state
-    (not the one before the call). The library's ``Simulation.run``; not an ABI entry."""
+    """Advance through ``times`` (ascending, after the state's time; at least one) with the inputs u
+    (slopes du) from the state's time on, every output (not unwrapped) at each into the rows of ``out``:
+    (status, times reached). No drives (their intervals are communication steps). On failure S holds the
+    last good state (not the one before the call). The library's ``Simulation.run``; not an ABI entry."""
     status = _check(F, I, S, SI, W, WI, u, du, out[0], info, True)
     if status != OK or I[H_NDRIVE] > 0:
         return (BAD_BUFFERS if status == OK else status), 0
