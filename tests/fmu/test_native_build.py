@@ -3,8 +3,8 @@ built library over a plan dumped from Python and gets the library's ``Simulation
 the object exports the entries only, needs nothing outside the allowlist (no Python, no allocation),
 has no AVX/VEX instruction, and needs glibc 2.17 at most when linked with zig.
 
-The registry is the stand-in of ``native_standin`` (the library's own is not there yet). The first build
-compiles for minutes; it is cached under the library's cache root.
+The registry is the library's own (``ancf_model.native.cfuncs``). The first build compiles for minutes; it
+is cached under the library's cache root.
 """
 import ctypes
 import math
@@ -21,7 +21,7 @@ from fmu_src.packaging import native, native_toolchain as tools
 from fmu_src.packaging.binary import find_c_compiler
 from fmu_src.packaging.native import NativeBuildError
 
-STANDIN = "native_standin.cfuncs"
+REGISTRY = "ancf_model.native.cfuncs"
 TOY = "native_toy"
 HOST_C = Path(__file__).resolve().parents[1] / "c_host" / "native_host.c"
 H, T_END = 1e-3, 1.6
@@ -37,8 +37,8 @@ def _build(tmp_path_factory, registry, toolchain="auto"):
 
 
 @pytest.fixture(scope="session")
-def standin_build(tmp_path_factory):
-    return _build(tmp_path_factory, STANDIN)
+def library_build(tmp_path_factory):
+    return _build(tmp_path_factory, REGISTRY)
 
 
 @pytest.fixture(scope="session")
@@ -47,7 +47,7 @@ def gcc_build(tmp_path_factory):
         pytest.skip("no gcc for x86_64 Linux")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        build = _build(tmp_path_factory, STANDIN, toolchain="gcc")
+        build = _build(tmp_path_factory, REGISTRY, toolchain="gcc")
     return build, [str(w.message) for w in caught]
 
 
@@ -75,18 +75,19 @@ def slider_crank_run(tmp_path_factory):
     """The plan of the default SliderCrank dumped for the C host, the inputs of every step (the paper's
     crank torque at the step's start) and the library's outputs after init and after every step."""
     from ancf_model.drives import crank_torque_law
-    from native_standin import plan
+    from ancf_model.native.plan import build_plan
 
     sim = slider_crank_default()
-    p = plan.buffers(sim)
+    p = build_plan(sim)
     directory = tmp_path_factory.mktemp("slider_crank_plan")
-    plan.dump(p, directory)
+    for key in ("F", "I", "S0", "SI0"):
+        np.ascontiguousarray(getattr(p, key)).tofile(directory / f"{key}.bin")
     torque = crank_torque_law()
     steps = int(round(T_END / H))
-    name = p["inputs"][0]
+    name = p.inputs[0]
     U = np.empty((steps, 1))
-    Y = np.empty((steps + 1, len(p["outputs"])))
-    Y[0] = [sim.outputs()[n] for n in p["outputs"]]
+    Y = np.empty((steps + 1, len(p.outputs)))
+    Y[0] = [sim.outputs()[n] for n in p.outputs]
     t = 0.0
     for k in range(steps):
         U[k, 0] = torque(t)
@@ -94,13 +95,13 @@ def slider_crank_run(tmp_path_factory):
         result = sim.advance_to(t + H)
         assert result.success, result.message
         t += H
-        Y[k + 1] = [sim.outputs()[n] for n in p["outputs"]]
+        Y[k + 1] = [sim.outputs()[n] for n in p.outputs]
     U.tofile(directory / "U.bin")
-    return directory, steps, Y, p["outputs"]
+    return directory, steps, Y, p.outputs
 
 
 # ------------------------------------------------------------------ the numbers
-@pytest.mark.parametrize("linked_by", ["standin_build", "gcc_build"])
+@pytest.mark.parametrize("linked_by", ["library_build", "gcc_build"])
 def test_c_host_steps_bit_identical_to_the_library(linked_by, request, native_host, slider_crank_run):
     build = request.getfixturevalue(linked_by)
     build = build[0] if linked_by == "gcc_build" else build
@@ -137,24 +138,24 @@ def test_wrapper_returns_the_status_or_raised_without_python(tmp_path_factory):
 
 
 # ------------------------------------------------------------------ the object
-def test_object_exports_only_the_entries(standin_build):
-    table = tools.symbols(standin_build.object)
-    entries = {"ancf_mechanism_sizes", "ancf_mechanism_init", "ancf_mechanism_step"}
-    assert set(tools.exported(table)) == entries == set(standin_build.symbols)
+def test_object_exports_only_the_entries(library_build):
+    table = tools.symbols(library_build.object)
+    entries = {f"ancf_{family}_{entry}" for family in ("mechanism", "controller") for entry in ("sizes", "init", "step")}
+    assert set(tools.exported(table)) == entries == set(library_build.symbols)
     assert tools.hidden(table) == []
     local = {s.name for s in table if s.defined and s.bind == "LOCAL"}
     assert tools.SUPPORT_SYMBOLS <= local                # numba_rt.c's, inside the object only
-    globals_nm = subprocess.run(["nm", "-g", "--defined-only", str(standin_build.object)], capture_output=True,
+    globals_nm = subprocess.run(["nm", "-g", "--defined-only", str(library_build.object)], capture_output=True,
                                 text=True, check=True).stdout.split()
     assert set(globals_nm[2::3]) == entries
-    assert set(tools.dynamic_symbols(standin_build.shared, defined=True)) == entries
+    assert set(tools.dynamic_symbols(library_build.shared, defined=True)) == entries
 
 
-def test_undefined_symbols_are_libm_and_libc_only(standin_build):
-    undefined = set(tools.undefined(tools.symbols(standin_build.object)))
+def test_undefined_symbols_are_libm_and_libc_only(library_build):
+    undefined = set(tools.undefined(tools.symbols(library_build.object)))
     assert undefined and undefined <= tools.ALLOWED_UNDEFINED
     assert not any(n.startswith(("Py", "_Py", "NRT_", "numba_")) for n in undefined)
-    assert set(standin_build.undefined) == undefined
+    assert set(library_build.undefined) == undefined
 
 
 def test_allowlist_names_python_and_allocation(tmp_path):
@@ -172,16 +173,16 @@ def test_allowlist_names_python_and_allocation(tmp_path):
     assert "exp:" not in text
 
 
-def test_no_avx_or_vex_instructions(standin_build):
-    for path in (standin_build.object, standin_build.shared):
+def test_no_avx_or_vex_instructions(library_build):
+    for path in (library_build.object, library_build.shared):
         asm = subprocess.run(["objdump", "-d", str(path)], capture_output=True, text=True, check=True).stdout
         assert "xmm" in asm                              # SSE2 double arithmetic is there
         assert not re.search(r"%[yz]mm", asm), path.name
-    assert tools.vector_extension_instructions(standin_build.object) == []
+    assert tools.vector_extension_instructions(library_build.object) == []
 
 
-def test_header_declares_the_registry_entries(standin_build):
-    declared = native.header_prototypes(standin_build.header.read_text())
+def test_header_declares_the_registry_entries(library_build):
+    declared = native.header_prototypes(library_build.header.read_text())
     step = ["double *", "int64_t *", "double *", "int64_t *", "double *", "int64_t *", "double", "double",
             "double *", "double *", "double *", "double *"]
     for family in ("mechanism", "controller"):
@@ -189,7 +190,7 @@ def test_header_declares_the_registry_entries(standin_build):
         assert declared[f"ancf_{family}_sizes"] == ("int64_t", ["double *", "int64_t *", "int64_t *"])
     wrong = {"ancf_mechanism_step": ["int64_t", step[:7] + step[8:]]}     # h missing
     with pytest.raises(NativeBuildError, match="ancf_mechanism_step: the registry's C types"):
-        native.check_header(wrong, standin_build.header.read_text())
+        native.check_header(wrong, library_build.header.read_text())
 
 
 # ------------------------------------------------------------------ the glibc floor
@@ -199,11 +200,11 @@ def _newest_glibc(path):
     return max(found, key=tools.version_tuple) if found else ""
 
 
-def test_glibc_floor_with_zig(standin_build):
-    if not standin_build.toolchain.startswith("zig"):
+def test_glibc_floor_with_zig(library_build):
+    if not library_build.toolchain.startswith("zig"):
         pytest.skip("ziglang is not installed: the build fell back to gcc")
-    assert standin_build.floor == _newest_glibc(standin_build.shared)
-    assert tools.version_tuple(standin_build.floor) <= (2, 17)
+    assert library_build.floor == _newest_glibc(library_build.shared)
+    assert tools.version_tuple(library_build.floor) <= (2, 17)
 
 
 def test_gcc_floor_is_reported_and_warned(gcc_build):
@@ -214,29 +215,29 @@ def test_gcc_floor_is_reported_and_warned(gcc_build):
 
 
 # ------------------------------------------------------------------ the cache
-def test_second_build_comes_from_the_cache(standin_build, tmp_path):
-    again = native.build_native(STANDIN, tmp_path)
-    assert again.cached and again.key == standin_build.key
-    for a, b in ((again.object, standin_build.object), (again.shared, standin_build.shared)):
+def test_second_build_comes_from_the_cache(library_build, tmp_path):
+    again = native.build_native(REGISTRY, tmp_path)
+    assert again.cached and again.key == library_build.key
+    for a, b in ((again.object, library_build.object), (again.shared, library_build.shared)):
         assert a.read_bytes() == b.read_bytes()
 
 
 def test_cache_key_covers_every_input(tmp_path, monkeypatch):
-    files = native.input_files(STANDIN)
+    files = native.input_files(REGISTRY)
     names = {p.name for p in files}
     assert {"native.py", "native_compile.py", "native_toolchain.py", "numba_rt.c", "ancf_native.h"} <= names
-    assert {"kernels.py", "cfuncs.py", "no_alloc.py"} <= names                  # the registry's package
+    assert {"cfuncs.py", "mechanism.py", "controller.py"} <= names                # the registry's package
     assert native.library_dir() / "integrators" / "generalized_alpha" / "step.py" in files
-    # a changed source of the registry gives another key
-    copy = tmp_path / "standin_copy"
-    shutil.copytree(Path(__file__).resolve().parent / "native_standin", copy)
+    # a changed source of a registry gives another key (a copy of the toy registry, edited)
+    copy = tmp_path / "toy_copy.py"
+    shutil.copy(Path(__file__).resolve().parent / f"{TOY}.py", copy)
     monkeypatch.syspath_prepend(str(tmp_path))
-    key = native.object_key("standin_copy.cfuncs")
-    with open(copy / "kernels.py", "a") as fh:
+    key = native.object_key("toy_copy")
+    with open(copy, "a") as fh:
         fh.write("\n# edited\n")
-    assert native.object_key("standin_copy.cfuncs") != key
+    assert native.object_key("toy_copy") != key
 
 
 def test_bad_target_names_the_parameter(tmp_path):
     with pytest.raises(ValueError, match="target must be x86_64-linux-gnu"):
-        native.build_native(STANDIN, tmp_path, target="aarch64-linux-gnu")
+        native.build_native(REGISTRY, tmp_path, target="aarch64-linux-gnu")
