@@ -92,4 +92,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    from page import benchmark_page  # noqa: E402
+
+    with benchmark_page("core", __doc__):
+        main()

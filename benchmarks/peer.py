@@ -397,4 +397,7 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    from page import benchmark_page  # noqa: E402
+
+    with benchmark_page("peer", __doc__):
+        main()
