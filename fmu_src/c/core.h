@@ -1,85 +1,75 @@
 /*
- * core.h - the model-agnostic core of the cms-ancf-fmu binaries: instances, their state machine, the
- * message queue and logging, the FMU states handed out, the FMU's configuration file.
+ * core.h - the version-agnostic core of the cms-ancf-fmu binaries, as an FMI layer (fmi2.c; an FMI 3.0 layer
+ * later) sees it: instances, their variables and values, the co-simulation life cycle and its phases,
+ * logging, FMU states and their serialization, the native step. No FMI type or name here: values are plain
+ * C types, statuses the numbers FMI 2.0 and 3.0 share (OK 0 .. Fatal 4).
  *
- * Nothing here knows an FMI version: statuses are the numbers FMI 2.0 and FMI 3.0 share (OK 0 .. Fatal 4),
- * and the FMI layer (fmi2.c) delivers messages to its host through the instance's ``log`` function.
+ * Every function checks the phase it is called in and its arguments, logs the reason of a refusal through
+ * the instance's logger and returns a status; a refused call changes nothing. An instance is used by one
+ * thread at a time (as FMI requires); different instances share nothing (no global state in the core).
  */
 #ifndef ANCF_FMU_CORE_H
 #define ANCF_FMU_CORE_H
 
 #include <stddef.h>
+#include <stdint.h>
 
-/* statuses: the same numbers in FMI 2.0 (fmi2Status) and FMI 3.0 (fmi3Status) */
 enum { ST_OK = 0, ST_WARNING = 1, ST_DISCARD = 2, ST_ERROR = 3, ST_FATAL = 4 };
 
-/* instance states, as bits (fmu_src/runtime/status.py: PHASE_BITS uses the same values) */
-enum { S_INSTANTIATED = 1, S_INIT = 2, S_STEP = 4, S_TERMINATED = 16, S_ERROR = 32, S_FATAL = 64 };
-#define S_ANY (S_INSTANTIATED | S_INIT | S_STEP | S_TERMINATED | S_ERROR)
-#define S_GET (S_INIT | S_STEP | S_TERMINATED | S_ERROR)
-#define S_SET (S_INSTANTIATED | S_INIT | S_STEP)
-
-typedef struct _object PyObject; /* opaque here: the Python link (python_link.c) owns these objects */
-
-typedef struct {
-    int status;
-    char *category;
-    char *text;
-} Msg;
-
 typedef struct Instance Instance;
+typedef struct FmuState FmuState;
 
-/* Deliver one message to the host (the FMI layer's logger); called without the GIL. */
-typedef void (*LogFn)(Instance *c, int status, const char *category, const char *text);
+/* The host's logger: one message, already formatted (never a printf format). */
+typedef void (*LogFn)(void *env, const char *instance, int status, const char *category, const char *text);
 
-struct Instance {
-    char *name;
-    int state;
-    LogFn log;
-    void *layer;                                             /* the FMI layer's data (malloc'd; freed with c) */
-    PyObject *binding, *queue;                               /* Binding, and its log queue (a list) */
-    PyObject *m_do_step, *m_get_real, *m_set_real, *m_ders;  /* bound methods of the hot calls */
-    PyObject *strings;                                       /* owns the strings of the last string get */
-    PyObject *ser_state, *ser_bytes;                         /* last serialized state and its bytes */
-    Msg *msgs;
-    size_t n_msgs, cap_msgs;
-};
+/* A new instance for the FMU whose resources are at ``resources`` (a local path), or NULL (the reason was
+ * logged). ``guid``: the host's, checked against the FMU's (NULL: not checked). */
+Instance *core_instantiate(const char *fname, const char *name, const char *guid, const char *resources, LogFn log,
+                           void *env, int logging_on);
+/* Free the instance and every FMU state it handed out (the logger's ``env`` is the layer's to free after). */
+void core_free(Instance *c);
+void *core_log_env(const Instance *c);
 
-char *str_dup(const char *s);
+/* ``fname`` names the FMI function in messages */
+int core_set_debug_logging(Instance *c, const char *fname, int on, size_t n, const char *const categories[]);
+int core_setup_experiment(Instance *c, const char *fname, int tol_defined, double tolerance, double t0,
+                          int stop_defined, double stop);
+int core_enter_initialization(Instance *c, const char *fname);
+int core_exit_initialization(Instance *c, const char *fname);
+int core_terminate(Instance *c, const char *fname);
+int core_reset(Instance *c, const char *fname);
 
-/* A new instance in the instantiated state (NULL when out of memory; ``layer`` is then not freed). */
-Instance *instance_new(const char *name, LogFn log, void *layer);
-/* Deliver the queued messages and free the C memory (the Python objects must be released before). */
-void instance_free(Instance *c);
+/* get and set by value reference */
+int core_get_real(Instance *c, const char *fname, const uint32_t vr[], size_t n, double out[]);
+int core_get_int(Instance *c, const char *fname, const uint32_t vr[], size_t n, int32_t out[]);
+int core_get_bool(Instance *c, const char *fname, const uint32_t vr[], size_t n, int out[]);
+int core_get_string(Instance *c, const char *fname, const uint32_t vr[], size_t n, const char *out[]);
+int core_set_real(Instance *c, const char *fname, const uint32_t vr[], size_t n, const double in[]);
+int core_set_int(Instance *c, const char *fname, const uint32_t vr[], size_t n, const int32_t in[]);
+int core_set_bool(Instance *c, const char *fname, const uint32_t vr[], size_t n, const int in[]);
+int core_set_string(Instance *c, const char *fname, const uint32_t vr[], size_t n, const char *const in[]);
+int core_set_input_derivatives(Instance *c, const char *fname, const uint32_t vr[], size_t n, const int32_t order[],
+                               const double value[]);
 
-/* ------------------------------------------------------------------ messages */
-void queue_msg(Instance *c, int status, const char *category, const char *text);
-void queue_fmt(Instance *c, int status, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-const char *status_category(int status);
-/* Deliver the queued messages to the host (never with the GIL held). */
-void flush_msgs(Instance *c);
-/* Log an error and deliver it: returns ST_ERROR. */
-int c_error(Instance *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+/* one communication step from ``t`` (the FMU's time, within TIME_TOLERANCE) to t + h */
+int core_do_step(Instance *c, const char *fname, double t, double h);
+/* where the last step ended (the end of a failed step: the last point it reached) */
+int core_last_successful_time(Instance *c, const char *fname, double *t);
+/* true after a step that failed and cannot succeed from here */
+int core_terminated(Instance *c, const char *fname, int *terminated);
 
-/* ------------------------------------------------------------------ the state machine */
-const char *state_name(int state);
-/* Queue the error of a call not allowed in the instance's state (``mask``: the states that allow it);
- * returns ST_ERROR. The FMI layer adds what to do next and delivers the messages. */
-int bad_state(Instance *c, const char *fname, int mask);
+/* FMU states: get into a new handle (*s NULL) or overwrite one of this instance's */
+int core_get_state(Instance *c, const char *fname, FmuState **s);
+int core_set_state(Instance *c, const char *fname, FmuState *s);
+int core_free_state(Instance *c, const char *fname, FmuState **s);
+int core_state_size(Instance *c, const char *fname, FmuState *s, size_t *size);
+int core_serialize_state(Instance *c, const char *fname, FmuState *s, uint8_t *out, size_t size);
+int core_deserialize_state(Instance *c, const char *fname, const uint8_t *data, size_t size, FmuState **s);
 
-/* ------------------------------------------------------------------ FMU states handed to the host */
-int state_known(PyObject *s);
-int state_add(PyObject *s);
-int state_remove(PyObject *s);
-
-/* ------------------------------------------------------------------ resources/fmu_python.cfg */
-#define CONFIG_FILE "fmu_python.cfg"
-
-typedef struct {
-    char *guid, *version, *libpython, *home, *module;
-} Config;
-
-int config_read(const char *resources, Config *cfg, char *err, size_t n_err);
-void config_free(Config *cfg);
+/* what a layer logs itself (a NULL pointer, an unsupported function): ST_ERROR or ``status`` */
+int core_error(Instance *c, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+int core_log_status(Instance *c, int status, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* the instance cannot be used any more (fmi2Fatal before): every call but free is refused */
+int core_is_fatal(const Instance *c);
 
 #endif
