@@ -1,4 +1,4 @@
-"""pythonfmu slave: a sampled PI speed controller (ancf_model.control) as an FMI 2.0 co-simulation FMU.
+"""Slave declarations: a sampled PI speed controller (ancf_model.control) as an FMI 2.0 co-simulation FMU.
 
 Only declarations and data live here; the law is ancf_model.control.pi_sample (the one the library's
 monolithic SpeedControl uses), the FMI mapping is in fmu_src/runtime. The build bundles this script with the
@@ -15,10 +15,9 @@ from pythonfmu import DefaultExperiment
 
 from fmu_src.runtime import AncfSlaveBase, SspSystem, int_param, real_input, real_output, real_param, str_param
 from ancf_model.control import (MAX_FILTER_ORDER, SETPOINT_PROFILE_DEFAULTS, SETPOINT_SOURCES,
-                                SPEED_CONTROL_DEFAULTS, SampledController, speed_controller)
+                                SPEED_CONTROL_DEFAULTS, speed_controller)
 
 BUILD_DEFAULTS: dict = {}  # start-value overrides, written by build_fmu.py
-BUILD_EXPLICIT: tuple = ()  # names given at build time, written by build_fmu.py
 
 _GAINS = SPEED_CONTROL_DEFAULTS
 _PROFILE = SETPOINT_PROFILE_DEFAULTS
@@ -35,7 +34,7 @@ class SpeedController(AncfSlaveBase):
     default_experiment = DefaultExperiment(start_time=0.0, stop_time=_STOP, step_size=1e-3)
 
     make_system = staticmethod(speed_controller)
-    Simulation = SampledController
+    FAMILY = "controller"
 
     VARIABLES = (
         real_param("kp", _GAINS["kp"], "N.m.s/rad", "Proportional gain", min=0.0, nominal=_GAINS["kp"]),
@@ -66,7 +65,6 @@ class SpeedController(AncfSlaveBase):
                     "(0 before the first step)", nominal=0.01),
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
-    BUILD_EXPLICIT = BUILD_EXPLICIT
     #: the speed loop around SliderCrank (no cross-check files: the controller has no mechanism to check)
     SSP_SYSTEMS = (SspSystem(
         name="SliderCrankSpeedControl",

@@ -16,9 +16,8 @@ class CrossCheck:
                       and the value just after (a master that interpolates the table then sees the jump)
     stop_time:        the files' horizon; None: the DefaultExperiment's stop time
     output_interval:  the files' interval; None: the DefaultExperiment's step size
-    refine, tol_factor: the reference's configuration: the library run directly with the internal step
-                      h_max / refine, the tolerance tol * tol_factor, and the inputs sampled every
-                      min(output_interval, h_max / refine)
+    refine:           the reference's configuration: the library run directly with the internal step
+                      h_max / refine, and the inputs sampled every min(output_interval, h_max / refine)
     """
 
     inputs: Callable[[float], Dict[str, float]]
@@ -26,7 +25,6 @@ class CrossCheck:
     stop_time: Optional[float] = None
     output_interval: Optional[float] = None
     refine: int = 4
-    tol_factor: float = 1e-2
 
 
 @dataclass(frozen=True)

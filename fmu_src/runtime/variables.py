@@ -1,9 +1,16 @@
-"""Declarations of a slave's FMI variables: ``Var`` and the constructors the slave modules use."""
+"""Declarations of a slave's FMI variables: ``Var`` and the constructors the slave modules use.
+
+A parameter whose value the model chooses unless it is set (the mesh, the formulation and the integrator
+settings that ``model`` chooses, the data that ``case`` chooses) has a start value that means "chosen"
+(``auto``: "auto" for strings, -1 for counts, 0 or -1 for numbers; each description says which), and a
+calculated parameter ``<name>_in_use`` that reports the value in use after initialization. The master's
+value of a parameter is never changed.
+"""
 from __future__ import annotations
 
 import math
 import sys
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any, Callable, Optional, Tuple
 
 #: the smallest positive normal double: the "min" of a quantity that must be > 0 (FMI has no open bounds)
@@ -14,17 +21,16 @@ POSITIVE = sys.float_info.min
 class Var:
     """Declaration of one FMI variable of a slave.
 
-    kind:      "parameter", "input" or "output"
+    kind:      "parameter", "calculated" (a calculated parameter: the value in use), "input" or "output"
     type:      float, int or str (FMI Real, Integer, String)
-    kwarg:     keyword of the mechanism function (parameters only; "" = a ``Simulation`` setting)
+    kwarg:     keyword of the mechanism function (parameters only; "" = an integrator setting; None: passed
+               to neither, read by the slave)
     lib_name:  inputs/outputs: the library's name, if it differs
     min, max:  valid range (Real, Integer); ``POSITIVE`` as min means "> 0"
     nominal:   typical magnitude (Real)
     choices:   valid values (String)
-    derived:   the default depends on other parameters (the model letter, the data case): unless this
-               parameter is set to a value other than its start value (or was given at build time), the
-               mechanism function chooses it, and after fmi2ExitInitializationMode it holds the value in use
-    in_use:    derived parameters: the value in use, from ``system.model_description``
+    auto:      parameters: the start value that means "chosen by the model" (None: a plain parameter)
+    in_use:    calculated parameters: the value in use, from the build's context (``Context``)
     """
 
     name: str
@@ -39,26 +45,39 @@ class Var:
     max: Optional[float] = None
     nominal: Optional[float] = None
     choices: Tuple[str, ...] = ()
-    derived: bool = False
-    in_use: Optional[Callable[[dict], Any]] = None
+    auto: Any = None
+    in_use: Optional[Callable[[Any], Any]] = None
 
     @property
     def library_name(self) -> str:
         return self.name if self.lib_name is None else self.lib_name
+
+    def is_auto(self, value) -> bool:
+        return self.auto is not None and value == self.auto
+
+    def declared_min(self):
+        """The modelDescription's min: the valid range, widened to the "chosen" start value."""
+        if self.min is None or self.auto is None:
+            return self.min
+        return min(self.auto, 0.0 if self.min == POSITIVE else self.min)
 
     def range_text(self) -> str:
         if self.choices:
             return "one of " + ", ".join(repr(c) for c in self.choices)
         what = "a finite number" if self.type is float else "an integer"
         if self.min is not None and self.max is not None and self.min != POSITIVE:
-            return f"{what} in [{self.min:g}, {self.max:g}]"
-        lo = None if self.min is None else ("> 0" if self.min == POSITIVE else f">= {self.min:g}")
-        hi = None if self.max is None else f"<= {self.max:g}"
-        parts = [p for p in (lo, hi) if p]
-        return what + (" " + " and ".join(parts) if parts else "")
+            text = f"{what} in [{self.min:g}, {self.max:g}]"
+        else:
+            lo = None if self.min is None else ("> 0" if self.min == POSITIVE else f">= {self.min:g}")
+            hi = None if self.max is None else f"<= {self.max:g}"
+            parts = [p for p in (lo, hi) if p]
+            text = what + (" " + " and ".join(parts) if parts else "")
+        return text + (f", or {self.auto!r} (chosen by the model)" if self.auto is not None else "")
 
     def check(self, value) -> Optional[str]:
         """None if ``value`` is valid, else the reason (naming the variable and its valid range)."""
+        if self.is_auto(value):
+            return None
         if self.type is float:
             ok = math.isfinite(value) and (self.min is None or value >= self.min) and \
                 (self.max is None or value <= self.max)
@@ -69,20 +88,20 @@ class Var:
         return None if ok else f"{self.name} = {value!r} is invalid: it must be {self.range_text()}"
 
 
-def real_param(name, start, unit, description, *, kwarg=None, min=None, max=None, nominal=None, positive=False,
-               derived=False, in_use=None):
-    return Var(name, "parameter", float, float(start), unit, description, name if kwarg is None else kwarg,
-               min=POSITIVE if positive else min, max=max, nominal=nominal, derived=derived, in_use=in_use)
+def real_param(name, start, unit, description, *, kwarg=..., min=None, max=None, nominal=None, positive=False,
+               auto=None):
+    return Var(name, "parameter", float, float(start), unit, description, name if kwarg is ... else kwarg,
+               min=POSITIVE if positive else min, max=max, nominal=nominal, auto=auto)
 
 
-def int_param(name, start, description, *, kwarg=None, min=None, max=None, derived=False, in_use=None):
-    return Var(name, "parameter", int, int(start), "", description, name if kwarg is None else kwarg,
-               min=min, max=max, derived=derived, in_use=in_use)
+def int_param(name, start, description, *, kwarg=..., min=None, max=None, auto=None):
+    return Var(name, "parameter", int, int(start), "", description, name if kwarg is ... else kwarg,
+               min=min, max=max, auto=auto)
 
 
-def str_param(name, start, description, *, kwarg=None, choices=(), derived=False, in_use=None):
-    return Var(name, "parameter", str, str(start), "", description, name if kwarg is None else kwarg,
-               choices=tuple(choices), derived=derived, in_use=in_use)
+def str_param(name, start, description, *, kwarg=..., choices=(), auto=None):
+    return Var(name, "parameter", str, str(start), "", description, name if kwarg is ... else kwarg,
+               choices=tuple(choices), auto=auto)
 
 
 def real_input(name, unit, description, start=0.0, lib_name=None, nominal=None):
@@ -93,20 +112,28 @@ def real_output(name, unit, description, lib_name=None, nominal=None):
     return Var(name, "output", float, 0.0, unit, description, lib_name=lib_name, nominal=nominal)
 
 
-def integrator_variables(h_max: float, methods=(), rho_inf: float = 0.9, derived: str = "") -> Tuple[Var, ...]:
-    """The integrator settings of a slave, with its own default largest internal step ``h_max``. ``derived``
-    (a text for the descriptions): method, rho_inf and h_max are derived parameters (model = "auto" chooses
-    them unless they are set)."""
+def calculated(param: Var, in_use: Callable[[Any], Any], chooser: str) -> Var:
+    """The calculated parameter ``<name>_in_use``: the value of ``param`` in use, ``in_use(context)``."""
+    return Var(f"{param.name}_in_use", "calculated", param.type, None, param.unit,
+               f"{param.name} in use (chosen by {chooser} unless {param.name} is set), known from the end of "
+               f"initialization", nominal=param.nominal, in_use=in_use)
+
+
+def chosen(param: Var, in_use: Callable[[Any], Any], chooser: str) -> Tuple[Var, Var]:
+    """A parameter the model chooses unless it is set (start value ``param.start`` = "chosen"), and the
+    calculated parameter ``<name>_in_use`` with the value in use. ``chooser``: who chooses, for the
+    descriptions ("the model", "the case")."""
+    param = replace(param, auto=param.start, description=f"{param.description}. {param.start!r}: chosen by "
+                                                         f"{chooser} ({param.name}_in_use tells the value)")
+    return param, calculated(param, in_use, chooser)
+
+
+def integrator_variables(chooser: str, h_max_nominal: float) -> Tuple[Var, ...]:
+    """rho_inf and h_max of the generalized-alpha integration, chosen by the model unless set."""
     return (
-        str_param("method", "generalized_alpha",
-                  "Integrator: generalized_alpha (default), or a scipy solve_ivp method "
-                  "RK45, DOP853, Radau, BDF, LSODA" + derived, kwarg="", choices=methods, derived=bool(derived)),
-        real_param("rho_inf", rho_inf, "1", "Spectral radius at infinity of the generalized-alpha method (0..1)"
-                   + derived, kwarg="", min=0.0, max=1.0, derived=bool(derived)),
-        real_param("h_max", h_max, "s", "Largest internal integrator step; each doStep sub-steps with "
-                   "steps <= h_max and lands exactly on the communication point" + derived, kwarg="", positive=True,
-                   nominal=h_max, derived=bool(derived)),
-        real_param("tol", 1e-6, "1", "Relative tolerance of the scipy methods (the fixed-step generalized-alpha "
-                   "method does not use it: h_max sets its accuracy). Unless set, the tolerance of "
-                   "fmi2SetupExperiment, when given", kwarg="", positive=True, derived=True),
+        *chosen(real_param("rho_inf", -1.0, "1", "Spectral radius at infinity of the generalized-alpha method, "
+                           "0..1", kwarg="", min=0.0, max=1.0), lambda ctx: ctx.integ["rho_inf"], chooser),
+        *chosen(real_param("h_max", 0.0, "s", "Largest internal step; each doStep sub-steps with steps <= h_max "
+                           "and lands exactly on the communication point", kwarg="", positive=True,
+                           nominal=h_max_nominal), lambda ctx: ctx.integ["h_max"], chooser),
     )

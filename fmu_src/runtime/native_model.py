@@ -1,0 +1,56 @@
+"""The native model of a built ``System``: the library's plan of buffers and entries (``ancf_model.native``),
+as the FMU's plan needs it. Runs in the builder process only.
+
+``ANCF_FMU_NATIVE_STANDIN`` (a path to a Python file; tests/native_standin/ in this repository) replaces the
+library's plan by a stand-in with the same contract, until the library's native entries exist.
+"""
+from __future__ import annotations
+
+import importlib.util
+import os
+from dataclasses import dataclass
+from typing import Sequence, Tuple
+
+try:
+    from ancf_model import native as _library_native
+except ImportError:                 # a library without native entries: only the stand-in can build
+    _library_native = None
+
+ENV_STANDIN = "ANCF_FMU_NATIVE_STANDIN"
+
+
+@dataclass
+class NativeModel:
+    """family: "mechanism" or "controller"; F, I, S0, SI0: the buffers; inputs, outputs: the library's names
+    in the order of u and y; templates: (status, printf text, info slots) of the step's messages; info_t: the
+    info slot of the time reached; t0_dependent: S0 holds for this start time only."""
+
+    family: str
+    F: Sequence[float]
+    I: Sequence[int]
+    S0: Sequence[float]
+    SI0: Sequence[int]
+    inputs: Tuple[str, ...]
+    outputs: Tuple[str, ...]
+    templates: Tuple[Tuple[int, str, Tuple[int, ...]], ...]
+    info_t: int
+    t0_dependent: bool = True
+
+
+def _standin(path: str):
+    spec = importlib.util.spec_from_file_location("ancf_fmu_native_standin", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def native_model(slave: str, family: str, system, mech: dict, integ: dict, t0: float) -> NativeModel:
+    """The native model of ``system`` (built from ``mech``) with the integrator settings ``integ`` at ``t0``."""
+    standin = os.environ.get(ENV_STANDIN)
+    if standin:
+        return NativeModel(**_standin(standin).native_model(slave, family, mech, integ, t0))
+    if _library_native is None:
+        raise ImportError("ancf_model.native: this library has no native entries")
+    plan = _library_native.build_plan(system, t0=t0, **integ)
+    return NativeModel(family, plan.F, plan.I, plan.S0, plan.SI0, tuple(plan.input_names),
+                       tuple(plan.output_names), tuple(plan.templates), plan.info_t)
