@@ -13,7 +13,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from fmu_src.packaging.build import DIST, build
+from fmu_src.packaging.build import DIST, RUNTIMES, build
 from fmu_src.packaging.slaves import FMUS, parse_sets
 from fmu_src.packaging.sources import LIBRARY, LIBRARY_DIR
 
@@ -21,14 +21,14 @@ EPILOG = """examples:
   python build_fmu.py
   python build_fmu.py --fmu SliderCrank --set SliderCrank.model=C --set SliderCrank.h_max=5e-4
   python build_fmu.py --fmu SpinUp --set SpinUp.case=wu --no-cross-check --dest /tmp/fmus
-Start-value overrides change the defaults written into modelDescription.xml;
-every parameter can still be set by the importing tool."""
+Start-value overrides change the defaults written into modelDescription.xml, and the prebuilt model
+(resources/plan.bin) with them; every parameter can still be set by the importing tool."""
 
 
 def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
-        description="Build dist/SliderCrank.fmu and dist/SpinUp.fmu (FMI 2.0 co-simulation) "
-                    "and their FMI Cross-Check files (<Name>_in.csv, _ref.csv, _ref.opt).",
+        description="Build dist/SliderCrank.fmu, dist/SpinUp.fmu and dist/SpeedController.fmu (FMI 2.0 "
+                    "co-simulation) and their FMI Cross-Check files (<Name>_in.csv, _ref.csv, _ref.opt).",
         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=EPILOG)
     p.add_argument("--fmu", action="append", choices=list(FMUS), dest="fmus",
                    help="FMU to build (repeatable; default: all)")
@@ -38,9 +38,12 @@ def parser() -> argparse.ArgumentParser:
                         "SliderCrank.model=C, SpinUp.case=wu, SpinUp.drive=torque (repeatable)")
     p.add_argument("--library", default=str(LIBRARY_DIR),
                    help=f"path of the {LIBRARY} package to bundle (default: ./{LIBRARY})")
-    p.add_argument("--binary", choices=("auto", "ours", "pythonfmu"), default="auto",
-                   help="FMI binary: ours (fmu_src/c/, needs a C compiler), pythonfmu (pythonfmu "
-                        "0.7's), or auto (ours; pythonfmu's with a warning when there is no compiler)")
+    p.add_argument("--runtime", choices=RUNTIMES, default="host",
+                   help="host (the light flavour: the FMU runs natively; parameters other than the start "
+                        "values are built by the host's python3 with numpy)")
+    p.add_argument("--native-object", default=None, metavar="PATH",
+                   help="a compiled object of the library's native entries to link (default: compile them "
+                        "ahead of time)")
     p.add_argument("--no-cross-check", action="store_true",
                    help="do not write the _in.csv/_ref.csv/_ref.opt files")
     p.add_argument("--ref-stop-time", type=float, default=None,
@@ -50,8 +53,13 @@ def parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     args = parser().parse_args(argv)
-    build(args.fmus or list(FMUS), Path(args.dest), Path(args.library), parse_sets(args.set),
-          cross_check=not args.no_cross_check, ref_stop_time=args.ref_stop_time, binary=args.binary)
+    try:
+        build(args.fmus or list(FMUS), Path(args.dest), Path(args.library), parse_sets(args.set),
+              cross_check=not args.no_cross_check, ref_stop_time=args.ref_stop_time, runtime=args.runtime,
+              native=Path(args.native_object) if args.native_object else None)
+    except RuntimeError as exc:
+        print(exc, file=sys.stderr)
+        return 1
     return 0
 
 

@@ -1,25 +1,33 @@
-"""The FMU's binary: our FMI 2.0 binary compiled from fmu_src/c/, or pythonfmu 0.7's as the fallback.
+"""The FMU's binary: the C core (fmu_src/c/) with its FMI 2.0 layer, and the library's native entries (an
+object compiled ahead of time from ancf_model.native), linked into binaries/linux64/<id>.so.
 
-    cc -O2 -fPIC -shared -fvisibility=hidden -Wall -Wextra -I<FMI 2.0 headers> core.c python_link.c fmi2.c \
-       -o <id>.so -ldl -pthread
+    cc -O2 -fPIC -shared -fvisibility=hidden -I<FMI 2.0 headers> <core>.c fmi2.c <native object> -o <id>.so \
+       -lm -pthread -Wl,--version-script=<only fmi2*>
 
-Without a C compiler the FMUs get pythonfmu's libpythonfmu-export.so, with a warning (see its limits below).
+With zig (``zig`` on PATH, or the ``ziglang`` package in this Python) the link targets glibc 2.17
+(``zig cc -target x86_64-linux-gnu.2.17``); otherwise the build's C compiler, and the binary needs the glibc
+the build found (``glibc_floor`` reads it from the binary). Without a C compiler the build stops.
 """
 from __future__ import annotations
 
 import os
+import re
 import shutil
 import subprocess
 import sys
-import tempfile
 import warnings
 from pathlib import Path
-from typing import Optional, Tuple
+from typing import List, Optional
 
 C_DIR = Path(__file__).resolve().parents[1] / "c"
-#: the sources of the FMI 2.0 binary: the model-agnostic core, the Python link, the FMI 2.0 layer
-FMI2_SOURCES = ("core.c", "python_link.c", "fmi2.c")
+#: the version-agnostic core, then the FMI 2.0 layer
+CORE_SOURCES = ("records.c", "model.c", "plan.c", "builder.c", "instance.c", "values.c", "native.c", "state.c",
+                "state_bytes.c")
+FMI2_SOURCES = ("fmi2.c",)
 PLATFORM = "linux64"
+GLIBC_TARGET = "2.17"
+NO_COMPILER = ("build_fmu: no C compiler found (tried $CC, cc, gcc, clang, and zig): the FMU's binary (its C core "
+               "and the native model) cannot be built. Install one (Debian: apt-get install gcc) and rebuild.")
 
 
 def find_c_compiler() -> Optional[str]:
@@ -37,57 +45,69 @@ def find_c_compiler() -> Optional[str]:
     return None
 
 
-def fmi2_headers() -> Optional[Path]:
-    """The directory with fmi2Functions.h (fmpy ships the FMI 2.0 headers in its c-code/ folder)."""
+def zig_cc() -> Optional[List[str]]:
+    """The command of zig's C compiler (``zig`` on PATH, or ``python -m ziglang``), or None."""
+    zig = shutil.which("zig")
+    if zig:
+        return [zig, "cc"]
     try:
-        import fmpy
+        import ziglang  # noqa: F401
     except ImportError:
         return None
+    return [sys.executable, "-m", "ziglang", "cc"]
+
+
+def fmi2_headers() -> Path:
+    """The directory with fmi2Functions.h (fmpy ships the FMI 2.0 headers in its c-code/ folder)."""
+    import fmpy
     d = Path(fmpy.__file__).resolve().parent / "c-code"
-    return d if (d / "fmi2Functions.h").is_file() else None
+    if not (d / "fmi2Functions.h").is_file():
+        raise RuntimeError(f"the FMI 2.0 headers were not found ({d}/fmi2Functions.h)")
+    return d
 
 
-def compile_binary(dest: Path, compiler: Optional[str] = None) -> Path:
-    """Compile the FMI 2.0 binary from fmu_src/c/ into ``dest`` (a .so). Raises RuntimeError with the
-    compiler's output."""
-    compiler = compiler or find_c_compiler()
-    if compiler is None:
-        raise RuntimeError("no C compiler found (set CC, or install cc/gcc/clang)")
-    headers = fmi2_headers()
-    if headers is None:
-        raise RuntimeError("the FMI 2.0 headers were not found (fmpy's c-code/fmi2Functions.h)")
-    sources = [str(C_DIR / s) for s in FMI2_SOURCES]
-    cmd = [compiler, "-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", f"-I{headers}",
-           *sources, "-o", str(dest), "-ldl", "-pthread"]
+def compile_binary(dest: Path, native_object: Path, use_zig: Optional[bool] = None) -> Path:
+    """Compile the core and the FMI 2.0 layer and link them with ``native_object`` into ``dest`` (a .so).
+    ``use_zig``: None = when available. Raises RuntimeError with the compiler's output."""
+    dest = Path(dest)
+    zig = zig_cc() if use_zig is not False else None
+    if use_zig and zig is None:
+        raise RuntimeError("zig was asked for but is neither on PATH nor importable (pip install ziglang)")
+    if zig:
+        cc = zig + ["-target", f"x86_64-linux-gnu.{GLIBC_TARGET}"]
+    else:
+        found = find_c_compiler()
+        if found is None:
+            raise RuntimeError(NO_COMPILER)
+        cc = [found]
+    exports = dest.with_suffix(".map")
+    exports.write_text("{ global: fmi2*; local: *; };\n")
+    sources = [str(C_DIR / s) for s in CORE_SOURCES + FMI2_SOURCES]
+    cmd = cc + ["-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", f"-I{fmi2_headers()}",
+                f"-I{C_DIR}", *sources, str(native_object), "-o", str(dest), "-lm", "-pthread",
+                f"-Wl,--version-script={exports}"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
+    exports.unlink()
     if proc.returncode != 0:
-        raise RuntimeError(f"compiling {', '.join(FMI2_SOURCES)} failed ({' '.join(cmd)}):\n{proc.stderr}")
+        raise RuntimeError(f"compiling the FMU binary failed ({' '.join(cmd)}):\n{proc.stderr}")
     return dest
 
 
-def pythonfmu_binary() -> Path:
-    import pythonfmu
-    return Path(pythonfmu.__file__).resolve().parent / "resources" / "binaries" / PLATFORM / "libpythonfmu-export.so"
+def glibc_floor(binary: Path) -> str:
+    """The newest GLIBC_ symbol version ``binary`` needs (objdump -T), or "unknown"."""
+    objdump = shutil.which("objdump")
+    if objdump is None:
+        return "unknown"
+    out = subprocess.run([objdump, "-T", str(binary)], capture_output=True, text=True).stdout
+    versions = {tuple(int(x) for x in v.split(".")) for v in re.findall(r"GLIBC_([0-9.]+[0-9])", out)}
+    return ".".join(map(str, max(versions))) if versions else "unknown"
 
 
-def prepare_binary(kind: str = "auto", workdir: Optional[Path] = None) -> Tuple[str, Path]:
-    """("ours", path) or ("pythonfmu", path). kind "auto" falls back to pythonfmu's binary, with a warning,
-    when there is no C compiler."""
-    if kind not in ("auto", "ours", "pythonfmu"):
-        raise ValueError(f"binary must be 'auto', 'ours' or 'pythonfmu', got {kind!r}")
-    if kind == "pythonfmu":
-        return "pythonfmu", pythonfmu_binary()
-    workdir = Path(workdir or tempfile.mkdtemp(prefix="fmi2_cs_"))
-    compiler = find_c_compiler()
-    if compiler is None:
-        if kind == "ours":
-            raise RuntimeError("build_fmu: no C compiler found (set CC, or install cc/gcc/clang); "
-                               "cannot build our FMI binary")
-        msg = ("build_fmu: NO C COMPILER FOUND (tried $CC, cc, gcc, clang): the FMUs get pythonfmu 0.7's binary "
-               "instead of ours. That binary needs libpython preloaded (LD_PRELOAD) in C tools, reports every "
-               "error as fmi2Fatal, cannot interpolate inputs, and may crash at process exit. Install a C "
-               "compiler and rebuild.")
-        warnings.warn(msg, RuntimeWarning, stacklevel=2)
-        print(msg, file=sys.stderr)
-        return "pythonfmu", pythonfmu_binary()
-    return "ours", compile_binary(workdir / "fmi2_cs.so", compiler)
+def native_object(workdir: Path) -> Path:
+    """The library's native entries compiled ahead of time (fmu_src/packaging/native.py)."""
+    try:
+        from . import native
+    except ImportError:
+        raise RuntimeError("build_fmu: the ahead-of-time build of the native entries (fmu_src/packaging/native.py) "
+                           "is missing; give a compiled object with --native-object") from None
+    return Path(native.build_object(Path(workdir)))

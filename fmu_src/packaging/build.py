@@ -1,89 +1,111 @@
-"""Building FMUs: one slave into one .fmu (``package``, ``build_one``), and the set the command line builds
-(``build``: the FMUs, their cross-check files, the SSP systems whose components were all built).
+"""Building FMUs: one slave into one .fmu (``build_one``), and the set the command line builds (``build``: the
+FMUs, their cross-check files, the SSP systems whose components were all built).
 
-An FMU holds
+An FMU (the light flavour, ``--runtime host``) holds
   modelDescription.xml               (model_description.py)
-  binaries/linux64/<Name>.so         our FMI 2.0 binary, or pythonfmu's as the fallback (binary.py)
-  resources/fmu_python.cfg           the Python that built the FMU (python_config.py)
+  binaries/linux64/<Name>.so         the C core, its FMI 2.0 layer and the native model (binary.py)
+  resources/model.bin                the variables and their start values, for the core (model_table.py)
+  resources/plan.bin                 the model for the start values (prebuilt.py): no Python at run time
   resources/<script>_<h>.py, ancf_fmu_runtime_<h>/, ancf_model_<h>/, pythonfmu_<h>/ and their
-  __pycache__                        the renamed sources (sources.py)
+  __pycache__                        the renamed sources the builder process runs (sources.py)
+  documentation/index.html           (documentation.py)
 """
 from __future__ import annotations
 
+import hashlib
 import os
 import tempfile
-import xml.etree.ElementTree as ET
+import uuid
 import zipfile
 from pathlib import Path
 from typing import Dict, Optional, Sequence, Tuple
 
-from .binary import PLATFORM, prepare_binary
+from .binary import PLATFORM, compile_binary, glibc_floor, native_object
 from .cross_check import write_cross_check
-from .model_description import fix_model_description
-from .python_config import CONFIG_FILE, config_text, python_record
-from .slaves import FMUS, build_defaults, check_against_library, slave_class, with_cross_check
-from .sources import LIBRARY, LIBRARY_DIR, REPO, bytecode, describe_staged, stage_sources
+from .documentation import documentation
+from .model_description import model_description, package_version
+from .model_table import model_table
+from .prebuilt import build_prebuilt_plan
+from .slaves import FMUS, build_defaults, check_against_library, configured, slave_class, with_cross_check
+from .sources import LIBRARY, LIBRARY_DIR, REPO, bytecode, stage_sources
 from .ssp import build_ssp, systems_of
 
 DIST = REPO / "dist"
+RUNTIMES = ("host",)
+_GUID_NAMESPACE = uuid.UUID("8f0f4d2e-63a5-4c0e-9a47-0d5c2b8f7a11")
 
 
-def package(script: Path, class_name: str, dest: Path, library_dir: Path = LIBRARY_DIR,
-            defaults: Optional[Dict[str, object]] = None, explicit: Sequence[str] = (),
-            binary: Optional[Tuple[str, Path]] = None) -> Path:
-    """The FMU ``dest/<class_name>.fmu`` of any pythonfmu slave script (ours, or a test's or benchmark's)."""
-    dest = Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
-    kind, binary_path = binary or prepare_binary()
-    with tempfile.TemporaryDirectory(prefix=f"build_{class_name}_") as tmp:
-        staged = stage_sources(Path(script), Path(tmp), Path(library_dir), defaults or {}, explicit)
-        described = describe_staged(staged, class_name)
-    guid = ET.fromstring(described["xml"]).get("guid")
-    md = fix_model_description(described["xml"], described["attributes"], kind, described["initial_dependencies"])
-    fmu = dest / f"{class_name}.fmu"
-    tmp_fmu = fmu.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("modelDescription.xml", md)
-        z.write(binary_path, f"binaries/{PLATFORM}/{class_name}.so")
-        z.writestr(f"resources/{CONFIG_FILE}", config_text(guid, python_record(), staged, class_name))
-        z.writestr("resources/slavemodule.txt", staged.script_module)   # read by pythonfmu's binary only
-        for rel, data in sorted(staged.files.items()):
-            z.writestr(f"resources/{rel}", data)
-        for rel, data in sorted(bytecode(staged.files).items()):
-            z.writestr(f"resources/{rel}", data)
-    os.replace(tmp_fmu, fmu)
-    return fmu
+def prepare_binary(workdir: Path, native: Optional[Path] = None, use_zig: Optional[bool] = None) -> Tuple[Path, str]:
+    """(path of the FMI binary, its glibc floor): the core linked with the native object ``native`` (default:
+    the ahead-of-time build of the library's native entries)."""
+    workdir = Path(workdir)
+    obj = Path(native) if native is not None else native_object(workdir)
+    so = compile_binary(workdir / "fmi2_cs.so", obj, use_zig)
+    return so, glibc_floor(so)
 
 
-def build_one(name: str, dest: Path = DIST, library_dir: Path = LIBRARY_DIR,
-              overrides: Optional[Dict[str, object]] = None, binary: Optional[Tuple[str, Path]] = None) -> Path:
-    """Build FMU ``name`` (a key of fmu_src.SLAVES) into ``dest``; returns the .fmu path. ``binary``: from
-    prepare_binary()."""
+def _guid(files: Dict[str, bytes], defaults: Dict[str, object]) -> str:
+    h = hashlib.sha256(repr(sorted(defaults.items())).encode())
+    for rel in sorted(files):
+        h.update(rel.encode() + b"\0" + files[rel])
+    return "{" + str(uuid.uuid5(_GUID_NAMESPACE, h.hexdigest())) + "}"
+
+
+def build_one(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path = LIBRARY_DIR,
+              overrides: Optional[Dict[str, object]] = None) -> Path:
+    """Build FMU ``name`` (a key of fmu_src.SLAVES) into ``dest`` with ``binary`` (from prepare_binary());
+    returns the .fmu path."""
     spec = FMUS[name]
     library_dir = Path(library_dir)
     if not (library_dir / "__init__.py").is_file():
         raise FileNotFoundError(f"{library_dir} is not the {LIBRARY} package")
     defaults = build_defaults(name, overrides, library_dir)
     check_against_library(slave_class(name, library_dir), defaults)
-    return package(spec.path, name, dest, library_dir, defaults, tuple((overrides or {}).keys()), binary)
+    cls = configured(slave_class(name, library_dir), defaults)
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"build_{name}_") as tmp:
+        staged = stage_sources(spec.path, Path(tmp), library_dir, defaults)
+        guid = _guid(staged.files, defaults)
+        plan = build_prebuilt_plan(cls, staged)
+    table = model_table(cls, guid, staged.runtime_module, staged.script_module)
+    md = model_description(cls, guid, f"cms-ancf-fmu build_fmu.py {package_version()} (runtime host)")
+    fmu = dest / f"{name}.fmu"
+    tmp_fmu = fmu.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", md)
+        z.write(binary[0], f"binaries/{PLATFORM}/{name}.so")
+        z.writestr("resources/model.bin", table)
+        z.writestr("resources/plan.bin", plan)
+        for rel, data in sorted(staged.files.items()):
+            z.writestr(f"resources/{rel}", data)
+        for rel, data in sorted(bytecode(staged.files).items()):
+            z.writestr(f"resources/{rel}", data)
+        z.writestr("documentation/index.html", documentation(cls, binary[1]))
+    os.replace(tmp_fmu, fmu)
+    return fmu
 
 
 def build(names: Sequence[str] = tuple(FMUS), dest: Path = DIST, library_dir: Path = LIBRARY_DIR,
           overrides: Optional[Dict[str, Dict[str, object]]] = None, cross_check: bool = True,
-          ref_stop_time: Optional[float] = None, verbose: bool = True, binary: str = "auto",
-          ssp: bool = True) -> Dict[str, Path]:
+          ref_stop_time: Optional[float] = None, verbose: bool = True, runtime: str = "host",
+          native: Optional[Path] = None, use_zig: Optional[bool] = None, ssp: bool = True) -> Dict[str, Path]:
     """Build the FMUs ``names`` into ``dest`` with one binary; for each whose slave declares them, its
     cross-check files (``cross_check``; the reference up to ``ref_stop_time``, default the slave's); then
     every SSP system the built slaves declare whose components were all built (``ssp``).
+    ``runtime``: "host" (the light flavour: a python3 of the host builds the model for non-default
+    parameters). ``native``: a compiled object of the native entries (default: built ahead of time).
     Returns {name: .fmu path}."""
+    if runtime not in RUNTIMES:
+        raise ValueError(f"runtime must be one of {RUNTIMES}, got {runtime!r}")
     overrides = overrides or {}
     out = {}
     say = print if verbose else (lambda *args: None)
     with tempfile.TemporaryDirectory(prefix="fmi2_cs_") as work:
-        prepared = prepare_binary(binary, Path(work))
-        say(f"binary: {'fmu_src/c compiled' if prepared[0] == 'ours' else 'pythonfmu 0.7 (fallback)'}")
+        binary = prepare_binary(Path(work), native, use_zig)
+        say(f"binary: fmu_src/c with the native entries, glibc >= {binary[1]}")
         for name in names:
-            out[name] = build_one(name, dest, library_dir, overrides.get(name), prepared)
+            out[name] = build_one(name, dest, binary, library_dir, overrides.get(name))
             say(f"built {out[name]}")
             if cross_check and with_cross_check([name], library_dir):
                 paths = write_cross_check(name, dest, library_dir, stop_time=ref_stop_time,

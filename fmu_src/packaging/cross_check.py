@@ -14,6 +14,9 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 from .slaves import fmu_parameters, slave_class
 from .sources import LIBRARY_DIR
 
+#: the .opt file's RelTol (the FMUs integrate with a fixed-step method: h_max sets their accuracy)
+REL_TOL = 1e-6
+
 
 def _grid(stop: float, step: float) -> List[float]:
     """Times k*step rounded to 12 decimals, so that 0.7 is 0.7 (70 * 0.01 is 0.7000000000000001)."""
@@ -65,19 +68,19 @@ def write_input_file(name: str, path: Path, stop_time: float, output_interval: f
 
 def reference_run(name: str, stop_time: float, output_interval: float, library_dir: Path = LIBRARY_DIR,
                   overrides: Optional[Dict[str, object]] = None):
-    """Run the library directly in the slave's converged configuration (CrossCheck.refine, tol_factor).
+    """Run the library directly in the slave's converged configuration (CrossCheck.refine).
 
-    The internal step is h_max/refine, the tolerance tol*tol_factor and the inputs are
-    sampled every min(output_interval, h_max/refine) (held in between).
+    The internal step is h_max/refine (generalized-alpha, as the FMU) and the inputs are sampled every
+    min(output_interval, h_max/refine) (held in between).
     Returns (output_names, rows) with rows [t, outputs...] every output_interval.
     """
     cls, check = _cross_check(name, library_dir)
     params, integ = fmu_parameters(name, overrides, library_dir)
     system = cls.make_system(**params)
     library_input = {v.name: v.library_name for v in cls.VARIABLES if v.kind == "input"}
+    from ancf_model.simulation import Simulation
     h_ref = integ["h_max"] / check.refine
-    sim = cls.Simulation(system, method=integ["method"], rho_inf=integ["rho_inf"], h_max=h_ref,
-                         tol=integ["tol"] * check.tol_factor)
+    sim = Simulation(system, rho_inf=integ["rho_inf"], h_max=h_ref)
     out_names = list(system.output_names)
     sub = max(1, int(math.ceil(output_interval / h_ref - 1e-9)))
     rows = [[0.0] + [sim.outputs()[n] for n in out_names]]
@@ -110,7 +113,6 @@ def write_cross_check(name: str, dest: Path, library_dir: Path = LIBRARY_DIR,
     prefix = prefix or name
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
-    _, integ = fmu_parameters(name, overrides, library_dir)
     paths = {k: dest / f"{prefix}{k}" for k in ("_in.csv", "_ref.csv", "_ref.opt")}
 
     write_input_file(name, paths["_in.csv"], stop_time, output_interval, library_dir)
@@ -118,5 +120,5 @@ def write_cross_check(name: str, dest: Path, library_dir: Path = LIBRARY_DIR,
     write_csv(paths["_ref.csv"], ["time"] + out_names, ref_rows)
     with open(paths["_ref.opt"], "w") as f:
         f.write(f"StartTime, 0.0\nStopTime, {_fmt(stop_time)}\nStepSize, {_fmt(output_interval)}\n"
-                f"RelTol, {_fmt(integ['tol'])}\n")
+                f"RelTol, {_fmt(REL_TOL)}\n")
     return paths

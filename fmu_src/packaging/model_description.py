@@ -1,16 +1,15 @@
-"""modelDescription.xml: pythonfmu's Fmi2Slave.to_xml, then what it leaves out.
-
-Explicit variability for Integer/String variables, units and UnitDefinitions, min/max/nominal,
-ModelStructure (Outputs and InitialUnknowns with their dependencies), the CoSimulation capabilities of our
-binary, version and licence.
+"""modelDescription.xml (FMI 2.0 co-simulation) from a slave's declarations: the variables with causality,
+variability, initial, start values, units, bounds and nominal values; the log categories; the capabilities of
+the C core; the DefaultExperiment; ModelStructure (Outputs and InitialUnknowns with their dependencies).
 """
 from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List
 from xml.dom.minidom import parseString
 
+from .model_table import LOG_CATEGORIES
 from .sources import REPO
 
 # FMI 2.0 BaseUnit exponents of the units used by the slaves
@@ -30,6 +29,20 @@ UNITS: Dict[str, Dict[str, int]] = {
     "N.m.s/rad": {"kg": 1, "m": 2, "s": -1, "rad": -1},
     "N.m/rad": {"kg": 1, "m": 2, "s": -2, "rad": -1},
 }
+CAPABILITIES = {
+    "needsExecutionTool": "false",
+    "canHandleVariableCommunicationStepSize": "true",
+    "canInterpolateInputs": "true",
+    "maxOutputDerivativeOrder": "0",
+    "canRunAsynchronuously": "false",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canNotUseMemoryManagementFunctions": "true",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+    "providesDirectionalDerivative": "false",
+}
+_FMI_CAUSALITY = {"parameter": "parameter", "calculated": "calculatedParameter", "input": "input", "output": "output"}
+_FMI_TYPE = {float: "Real", int: "Integer", str: "String"}
 
 
 def package_version() -> str:
@@ -52,100 +65,85 @@ def base_units(unit_node, unit: str, tag: str = "BaseUnit"):
     ET.SubElement(unit_node, tag, {k: str(v) for k, v in UNITS[unit].items()})
 
 
-def _capabilities(cosim, binary: str):
-    caps = {
-        "needsExecutionTool": "true",
-        "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "true" if binary == "ours" else "false",
-        "maxOutputDerivativeOrder": "0",
-        "canRunAsynchronuously": "false",
-        "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "true",
-        "canGetAndSetFMUstate": "true",
-        "canSerializeFMUstate": "true",
-        "providesDirectionalDerivative": "false",
-    }
-    for key, value in caps.items():
-        cosim.set(key, value)
+def _number(value, type_) -> str:
+    return repr(float(value)) if type_ is float else str(int(value))
 
 
-def _variable_attributes(variables, attributes: Dict[str, Dict[str, str]]):
-    """Variability, unit, min, max and nominal on each ScalarVariable. Returns (used units, name -> index,
-    {causality: [indices]}); RuntimeError naming every variable without a description or unit."""
-    problems: List[str] = []
-    used_units: List[str] = []
-    index_of, by_causality = {}, {"output": [], "parameter": [], "input": []}
-    for index, sv in enumerate(variables.findall("ScalarVariable"), start=1):
-        name = sv.get("name")
-        index_of[name] = index
-        type_node = next(iter(sv))
-        causality = sv.get("causality", "local")
-        if type_node.tag != "Real" and sv.get("variability") in (None, "continuous"):
-            sv.set("variability", "fixed" if causality == "parameter" else "discrete")
-        if attributes and not sv.get("description"):
-            problems.append(f"{name}: no description")
-        attrs = dict(attributes.get(name, {}))
-        unit = attrs.pop("unit", None)
-        if type_node.tag == "Real" and attributes:
-            if not unit:
-                problems.append(f"{name}: no unit")
-            elif unit not in UNITS:
-                problems.append(f"{name}: unit {unit!r} missing from fmu_src/packaging/model_description.UNITS")
-            else:
-                type_node.set("unit", unit)
-                if unit not in used_units:
-                    used_units.append(unit)
-        for key, value in attrs.items():
-            type_node.set(key, value)
-        by_causality.get(causality, []).append(index)
-    if problems:
-        raise RuntimeError("modelDescription problems: " + "; ".join(problems))
-    return used_units, index_of, by_causality
+def _scalar_variable(parent, vr: int, var) -> ET.Element:
+    attrs = {"name": var.name, "valueReference": str(vr), "description": var.description,
+             "causality": _FMI_CAUSALITY[var.kind]}
+    if var.kind in ("parameter", "calculated"):
+        attrs["variability"] = "fixed"
+        attrs["initial"] = "exact" if var.kind == "parameter" else "calculated"
+    else:
+        attrs["variability"] = "continuous" if var.type is float else "discrete"
+    sv = ET.SubElement(parent, "ScalarVariable", attrs)
+    type_node = ET.SubElement(sv, _FMI_TYPE[var.type])
+    if var.kind in ("parameter", "input"):
+        type_node.set("start", str(var.start) if var.type is str else _number(var.start, var.type))
+    if var.type is float:
+        if var.unit not in UNITS:
+            raise RuntimeError(f"{var.name}: unit {var.unit!r} missing from fmu_src/packaging/model_description.UNITS")
+        type_node.set("unit", var.unit)
+    if var.type in (float, int):
+        lo = var.declared_min() if var.kind == "parameter" else var.min
+        for key, v in (("min", lo), ("max", var.max), ("nominal", var.nominal if var.type is float else None)):
+            if v is not None:
+                type_node.set(key, _number(v, var.type))
+    return sv
 
 
-def _unit_definitions(root, cosim, used_units: Sequence[str]):
-    """UnitDefinitions, right after CoSimulation (FMI 2.0 element order)."""
-    unit_defs = ET.Element("UnitDefinitions")
-    for unit in used_units:
-        base_units(ET.SubElement(unit_defs, "Unit", name=unit), unit)
-    old = root.find("UnitDefinitions")
-    if old is not None:
-        root.remove(old)
-    if used_units:
-        root.insert(list(root).index(cosim) + 1, unit_defs)
-
-
-def _model_structure(structure, index_of: Dict[str, int], outputs: Sequence[int], parameters: Sequence[int],
-                     initial_dependencies: Optional[Dict[str, Sequence[str]]]):
+def _model_structure(root, variables, initial_dependencies):
     """No output depends directly on an input: an output is computed in fmi2DoStep from the inputs held (or
-    interpolated) over that step, and setting an input does not change it before the next step (the
-    SpeedController's torque is the command it sampled at the start of the last step). Initial outputs
-    depend on the parameters (knowns with initial="exact"), and, where the slave declares it, on an input
-    (SpinUp's hub_drive_torque is the hub_torque input with drive = torque)."""
-    for tag in ("Outputs", "Derivatives", "InitialUnknowns"):
-        node = structure.find(tag)
-        if node is not None:
-            structure.remove(node)
-    out_node = ET.SubElement(structure, "Outputs") if outputs else None
-    init_node = ET.SubElement(structure, "InitialUnknowns") if outputs else None
-    by_index = {i: n for n, i in index_of.items()}
-    for index in outputs:
-        ET.SubElement(out_node, "Unknown", index=str(index), dependencies="")
-        extra = [index_of[n] for n in (initial_dependencies or {}).get(by_index[index], ())]
-        deps = sorted(set(parameters) | set(extra))
-        ET.SubElement(init_node, "Unknown", index=str(index), dependencies=" ".join(map(str, deps)))
+    interpolated) over that step, and setting an input does not change it before the next step. Initial
+    outputs and calculated parameters depend on the parameters (the knowns with initial="exact"), and, where
+    the slave declares it, on an input (SpinUp's hub_drive_torque is the hub_torque input with drive =
+    torque)."""
+    index = {v.name: k + 1 for k, v in enumerate(variables)}
+    parameters = [index[v.name] for v in variables if v.kind == "parameter"]
+    structure = ET.SubElement(root, "ModelStructure")
+    outputs = [v for v in variables if v.kind == "output"]
+    if outputs:
+        node = ET.SubElement(structure, "Outputs")
+        for v in outputs:
+            ET.SubElement(node, "Unknown", index=str(index[v.name]), dependencies="")
+    unknowns = [v for v in variables if v.kind in ("output", "calculated")]
+    if unknowns:
+        node = ET.SubElement(structure, "InitialUnknowns")
+        for v in unknowns:
+            extra = [index[n] for n in (initial_dependencies or {}).get(v.name, ())]
+            deps = sorted(set(parameters) | set(extra))
+            ET.SubElement(node, "Unknown", index=str(index[v.name]), dependencies=" ".join(map(str, deps)))
 
 
-def fix_model_description(xml_text: str, attributes: Dict[str, Dict[str, str]], binary: str,
-                          initial_dependencies: Optional[Dict[str, Sequence[str]]] = None) -> bytes:
-    """The modelDescription.xml of an FMU with ``binary`` ("ours" or "pythonfmu") from pythonfmu's XML."""
-    root = ET.fromstring(xml_text)
-    root.set("version", package_version())
-    root.set("generationTool", f"cms-ancf-fmu build_fmu.py ({binary} binary, pythonfmu slave API)")
-    cosim = root.find("CoSimulation")
-    _capabilities(cosim, binary)
-    used_units, index_of, by_causality = _variable_attributes(root.find("ModelVariables"), attributes)
-    _unit_definitions(root, cosim, used_units)
-    _model_structure(root.find("ModelStructure"), index_of, by_causality["output"], by_causality["parameter"],
-                     initial_dependencies)
+def model_description(cls, guid: str, generation_tool: str) -> bytes:
+    """modelDescription.xml of slave class ``cls``."""
+    variables = cls.declared()
+    problems = [v.name for v in variables if not v.description]
+    if problems:
+        raise RuntimeError(f"{cls.__name__}: variables without a description: {problems}")
+    root = ET.Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": cls.__name__, "guid": guid, "description": cls.description,
+        "author": cls.author, "version": package_version(), "copyright": cls.copyright, "license": cls.license,
+        "generationTool": generation_tool, "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
+    ET.SubElement(root, "CoSimulation", {"modelIdentifier": cls.__name__, **CAPABILITIES})
+    used: List[str] = []
+    for v in variables:
+        if v.type is float and v.unit not in used:
+            used.append(v.unit)
+    if used:
+        units = ET.SubElement(root, "UnitDefinitions")
+        for unit in used:
+            base_units(ET.SubElement(units, "Unit", name=unit), unit)
+    categories = ET.SubElement(root, "LogCategories")
+    for name, description in LOG_CATEGORIES:
+        ET.SubElement(categories, "Category", name=name, description=description)
+    ex = cls.default_experiment
+    experiment = {"startTime": ex.start_time, "stopTime": ex.stop_time, "tolerance": ex.tolerance,
+                  "stepSize": ex.step_size}
+    ET.SubElement(root, "DefaultExperiment", {k: repr(float(v)) for k, v in experiment.items() if v is not None})
+    node = ET.SubElement(root, "ModelVariables")
+    for vr, var in enumerate(variables):
+        _scalar_variable(node, vr, var)
+    _model_structure(root, variables, cls.INITIAL_DEPENDENCIES)
     return pretty_xml(root)

@@ -53,53 +53,46 @@ def with_cross_check(names: Sequence[str] = tuple(FMUS), library_dir: Path = LIB
 
 
 def configured(cls, overrides: Dict[str, object]):
-    """An instance of slave class ``cls`` as the FMU built with ``overrides`` starts."""
-    sub = type(cls.__name__, (cls,), {"BUILD_DEFAULTS": dict(overrides), "BUILD_EXPLICIT": tuple(overrides),
-                                      "__module__": cls.__module__})
-    return sub(instance_name="build_fmu")
+    """Slave class ``cls`` with the start values of an FMU built with ``overrides`` (by variable name)."""
+    return type(cls.__name__, (cls,), {"BUILD_DEFAULTS": dict(overrides), "__module__": cls.__module__})
 
 
 def build_defaults(name: str, overrides: Optional[Dict[str, object]] = None,
                    library_dir: Path = LIBRARY_DIR) -> Dict[str, object]:
-    """The start-value overrides written into the FMU for ``overrides`` (by FMU variable name): the given
-    values, plus the values in use of the derived parameters that they change (e.g. SpinUp.case=wu changes
-    the start value of length to Wu & Haug's 8 m)."""
+    """The start-value overrides of ``--set`` (by FMU variable name), checked: each one a parameter or input
+    of the FMU, of its type, in its range, and together a model (ValueError naming the problem)."""
     cls = slave_class(name, library_dir)
-    known = {v.name: v for v in cls.VARIABLES}
+    known = {v.name: v for v in cls.declared()}
     overrides = dict(overrides or {})
-    bad = [k for k in overrides if k not in known or known[k].kind == "output"]
+    bad = [k for k in overrides if k not in known or known[k].kind not in ("parameter", "input")]
     if bad:
         raise ValueError(f"{name}: unknown parameter/input in --set: {bad}; "
-                         f"known: {[v.name for v in cls.VARIABLES if v.kind != 'output']}")
+                         f"known: {[v.name for v in cls.declared() if v.kind in ('parameter', 'input')]}")
     values = {k: known[k].type(v) for k, v in overrides.items()}
-    if not values:
-        return {}
-    inst = configured(cls, values)
-    try:
-        inst._build(final=True)
-    except Exception as exc:  # noqa: BLE001 - FmiError from the slave
-        raise ValueError(f"{name}: --set {values}: {exc}") from None
-    out = dict(values)
-    for v in cls.VARIABLES:
-        if v.kind == "parameter" and v.derived and v.name not in values and getattr(inst, v.name) != v.start:
-            out[v.name] = getattr(inst, v.name)
-    return out
+    if values:
+        try:
+            sub = configured(cls, values)
+            sub.configuration(sub.start_values(), [])
+            sub.check(sub.start_values())
+        except Exception as exc:  # noqa: BLE001 - FmiError from the slave
+            raise ValueError(f"{name}: --set {values}: {exc}") from None
+    return values
 
 
 def fmu_parameters(name: str, overrides: Optional[Dict[str, object]] = None, library_dir: Path = LIBRARY_DIR):
-    """(mechanism kwargs, Simulation kwargs) equal to what the FMU passes the library
-    at its start values (plus ``overrides``, by FMU variable name, as build_fmu --set would give them)."""
-    cls = slave_class(name, library_dir)
-    inst = configured(cls, build_defaults(name, overrides, library_dir) if overrides else {})
-    return inst._configuration()        # with model = "auto": the selection's configuration
+    """(mechanism kwargs, integrator settings) equal to what the FMU passes the library at its start values
+    (plus ``overrides``, by FMU variable name, as build_fmu --set would give them)."""
+    cls = configured(slave_class(name, library_dir), build_defaults(name, overrides, library_dir))
+    return cls.configuration(cls.start_values(), [])        # with model = "auto": the selection's configuration
 
 
 def check_against_library(cls, overrides):
-    """The FMU's declared outputs/inputs exist in the library's System with the same units."""
-    system = cls.make_system(**configured(cls, overrides or {})._configuration()[0])
+    """The FMU's declared outputs/inputs exist in the library's model with the same units."""
+    sub = configured(cls, overrides or {})
+    system = cls.make_system(**sub.configuration(sub.start_values(), [])[0])
     signals = {**getattr(system, "input_signals", {}), **getattr(system, "output_signals", {})}
     problems = []
-    for var in cls.VARIABLES:
+    for var in cls.declared():
         if var.kind == "output" and var.library_name not in system.output_names:
             problems.append(f"output {var.name}: not an output of the library system")
         sig = signals.get(var.library_name)

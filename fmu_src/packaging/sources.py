@@ -2,9 +2,11 @@
 
 Each FMU holds, in resources/, renamed copies of
   <script>_<h>.py               the slave script (declarations and data only)
-  ancf_fmu_runtime_<h>/         the runtime package, fmu_src/runtime/ (all FMI logic)
+  ancf_fmu_runtime_<h>/         the runtime package, fmu_src/runtime/ (the builder: parameters -> plan)
   ancf_model_<h>/               the library modules the slave imports
-  pythonfmu_<h>/                pythonfmu's Python side (the Fmi2Slave class)
+  pythonfmu_<h>/                pythonfmu's Python side (the Fmi2Slave class the declarations subclass)
+The builder process (a python3 the FMU's core starts when the parameters differ from the start values)
+runs them; nothing of them runs in the host's process.
 <h> is the first 10 hex digits of a sha256 over the bundled source files (relative path and content):
 FMUs built from the same source share these module names (identical code, so sharing sys.modules is
 harmless), FMUs from different sources never collide in one Python process.
@@ -30,7 +32,7 @@ PYTHONFMU = "pythonfmu"
 RUNTIME = "fmu_src.runtime"          # how the slaves import the runtime
 RUNTIME_DIR = FMU_SRC / "runtime"
 RUNTIME_BUNDLE = "ancf_fmu_runtime"  # its name in an FMU, before the hash
-RUNTIME_ENTRY = "bootstrap"          # the runtime module the binary imports
+RUNTIME_ENTRY = "builder"            # the runtime module the builder process runs
 
 # ----------------------------------------------------------------------------- renaming
 _IMPORT_RE = re.compile(r"^(?P<head>[ \t]*(?:from|import)[ \t]+)(?P<mod>[A-Za-z_][A-Za-z_0-9]*)(?P<tail>[ \t.].*)?$",
@@ -130,7 +132,7 @@ def imported_files(script: Path, library_dir: Path = LIBRARY_DIR) -> Dict[str, D
 
 
 def runtime_files() -> Dict[str, bytes]:
-    """{relative path: source} of the runtime package (all of it: the binary calls its bootstrap)."""
+    """{relative path: source} of the runtime package (all of it: the builder process runs it)."""
     return {p.relative_to(RUNTIME_DIR).as_posix(): p.read_bytes() for p in sorted(RUNTIME_DIR.rglob("*.py"))}
 
 
@@ -151,18 +153,17 @@ class Staged:
 
     @property
     def entry_module(self) -> str:
-        """The module our binary imports (it calls its ``_fmi2_instantiate``)."""
+        """The module the builder process runs (its ``main``)."""
         return f"{self.runtime_module}.{RUNTIME_ENTRY}"
 
 
-def _build_markers(text: str, script_name: str, overrides: Dict[str, object], explicit: Sequence[str]) -> str:
-    """The slave script with the start-value overrides written into its BUILD_DEFAULTS / BUILD_EXPLICIT."""
-    for marker, value in (("BUILD_DEFAULTS: dict = {}", repr(dict(overrides))),
-                          ("BUILD_EXPLICIT: tuple = ()", repr(tuple(sorted(explicit))))):
-        if marker in text:
-            text = text.replace(marker, marker.split("=")[0] + "= " + value, 1)
-        elif overrides or explicit:
-            raise RuntimeError(f"{script_name}: marker {marker!r} not found")
+def _build_markers(text: str, script_name: str, overrides: Dict[str, object]) -> str:
+    """The slave script with the start-value overrides written into its BUILD_DEFAULTS."""
+    marker = "BUILD_DEFAULTS: dict = {}"
+    if marker in text:
+        return text.replace(marker, marker.split("=")[0] + "= " + repr(dict(overrides)), 1)
+    if overrides:
+        raise RuntimeError(f"{script_name}: marker {marker!r} not found")
     return text
 
 
@@ -171,8 +172,7 @@ def _renamed_package(prefix: str, files: Dict[str, bytes], mapping: Dict[str, st
             for rel, data in files.items()}
 
 
-def stage_sources(script: Path, stage: Path, library_dir: Path, overrides: Dict[str, object],
-                  explicit: Sequence[str]) -> Staged:
+def stage_sources(script: Path, stage: Path, library_dir: Path, overrides: Dict[str, object]) -> Staged:
     """Renamed copies of the slave script, the runtime, the library and pythonfmu in ``stage``."""
     script = Path(script)
     packages = imported_files(script, library_dir)
@@ -186,7 +186,7 @@ def stage_sources(script: Path, stage: Path, library_dir: Path, overrides: Dict[
     runtime_name = f"{RUNTIME_BUNDLE}_{source_hash(runtime)}"
     mapping[RUNTIME] = runtime_name
     text = _build_markers(rename_imports(script.read_text(encoding="utf-8"), mapping, script.name), script.name,
-                          overrides, explicit)
+                          overrides)
     script_name = f"{script.stem}_{source_hash({script.name: text.encode()})}"
 
     files: Dict[str, bytes] = {f"{script_name}.py": text.encode()}
@@ -200,53 +200,7 @@ def stage_sources(script: Path, stage: Path, library_dir: Path, overrides: Dict[
     return Staged(stage, script_name, runtime_name, lib_name, pfmu_name, files)
 
 
-# ----------------------------------------------------------------------------- the staged copy
-_DESCRIBE = r"""
-import importlib, importlib.abc, json, pkgutil, sys
-stage, originals, script, class_name, packages = sys.argv[1], sys.argv[2].split(","), sys.argv[3], sys.argv[4], sys.argv[5].split(",")
-class Block(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name.split('.')[0] in originals:
-            raise ImportError('bundled code imports ' + name + ' by its original name')
-        return None
-sys.meta_path.insert(0, Block())
-sys.path.insert(0, stage)
-module = importlib.import_module(script)
-for pkg_name in packages:
-    pkg = importlib.import_module(pkg_name)
-    for info in pkgutil.walk_packages(pkg.__path__, pkg_name + '.'):
-        importlib.import_module(info.name)
-cls = getattr(module, class_name)
-import xml.etree.ElementTree as ET
-slave = cls(instance_name="build", resources=stage)
-if hasattr(cls, "Simulation") and getattr(cls, "Simulation", None) is not None:
-    # warm the kernel cache of the bundled library (content-keyed: it serves the FMU wherever it is unzipped)
-    warm = cls(instance_name="warm", resources=stage)
-    warm.setup_experiment(0.0)
-    warm.enter_initialization_mode()
-    warm.exit_initialization_mode()
-    for k in range(2):
-        warm._fmi_do_step(k * 1e-3, 1e-3)
-print(json.dumps({"xml": ET.tostring(slave.to_xml(), encoding="unicode"),
-                  "attributes": cls.variable_attributes() if hasattr(cls, "variable_attributes") else {},
-                  "initial_dependencies": getattr(cls, "INITIAL_DEPENDENCIES", None)}))
-"""
-
-
-def describe_staged(staged: Staged, class_name: str) -> dict:
-    """Import the staged copy in a fresh interpreter where the original module names are blocked (proves
-    that no absolute import escaped the renaming) and return its model description and variable attributes.
-    A library slave is also initialised and stepped twice there: that compiles the bundled library's
-    kernels into its cache (keyed by the bundle's content, so the FMU finds it wherever it is unzipped)."""
-    originals = ",".join((LIBRARY, RUNTIME.split(".")[0], PYTHONFMU))
-    proc = subprocess.run([sys.executable, "-c", _DESCRIBE, str(staged.stage), originals, staged.script_module,
-                           class_name, ",".join(staged.packages)],
-                          capture_output=True, text=True, env=_clean_env(), cwd=staged.stage)
-    if proc.returncode != 0:
-        raise RuntimeError(f"{class_name}: the bundled modules are not self-contained:\n{proc.stderr}")
-    return json.loads(proc.stdout.strip().splitlines()[-1])
-
-
+# ----------------------------------------------------------------------------- bytecode
 def bytecode(files: Dict[str, bytes]) -> Dict[str, bytes]:
     """__pycache__ entries for the bundled .py files, for this Python: hash-based .pyc (PEP 552), valid
     however the unzipped files' times are set (a host unzips the FMU afresh, often on every run, and
