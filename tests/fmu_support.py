@@ -1,7 +1,11 @@
 """Shared helpers of the FMU tests (tests/fmu/, tests/test_cosim.py): one build of the FMUs per test session,
 an fmpy FMU2Slave wrapper that captures the log, the C host, and library runs to compare with.
 
-The build is fmu_src.packaging (imported from the repository's root, which this module puts on sys.path)."""
+The build is fmu_src.packaging (imported from the repository's root, which this module puts on sys.path).
+The FMUs' builder process (the python3 that builds the model for parameters other than the start values)
+is this Python (``ANCF_FMU_PYTHON``, set for the whole session: it has numpy, scipy and numba). Until the
+library's native entries and their ahead-of-time build exist, the FMUs link the stand-in of
+tests/native_standin (the native ABI over the feasibility prototype's objects)."""
 import math
 import os
 import shutil
@@ -22,13 +26,16 @@ if str(ROOT) not in sys.path:
 from fmu_src.packaging.binary import find_c_compiler  # noqa: E402
 from fmu_src.packaging.build import build  # noqa: E402
 from fmu_src.packaging.cross_check import write_cross_check  # noqa: E402
-from fmu_src.packaging.python_config import ENV_PYTHON, ENV_SITE  # noqa: E402
 from fmu_src.packaging.slaves import fmu_parameters, with_cross_check  # noqa: E402
+from fmu_src.runtime.native_model import ENV_STANDIN  # noqa: E402
+import native_standin  # noqa: E402
 from ancf_model.drives import crank_torque_law  # noqa: E402
 from ancf_model.mechanisms import slider_crank, spin_up  # noqa: E402
 from ancf_model.simulation import Simulation  # noqa: E402
 
 SHORT = {"SliderCrank": 0.2, "SpinUp": 0.5}    # cross-check horizons for the tests [s]
+ENV_PYTHON, ENV_TIMEOUT = "ANCF_FMU_PYTHON", "ANCF_FMU_BUILDER_TIMEOUT"
+os.environ[ENV_PYTHON] = sys.executable           # the builder process of every FMU in this session
 FMI_OK, FMI_WARNING, FMI_DISCARD, FMI_ERROR, FMI_FATAL = 0, 1, 2, 3, 4
 SC_OUT = ("rod_midpoint_deflection", "crank_angle", "crank_speed", "slider_position", "slider_velocity")
 SU_OUT = ("tip_transverse_deflection", "tip_longitudinal_deflection", "midpoint_transverse_deflection",
@@ -37,15 +44,27 @@ SU_OUT = ("tip_transverse_deflection", "tip_longitudinal_deflection", "midpoint_
 _BUILT = {}
 
 
+def native_object(tmp_path_factory):
+    """The native entries the FMUs link: the stand-in (tests/native_standin) until the library's own exist."""
+    if "native" not in _BUILT:
+        import pytest
+        if not native_standin.available():
+            pytest.skip("neither the library's native entries nor the stand-in's prototype objects exist")
+        os.environ[ENV_STANDIN] = str(native_standin.PLAN)
+        _BUILT["native"] = native_standin.native_object(tmp_path_factory.mktemp("native"))
+    return _BUILT["native"]
+
+
 def built_fmus(tmp_path_factory):
-    """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) with our binary and short cross-check
-    files of the mechanisms, built once per session."""
+    """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) and short cross-check files of the
+    mechanisms, built once per session."""
     if "fmus" not in _BUILT:
         if find_c_compiler() is None:
             import pytest
-            pytest.skip("no C compiler (cc, gcc, clang) on PATH: our FMI binary cannot be built")
+            pytest.skip("no C compiler (cc, gcc, clang) on PATH: the FMU binary cannot be built")
+        native = native_object(tmp_path_factory)
         dest = tmp_path_factory.mktemp("fmus")
-        paths = build(dest=dest, cross_check=False, verbose=False, binary="ours")
+        paths = build(dest=dest, cross_check=False, verbose=False, native=native)
         mechanisms = with_cross_check()
         for name in mechanisms:
             write_cross_check(name, dest, stop_time=SHORT[name])
@@ -209,17 +228,19 @@ def c_compiler():
 def compile_c_host(dest):
     cc = c_compiler()
     exe = Path(dest) / "fmu_host"
-    proc = subprocess.run([cc, "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
-                           str(ROOT / "tests" / "c_host" / "fmu_host.c"), "-ldl"], capture_output=True, text=True)
+    proc = subprocess.run([cc, "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
+                           str(ROOT / "tests" / "c_host" / "fmu_host.c"), "-ldl", "-pthread"],
+                          capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return exe
 
 
 def scrubbed_env(**extra):
-    """The environment of a plain C tool: no LD_PRELOAD, no PYTHONPATH, no Python home or venv."""
+    """The environment of a plain C tool: no LD_PRELOAD, no PYTHONPATH, no Python home or venv, no builder
+    Python (``extra`` adds what a test needs)."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("LD_PRELOAD", "LD_LIBRARY_PATH", "PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV",
-                        "PYTHONSTARTUP", "PYTHONMALLOC", ENV_PYTHON, ENV_SITE)}
+                        "PYTHONSTARTUP", "PYTHONMALLOC", ENV_PYTHON, ENV_TIMEOUT)}
     env["PATH"] = "/usr/local/bin:/usr/bin:/bin"
     env.update(extra)
     return env
@@ -251,6 +272,6 @@ def max_rel_error(y, y_ref):
 
 
 __all__ = ["ROOT", "SHORT", "FMI_OK", "FMI_WARNING", "FMI_DISCARD", "FMI_ERROR", "FMI_FATAL", "SC_OUT",
-           "SU_OUT", "built_fmus", "unzipped", "Instance", "fresh_instance_works", "FMPY_WORKER", "torque", "lockstep",
+           "SU_OUT", "ENV_PYTHON", "ENV_TIMEOUT", "built_fmus", "native_object", "unzipped", "Instance", "fresh_instance_works", "FMPY_WORKER", "torque", "lockstep",
            "fmpy_command", "lib_sim", "c_compiler", "compile_c_host", "scrubbed_env", "c_host_args", "parse_c_host",
            "max_rel_error", "slider_crank", "spin_up", "Simulation", "math", "shutil"]

@@ -254,6 +254,9 @@ int core_reset(Instance *c, const char *fname) {
         return core_log_status(c, ST_FATAL, "%s: out of memory", fname);
     }
     native_close(&c->nat); /* the plans are kept: the same parameters need no builder again */
+    Plan *plans[] = {c->prebuilt, c->built[0], c->built[1]};
+    for (int k = 0; k < 3; k++)
+        if (plans[k]) plans[k]->logged = 0; /* their messages again for the new initialization */
     c->phase = P_INSTANTIATED;
     c->t0 = c->time = c->last_ok = 0.0;
     c->stop_defined = c->tol_defined = c->terminated = 0;

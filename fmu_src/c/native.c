@@ -116,7 +116,7 @@ static Plan *read_prebuilt(Instance *c, const char *fname) {
     char err[512];
     uint8_t *data = NULL;
     size_t n;
-    int missing;
+    int missing = 0;
     char *path = path_join(c->resources, PLAN_FILE);
     if (path && read_file(path, &data, &n, &missing, err, sizeof err)) {
         c->prebuilt = plan_parse(data, n, &c->model, err, sizeof err);
@@ -284,6 +284,12 @@ int core_do_step(Instance *c, const char *fname, double t, double h) {
                                c->model.vars[p->in_vr[bad]].name, n->u[bad]);
     int64_t status = n->fam->step(p->F, p->I, n->S, n->SI, n->W, n->WI, c->time, h, n->u, n->du, n->y, n->info);
     if (status > 0) return step_failed(c, fname, h, status);
+    if (status == NATIVE_RAISED) {
+        c->phase = P_FATAL;
+        return core_log_status(c, ST_FATAL, "%s: the native step raised an exception at t=%.17g, h=%g (a defect: "
+                               "its state may be partly written); this instance cannot be used any more, free it",
+                               fname, c->time, h);
+    }
     if (status < 0) {
         c->phase = P_ERROR;
         return core_error(c, "%s: the native step refused its arguments at t=%.17g, h=%g (status %lld)", fname,

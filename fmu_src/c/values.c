@@ -9,6 +9,7 @@
  * the next read of an output; a set of an input removes its derivative.
  */
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -70,9 +71,16 @@ static int check_refs(Instance *c, const char *fname, const uint32_t vr[], size_
                               "Nothing was %s.", fname, vr[k], v->name, type_name(v->type), type_name(type),
                               type_name(v->type), verb);
         const char *why = setting ? set_refusal(c, vr[k]) : NULL;
-        if (why && !strcmp(why, "fixed"))
+        if (why && !strcmp(why, "fixed")) {
+            const Value *x = &c->values[vr[k]];
+            char now[64];
+            if (type == T_REAL) snprintf(now, sizeof now, "%.17g", x->r);
+            else if (type == T_STRING) snprintf(now, sizeof now, "'%.60s'", x->s);
+            else snprintf(now, sizeof now, "%lld", (long long)x->i);
             return core_error(c, "%s: %s is a fixed parameter: it can be set only before the end of "
-                              "initialization (the simulation keeps its value). Nothing was set.", fname, v->name);
+                              "initialization (the simulation keeps %s = %s). Nothing was set.", fname, v->name,
+                              v->name, now);
+        }
         if (why)
             return core_error(c, "%s: %s is an %s, which cannot be set; only parameters and inputs can. Nothing "
                               "was set.", fname, v->name, causality_name(v->causality));

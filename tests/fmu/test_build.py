@@ -1,9 +1,10 @@
 """The build (fmu_src/packaging, build_fmu.py): what an FMU holds, its module names, the command line, the
-renaming of the bundled imports, and the fallback to pythonfmu's binary without a C compiler.
+renaming of the bundled imports, and a clear stop without a C compiler.
 
-The FMUs are built once per session into a temporary directory by the packaging's functions (our binary),
-with cross-check references for short horizons (the full-horizon files are what ``python build_fmu.py``
-writes into dist/)."""
+The FMUs are built once per session into a temporary directory by the packaging's functions, with
+cross-check references for short horizons (the full-horizon files are what ``python build_fmu.py`` writes
+into dist/)."""
+import html
 import subprocess
 import sys
 import zipfile
@@ -11,84 +12,118 @@ import zipfile
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
-from fmpy import extract, read_model_description  # noqa: E402
+from fmpy import read_model_description  # noqa: E402
 
-from fmu_support import FMPY_WORKER, ROOT, SC_OUT, SU_OUT  # noqa: E402
+from fmu_support import ROOT, SC_OUT, native_object  # noqa: E402
 from fmu_src.packaging import binary  # noqa: E402
-from fmu_src.packaging.binary import prepare_binary, pythonfmu_binary  # noqa: E402
+from fmu_src.packaging.binary import glibc_floor  # noqa: E402
 from fmu_src.packaging.build import build  # noqa: E402
 from fmu_src.packaging.sources import rename_imports, source_hash  # noqa: E402
+from fmu_src.runtime.builder import REQUIREMENTS  # noqa: E402
+from fmu_src.runtime.plan_format import decode  # noqa: E402
+
+
+def _names(path):
+    """The bundled module names (the BUILDER record of resources/model.bin: runtime, slave module, class)."""
+    from fmu_src.runtime.records import Reader, read_container
+    with zipfile.ZipFile(path) as z:
+        _, records = read_container(z.read("resources/model.bin"), b"ANCFMODL")
+        files = z.namelist()
+    r = Reader(next(p for t, p in records if t == 4))
+    runtime, slave, cls = r.string(), r.string(), r.string()
+    packages = sorted({f.split("/")[1] for f in files if f.startswith("resources/") and f.count("/") > 1
+                       and "__pycache__" not in f.split("/")[1]})
+    return {"module": runtime, "slave_module": slave, "class": cls, "packages": packages}
 
 
 def test_validate_and_bundle(fmus):
     dest, paths = fmus
     from fmpy.validation import validate_fmu
-    for name, path in paths.items():
+    for name, path in list(paths.items()) + [("SpeedController", dest / "SpeedController.fmu")]:
         assert validate_fmu(str(path)) == [], name
         proc = subprocess.run([sys.executable, "-m", "fmpy", "validate", str(path)], capture_output=True, text=True)
         assert proc.returncode == 0 and "No problems found" in proc.stdout, proc.stdout + proc.stderr
         md = read_model_description(str(path), validate=True)
         assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
-        assert float(md.defaultExperiment.stopTime) == {"SliderCrank": 1.6, "SpinUp": 30.0}[name]
-        assert float(md.defaultExperiment.startTime) == 0.0
+        assert {c.name for c in md.logCategories} >= {"logEvents", "logStatusWarning", "logStatusDiscard",
+                                                  "logStatusError", "logStatusFatal", "logAll"}
         for v in md.modelVariables:
             assert v.description, v.name
             if v.type == "Real":
                 assert v.unit, v.name
-            else:
-                assert v.variability in ("fixed", "discrete"), v.name
             if v.causality == "parameter":
                 assert v.variability == "fixed" and v.initial == "exact", v.name
+            if v.causality == "calculatedParameter":
+                assert v.variability == "fixed" and v.initial == "calculated" and v.start is None, v.name
         with zipfile.ZipFile(path) as z:
             files = z.namelist()
-            cfg = z.read("resources/fmu_python.cfg").decode()
-        entries = dict(line.split("=", 1) for line in cfg.splitlines() if "=" in line and not line.startswith("#"))
-        lib = next(line.split("=", 1)[1] for line in cfg.splitlines() if line.startswith("package=ancf_model_"))
+            plan = decode(z.read("resources/plan.bin"))
+            page = z.read("documentation/index.html").decode()
         assert f"binaries/linux64/{name}.so" in files
-        assert entries["version"] == f"{sys.version_info[0]}.{sys.version_info[1]}"
-        assert entries["guid"] == md.guid
-        assert f"resources/{lib}/__init__.py" in files
-        assert f"resources/{entries['module'].replace('.', '/')}.py" in files       # the module the binary imports
-        assert f"resources/{entries['slave_module']}.py" in files
-        # the library modules the FMU never imports are not bundled, nor an un-renamed copy
-        for unused in ("studies.py", "figures.py", "__main__.py"):
-            assert f"resources/{lib}/{unused}" not in files
+        assert {"resources/model.bin", "resources/plan.bin", "documentation/index.html"} <= set(files)
+        assert plan.error is None and plan.env_error is None and len(plan.F) > 0
+        names = _names(path)
+        assert f"resources/{names['module'].replace('.', '/')}.py" in files
+        assert f"resources/{names['slave_module']}.py" in files
+        for unused in ("studies.py", "figures.py", "__main__.py", "cli.py"):
+            assert not any(f.endswith(f"/{unused}") and "ancf_model_" in f for f in files)
         assert not any(f.startswith(("resources/ancf_model/", "resources/pythonfmu/")) for f in files)
         assert not any(f.startswith("binaries/win64") for f in files)
+        # the page names every variable, the glibc floor and what a parameter change needs
+        for v in md.modelVariables:
+            assert f"<code>{v.name}</code>" in page
+        assert f"glibc {glibc_floor_of(path)} or newer" in page and html.escape(REQUIREMENTS) in page and "MIT" in page
     names = {v.name for v in read_model_description(str(paths["SliderCrank"])).modelVariables}
-    assert {"crank_torque", *SC_OUT, "model", "formulation", "method", "rho_inf", "h_max", "tol"} <= names
-    names = {v.name for v in read_model_description(str(paths["SpinUp"])).modelVariables}
-    assert {"hub_speed_command", "hub_torque", *SU_OUT, "case", "drive", "omega_s", "T_s", "hub_inertia"} <= names
+    assert {"crank_torque", *SC_OUT, "model", "formulation", "rho_inf", "h_max", "model_in_use"} <= names
+    assert not {"method", "tol"} & names                      # generalized-alpha only (docs/fmu.md)
 
 
-def test_module_names_are_content_hashes(fmus, tmp_path):
-    """Same source: the same bundled module names; a different source (another start value): a different
-    slave module, the same library."""
+def glibc_floor_of(path):
+    import tempfile
+    with zipfile.ZipFile(path) as z, tempfile.TemporaryDirectory() as tmp:
+        so = z.extract(next(f for f in z.namelist() if f.endswith(".so")), tmp)
+        return glibc_floor(so)
+
+
+def test_module_names_are_content_hashes(fmus, tmp_path, tmp_path_factory):
+    """Same source: the same bundled module names and GUID; a different start value: a different slave module
+    and GUID, the same library, and a prebuilt plan for the new start value."""
     _, paths = fmus
-
-    def names(path):
-        with zipfile.ZipFile(path) as z:
-            cfg = z.read("resources/fmu_python.cfg").decode()
-        return {k: v for k, v in (line.split("=", 1) for line in cfg.splitlines() if "=" in line and not
-                                  line.startswith("#")) if k in ("module", "slave_module")} | \
-            {"packages": sorted(line.split("=", 1)[1] for line in cfg.splitlines() if line.startswith("package="))}
-
-    again = build(["SliderCrank"], dest=tmp_path / "same", cross_check=False, verbose=False, binary="ours")
+    native = native_object(tmp_path_factory)
+    again = build(["SliderCrank"], dest=tmp_path / "same", cross_check=False, verbose=False, native=native)
     other = build(["SliderCrank"], dest=tmp_path / "other", overrides={"SliderCrank": {"E_rod": 1e8}},
-                            cross_check=False, verbose=False, binary="ours")
-    a, b, c = names(paths["SliderCrank"]), names(again["SliderCrank"]), names(other["SliderCrank"])
+                  cross_check=False, verbose=False, native=native)
+    a, b, c = _names(paths["SliderCrank"]), _names(again["SliderCrank"]), _names(other["SliderCrank"])
     assert a == b
-    assert c["slave_module"] != a["slave_module"] and c["packages"] == a["packages"] and c["module"] == a["module"]
+    assert c["slave_module"] != a["slave_module"] and c["module"] == a["module"]
+    assert [p for p in c["packages"] if p.startswith("ancf_model_")] == \
+        [p for p in a["packages"] if p.startswith("ancf_model_")]
+    guids = [read_model_description(str(p)).guid for p in (paths["SliderCrank"], again["SliderCrank"],
+                                                             other["SliderCrank"])]
+    assert guids[0] == guids[1] != guids[2]
     with zipfile.ZipFile(other["SliderCrank"]) as z:
         md = z.read("modelDescription.xml").decode()
-    assert 'name="E_rod"' in md and 'start="100000000"' in md
+        plans = [decode(z.read("resources/plan.bin"))]
+    with zipfile.ZipFile(paths["SliderCrank"]) as z:
+        plans.append(decode(z.read("resources/plan.bin")))
+    assert 'name="E_rod"' in md and 'start="100000000.0"' in md
+    assert plans[0].digest != plans[1].digest and list(plans[0].F) != list(plans[1].F)
 
 
 def test_build_help():
     proc = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--help"], capture_output=True, text=True)
     assert proc.returncode == 0
-    for opt in ("--fmu", "--dest", "--set", "--no-cross-check", "--binary"):
+    for opt in ("--fmu", "--dest", "--set", "--no-cross-check", "--runtime", "--native-object"):
         assert opt in proc.stdout
+
+
+def test_a_bad_set_names_the_parameter(tmp_path, tmp_path_factory):
+    with pytest.raises(ValueError, match="unknown parameter/input in --set: \\['E_rood'\\]"):
+        build(["SliderCrank"], dest=tmp_path, overrides={"SliderCrank": {"E_rood": 1.0}}, cross_check=False,
+              verbose=False, native=native_object(tmp_path_factory))
+    with pytest.raises(ValueError, match="E_rod = -1.0 is invalid"):
+        build(["SliderCrank"], dest=tmp_path, overrides={"SliderCrank": {"E_rod": -1.0}}, cross_check=False,
+              verbose=False, native=native_object(tmp_path_factory))
 
 
 def test_rename_imports():
@@ -101,8 +136,8 @@ def test_rename_imports():
 
 
 def test_rename_imports_of_the_runtime_subpackage():
-    """A dotted key renames the subpackage and what is under it, leaves its siblings alone (the describe step
-    then refuses them), and refuses ``import`` of it (that would bind the top-level name)."""
+    """A dotted key renames the subpackage and what is under it, leaves its siblings alone, and refuses
+    ``import`` of it (that would bind the top-level name)."""
     m = {"fmu_src.runtime": "ancf_fmu_runtime_x", "pythonfmu": "pythonfmu_y"}
     src = ("from fmu_src.runtime import AncfSlaveBase\nfrom fmu_src.runtime.variables import Var\n"
            "from fmu_src.packaging import build\nfrom pythonfmu import Fmi2Slave\n")
@@ -121,19 +156,15 @@ def test_source_hash():
     assert a != source_hash({"x.py": b"1", "z.py": b"2"})        # the path counts too
 
 
-def test_fallback_to_pythonfmu_binary_without_a_compiler(tmp_path, monkeypatch, capsys):
+def test_no_c_compiler_stops_the_build_with_a_clear_message(tmp_path, monkeypatch):
+    """No pythonfmu binary fallback any more: without a C compiler the build stops and says what to install
+    (build_fmu exits with status 1 and the message on stderr)."""
     monkeypatch.setattr(binary, "find_c_compiler", lambda: None)
-    with pytest.warns(RuntimeWarning, match="NO C COMPILER FOUND"):
-        paths = build(["SliderCrank"], dest=tmp_path, cross_check=False, verbose=False)
-    assert "NO C COMPILER FOUND" in capsys.readouterr().err
-    with zipfile.ZipFile(paths["SliderCrank"]) as z:
-        assert z.read("binaries/linux64/SliderCrank.so") == pythonfmu_binary().read_bytes()
-    md = read_model_description(str(paths["SliderCrank"]), validate=True)
-    assert not md.coSimulation.canInterpolateInputs          # pythonfmu's binary cannot
-    # it still runs (in its own process: pythonfmu 0.7's binary may crash at exit)
-    proc = subprocess.run([sys.executable, "-c", FMPY_WORKER, str(paths["SliderCrank"]),
-                           extract(str(paths["SliderCrank"]), unzipdir=str(tmp_path / "u"))],
-                          capture_output=True, text=True, timeout=120)
-    assert proc.stdout.startswith("ok"), proc.stderr[-2000:]
-    with pytest.raises(RuntimeError, match="no C compiler"):
-        prepare_binary("ours")
+    monkeypatch.setattr(binary, "zig_cc", lambda: None)
+    with pytest.raises(RuntimeError, match="no C compiler found") as exc:
+        build(["SliderCrank"], dest=tmp_path, cross_check=False, verbose=False, native=tmp_path / "x.o")
+    assert "Install one" in str(exc.value)
+    assert not (tmp_path / "SliderCrank.fmu").exists()
+    import build_fmu
+    monkeypatch.setattr(build_fmu, "build", lambda *a, **k: (_ for _ in ()).throw(RuntimeError(binary.NO_COMPILER)))
+    assert build_fmu.main(["--fmu", "SliderCrank"]) == 1

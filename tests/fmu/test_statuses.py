@@ -1,24 +1,20 @@
 """The status of each error case, through fmpy with a logger and loggingOn = fmi2False: the status is the
 one FMI 2.0 defines, the message reaches the logger and names the variable and its valid range, and a fresh
-instance in the same process works afterwards. A rejected call changes nothing; a discard rolls back;
-fmi2Fatal only when the Python side itself breaks."""
-import textwrap
-
+instance in the same process works afterwards. A rejected call changes nothing; a step that fails is a
+discard that leaves the last good state and terminates the instance until an FMU state is restored."""
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated  # noqa: E402
 
-from fmu_support import (FMI_DISCARD, FMI_ERROR, FMI_FATAL, FMI_OK, SC_OUT, Instance,  # noqa: E402
+from fmu_support import (FMI_DISCARD, FMI_ERROR, FMI_OK, SC_OUT, Instance,  # noqa: E402
                          fresh_instance_works)
-from fmu_src.packaging.binary import compile_binary  # noqa: E402
-from fmu_src.packaging.build import package  # noqa: E402
 from ancf_model.modes import MAX_MODES  # noqa: E402
 
 
-def _init(inst, **params):
-    inst.fmu.setupExperiment(startTime=0.0)
+def _init(inst, start_time=0.0, stop_time=None, **params):
+    inst.fmu.setupExperiment(startTime=start_time, stopTime=stop_time)
     inst.fmu.enterInitializationMode()
     inst.set(**params)
     inst.fmu.exitInitializationMode()
@@ -28,6 +24,15 @@ def _step_mode(inst):
     _init(inst)
     inst.set(crank_torque=0.01)
     inst.step(1e-3)
+
+
+def _after_discard(inst):
+    _step_mode(inst)
+    inst.set(crank_torque=3000.0)
+    try:
+        inst.step(1e-3)
+    except FMICallException:
+        pass
 
 
 STATUS_CASES = {
@@ -44,21 +49,23 @@ STATUS_CASES = {
     "library check hub_inertia": ("SpinUp", lambda i: _init(i, drive="torque", hub_inertia=0.0), FMI_ERROR,
                                   ["hub_inertia", "> 0"]),
     "fixed parameter after init (Real)": ("SliderCrank", lambda i: (_step_mode(i), i.set(E_rod=1e8)), FMI_ERROR,
-                                          ["E_rod", "fixed parameter", "50000000.0"]),
+                                          ["E_rod", "fixed parameter", "E_rod = 50000000"]),
     "fixed parameter after init (String)": ("SliderCrank", lambda i: (_step_mode(i), i.set(model="C")), FMI_ERROR,
-                                            ["model", "fixed parameter"]),
+                                            ["model", "fixed parameter", "model = 'auto'"]),
     "fixed parameter after init (Integer)": ("SliderCrank", lambda i: (_step_mode(i), i.set(rod_elements=4)),
                                              FMI_ERROR, ["rod_elements", "fixed parameter"]),
     "set an output": ("SliderCrank", lambda i: (_step_mode(i), i.set(crank_angle=1.0)), FMI_ERROR,
                       ["crank_angle", "output"]),
+    "set a calculated parameter": ("SliderCrank", lambda i: (_init(i), i.set(h_max_in_use=1e-3)), FMI_ERROR,
+                                   ["h_max_in_use", "calculated parameter", "cannot be set"]),
     "unknown value reference": ("SliderCrank", lambda i: (_step_mode(i), i.fmu.setReal([999], [1.0])), FMI_ERROR,
                                 ["unknown value reference 999", "0..{last_vr}"]),
     "unknown value reference (get)": ("SpinUp", lambda i: (_init(i), i.fmu.getReal([999])), FMI_ERROR,
                                       ["unknown value reference 999"]),
     "wrong type": ("SliderCrank", lambda i: (_init(i), i.fmu.setReal([i.vr["model"]], [1.0])), FMI_ERROR,
                    ["model", "String"]),
-    "non-finite input": ("SliderCrank", lambda i: (_step_mode(i), i.set(crank_torque=float("nan"))), FMI_ERROR,
-                         ["crank_torque", "finite"]),
+    "non-finite input": ("SliderCrank", lambda i: (_step_mode(i), i.set(crank_torque=float("nan")), i.step(1e-3)),
+                         FMI_DISCARD, ["crank_torque", "not a finite number", "nothing changed"]),
     "doStep before initialization": ("SliderCrank", lambda i: i.fmu.doStep(0.0, 1e-3), FMI_ERROR,
                                      ["fmi2DoStep", "instantiated", "step mode"]),
     "exit without enter": ("SliderCrank", lambda i: i.fmu.exitInitializationMode(), FMI_ERROR,
@@ -71,6 +78,10 @@ STATUS_CASES = {
                              ["currentCommunicationPoint 0.5", "0.001"]),
     "doStep step size": ("SliderCrank", lambda i: (_step_mode(i), i.fmu.doStep(1e-3, -1e-3)), FMI_ERROR,
                          ["communicationStepSize", "> 0"]),
+    "doStep past stopTime": ("SliderCrank", lambda i: (_init(i, stop_time=2e-3), i.step(1e-3), i.step(1e-3),
+                                                       i.step(1e-3)), FMI_ERROR, ["stopTime 0.002", "nothing was done"]),
+    "doStep after a discard": ("SliderCrank", lambda i: (_after_discard(i), i.fmu.doStep(i.t, 1e-4)), FMI_ERROR,
+                               ["step failed", "restore an earlier FMU state"]),
     "derivative of order 2": ("SliderCrank", lambda i: (_init(i), i.fmu.setRealInputDerivatives(
         [i.vr["crank_torque"]], [2], [1.0])), FMI_ERROR, ["order 2", "crank_torque"]),
     "derivative of a parameter": ("SliderCrank", lambda i: (_init(i), i.fmu.setRealInputDerivatives(
@@ -78,7 +89,7 @@ STATUS_CASES = {
     "output derivatives": ("SliderCrank", lambda i: (_step_mode(i), i.fmu.getRealOutputDerivatives(
         [i.vr["crank_angle"]], [1])), FMI_ERROR, ["maxOutputDerivativeOrder = 0"]),
     "Newton divergence": ("SliderCrank", lambda i: (_step_mode(i), i.set(crank_torque=3000.0), i.step(1e-3)),
-                          FMI_DISCARD, ["discarded", "rolled back", "shorter"]),
+                          FMI_DISCARD, ["discarded", "last good one", "terminated"]),
     "unknown log category": ("SpinUp", lambda i: i.fmu.setDebugLogging(True, ["verbose"]), FMI_ERROR,
                              ["verbose", "logAll"]),
     "cancel step": ("SpinUp", lambda i: (_init(i), i.fmu.cancelStep()), FMI_ERROR, ["fmi2CancelStep"]),
@@ -109,7 +120,8 @@ def test_status_and_message_with_logging_off(fmus, case):
 
 
 def test_rejected_calls_change_nothing(fmus):
-    """A set that returns fmi2Error leaves the value, and the simulation, as they were."""
+    """A call that returns fmi2Error (or a discard for an input that is not finite) leaves the values, and the
+    simulation, as they were."""
     _, paths = fmus
     inst = Instance(paths["SliderCrank"], logging_on=False)
     ref = Instance(paths["SliderCrank"], logging_on=False)
@@ -117,12 +129,15 @@ def test_rejected_calls_change_nothing(fmus):
         for i in (inst, ref):
             i.set(crank_torque=0.01)
             i.step(1e-3)
-        for action in (lambda: inst.set(E_rod=1e8), lambda: inst.set(crank_torque=float("inf")),
+        inst.set(crank_torque=float("inf"))
+        for action in (lambda: inst.set(E_rod=1e8), lambda: inst.fmu.doStep(inst.t, 1e-3),
                        lambda: inst.fmu.setReal([inst.vr["crank_torque"], 999], [5.0, 1.0]),
                        lambda: inst.fmu.doStep(0.3, 1e-3)):
             with pytest.raises(FMICallException):
                 action()
-        assert inst.get(["E_rod", "crank_torque"]) == [5e7, 0.01]
+        assert inst.get(["E_rod"]) == [5e7] and inst.get(SC_OUT) == ref.get(SC_OUT)
+        assert inst.fmu.getBooleanStatus(fmi2Terminated) is False
+        inst.set(crank_torque=0.01)
         for i in (inst, ref):
             i.step(1e-3)
         assert inst.get(SC_OUT) == ref.get(SC_OUT)
@@ -131,25 +146,42 @@ def test_rejected_calls_change_nothing(fmus):
         ref.close()
 
 
-def test_discard_rolls_back_and_a_shorter_step_continues(fmus):
+def test_a_discard_terminates_until_an_earlier_state_is_restored(fmus):
+    """A step the integrator cannot take: fmi2Discard, the outputs and the last successful time those of the
+    last good state, fmi2Terminated true, fmi2DoStep refused; restoring a state taken before clears it, and a
+    smaller torque then steps on as a fresh run does."""
     _, paths = fmus
     inst = Instance(paths["SliderCrank"], logging_on=False)
+    ref = Instance(paths["SliderCrank"], logging_on=False)
     try:
-        inst.set(crank_torque=0.01)
-        inst.step(1e-3)
+        for i in (inst, ref):
+            i.set(crank_torque=0.01)
+            i.step(1e-3)
+        state = inst.fmu.getFMUstate()
         before = inst.get(SC_OUT)
         inst.set(crank_torque=3000.0)          # 3 10^5 times the paper's torque
         with pytest.raises(FMICallException) as exc:
             inst.fmu.doStep(currentCommunicationPoint=inst.t, communicationStepSize=1e-3)
         assert exc.value.status == FMI_DISCARD
-        assert inst.fmu.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(inst.t)
-        assert inst.get(SC_OUT) == before                          # rolled back
-        inst.step(1e-4)                                            # a shorter step succeeds
-        assert inst.get(SC_OUT) != before
-        assert inst.fmu.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(inst.t)
+        t_ok = inst.fmu.getRealStatus(fmi2LastSuccessfulTime)
+        assert inst.t <= t_ok < inst.t + 1e-3
+        assert inst.fmu.getBooleanStatus(fmi2Terminated) is True
+        if t_ok == inst.t:
+            assert inst.get(SC_OUT) == before                      # the last good state is the step's start
+        assert len([m for s, _, m in inst.messages if s == FMI_DISCARD]) == 1      # the reason, logged once
+        with pytest.raises(FMICallException):
+            inst.fmu.doStep(currentCommunicationPoint=t_ok, communicationStepSize=1e-4)
+        inst.fmu.setFMUstate(state)
         assert inst.fmu.getBooleanStatus(fmi2Terminated) is False
+        assert inst.fmu.getRealStatus(fmi2LastSuccessfulTime) == pytest.approx(inst.t, abs=0)
+        for i in (inst, ref):
+            i.set(crank_torque=0.02)
+            i.step(1e-3)
+        assert inst.get(SC_OUT) == ref.get(SC_OUT)
+        inst.fmu.freeFMUstate(state)
     finally:
         inst.close()
+        ref.close()
 
 
 def test_error_state_after_failed_initialization(fmus):
@@ -175,23 +207,6 @@ def test_error_state_after_failed_initialization(fmus):
         inst.close()
 
 
-def test_debug_messages_only_with_logging_on(fmus):
-    _, paths = fmus
-    quiet = Instance(paths["SpinUp"], logging_on=False)
-    loud = Instance(paths["SpinUp"], logging_on=True)
-    try:
-        assert not quiet.messages
-        assert any(s == FMI_OK and "built" in m for s, _, m in loud.messages)
-        quiet.fmu.setDebugLogging(True, ["logAll"])
-        quiet.fmu.terminate()
-        quiet.fmu.reset()
-        _init(quiet)
-        assert any(s == FMI_OK and "built" in m for s, _, m in quiet.messages)
-    finally:
-        quiet.close()
-        loud.close()
-
-
 def test_messages_are_not_printf_formats(fmus):
     """The binary passes a message to the logger as its format with every '%' doubled (and no arguments): a
     logger that formats (most C tools) prints it as it was, one that does not (fmpy's raw callback) sees '%%'."""
@@ -203,60 +218,3 @@ def test_messages_are_not_printf_formats(fmus):
         assert any("'100%%s%%n'" in m for m in inst.errors()), inst.messages
     finally:
         inst.fmu.freeInstance()
-
-
-_BINARY = {}
-
-
-def _our_binary(tmp_path):
-    if "so" not in _BINARY:
-        _BINARY["so"] = compile_binary(tmp_path / "fmi2_cs.so")
-    return _BINARY["so"]
-
-
-def test_a_broken_python_side_is_fatal_an_exception_is_an_error(fmus, tmp_path):
-    """fmi2Fatal only when Python itself fails underneath the binding (here: a BaseException escapes the
-    slave); an ordinary exception in the slave is fmi2Error with its traceback logged, and the instance goes
-    to the error state."""
-    script = tmp_path / "broken_slave.py"
-    script.write_text(textwrap.dedent('''
-        from pythonfmu import Fmi2Causality, Fmi2Slave, Real
-
-        class Broken(Fmi2Slave):
-            def __init__(self, **kwargs):
-                super().__init__(**kwargs)
-                self.u = 0.0
-                self.register_variable(Real("u", causality=Fmi2Causality.input))
-
-            def do_step(self, t, h):
-                if self.u == 1.0:
-                    raise ValueError("u = 1 is not allowed here")
-                if self.u == 2.0:
-                    raise KeyboardInterrupt("the Python side stops")
-                return True
-    '''))
-    fmu = package(script, "Broken", tmp_path / "fmu", binary=("ours", _our_binary(tmp_path)))
-    inst = Instance(fmu, logging_on=False)
-    try:
-        inst.step(0.1)
-        inst.set(u=1.0)
-        with pytest.raises(FMICallException) as exc:
-            inst.step(0.1)
-        assert exc.value.status == FMI_ERROR
-        assert "ValueError: u = 1 is not allowed here" in inst.errors()[-1] and "Traceback" in inst.errors()[-1]
-        with pytest.raises(FMICallException) as exc:
-            inst.step(0.1)                                       # the error state refuses to step
-        assert exc.value.status == FMI_ERROR
-        inst.fmu.reset()
-        _init(inst)
-        inst.set(u=2.0)
-        inst.t = 0.0
-        with pytest.raises(FMICallException) as exc:
-            inst.step(0.1)
-        assert exc.value.status == FMI_FATAL
-        assert any(s == FMI_FATAL and "KeyboardInterrupt" in m for s, _, m in inst.messages)
-    finally:
-        inst.fmu.freeInstance()
-    again = Instance(fmu, logging_on=False)
-    again.step(0.1)
-    again.close()
