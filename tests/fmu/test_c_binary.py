@@ -1,5 +1,6 @@
-"""Our FMI binary's robustness: 200 processes that load both FMUs, step, free and exit; libcosim instances
-destroyed after the interpreter ends; one valgrind run in each kind of host."""
+"""The FMU binary's robustness: both FMUs instantiated from 2 and 8 threads at once, 50 runs each; 200
+processes that load both FMUs, step, free and exit; libcosim instances destroyed after the interpreter ends;
+valgrind over the C host (load, parallel start, step, state round trip, free, exit)."""
 import concurrent.futures
 import os
 import shutil
@@ -9,9 +10,7 @@ import textwrap
 
 import pytest
 
-from fmu_support import FMPY_WORKER, ROOT, SC_OUT, SU_OUT, c_host_args, scrubbed_env, unzipped  # noqa: E402
-from fmu_src.packaging.binary import prepare_binary  # noqa: E402
-from fmu_src.packaging.build import package  # noqa: E402
+from fmu_support import SC_OUT, SU_OUT, c_host_args, scrubbed_env  # noqa: E402
 
 
 _CTYPES_WORKER = r"""
@@ -47,18 +46,49 @@ print("ok", *out)
 """
 
 
+def _both(paths, torque=0.01):
+    return c_host_args(paths["SliderCrank"], "crank_torque", torque, SC_OUT) + ["--"] + \
+        c_host_args(paths["SpinUp"], None, 0.0, SU_OUT)
+
+
+@pytest.mark.parametrize("threads", [2, 8])
+def test_parallel_start_of_both_fmus(fmus, c_host, threads):
+    """A C host starts ``threads`` threads at one barrier, half on each FMU, each instantiating, stepping
+    (with an FMU state round trip) and freeing its own instance; 50 processes, none fails, and every thread of
+    one FMU ends with the same outputs (no instance sees another's state)."""
+    _, paths = fmus
+    cmd = [str(c_host), "-threads", str(threads), "-states", "0.01", "0.001"] + _both(paths)
+    env = scrubbed_env()
+
+    def run(k):
+        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120, env=env)
+        return proc.returncode, proc.stdout, proc.stderr
+
+    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
+        results = list(pool.map(run, range(50)))
+    failed = [(rc, err[-800:]) for rc, out, err in results if rc != 0]
+    assert not failed, failed[:3]
+    finals = set()
+    for _, out, _ in results:
+        rows = [line.split() for line in out.splitlines()]
+        assert len(rows) == threads
+        by_fmu = {}
+        for row in rows:
+            by_fmu.setdefault(row[2], set()).add(tuple(row[3:]))
+        assert set(by_fmu) == {"0", "1"} and all(len(v) == 1 for v in by_fmu.values()), by_fmu
+        finals.add(tuple(sorted((k, next(iter(v))) for k, v in by_fmu.items())))
+    assert len(finals) == 1                                      # every process: the same numbers
+
+
 def test_200_processes_load_step_free_and_exit_cleanly(fmus, c_host):
     """100 Python hosts (ctypes, unloading the binary after fmi2FreeInstance as fmpy does) and 100 C hosts,
-    each loading both FMUs, stepping, freeing and exiting; two at a time. Every one exits with code 0
-    (pythonfmu 0.7's binary aborted at exit in about 1 run in 4 on one machine)."""
+    each loading both FMUs, stepping, freeing and exiting; two at a time. Every one exits with code 0."""
     _, paths = fmus
     python_cmd = [sys.executable, "-c", _CTYPES_WORKER]
-    c_cmd = [str(c_host), "0.003", "0.001"]
+    c_cmd = [str(c_host), "0.003", "0.001"] + _both(paths)
     for name, inp, outs in (("SliderCrank", "crank_torque", SC_OUT), ("SpinUp", None, SU_OUT)):
         args = c_host_args(paths[name], inp, 0.01, outs)
         python_cmd += args[:3] + [args[5]]
-        c_cmd += args + ["--"]
-    c_cmd = c_cmd[:-1]
     env = scrubbed_env()
 
     def run(k):
@@ -77,8 +107,7 @@ def test_200_processes_load_step_free_and_exit_cleanly(fmus, c_host):
 
 def test_libcosim_instances_freed_after_the_interpreter_ends(fmus):
     """libcosimpy objects that live until the script ends are destroyed after Python has finalized: the
-    binary then only frees its C memory (fmi2Terminate and fmi2FreeInstance return fmi2OK, nothing is
-    logged, the process exits with 0)."""
+    binary, which never touches Python, frees its instances then (nothing logged, exit code 0)."""
     pytest.importorskip("libcosimpy")
     _, paths = fmus
     script = textwrap.dedent("""
@@ -100,11 +129,8 @@ def test_libcosim_instances_freed_after_the_interpreter_ends(fmus):
     assert "fatal" not in proc.stderr.lower() and "error" not in proc.stderr.lower(), proc.stderr[-2000:]
 
 
-def _valgrind_errors_in(binary, log):
-    """valgrind's error blocks that concern ``binary``: memory errors (invalid read, write or free) with a
-    frame of ``binary`` anywhere in their stack, and uses of uninitialised values with a frame of ``binary``
-    except inside CPython's own start-up (Py_InitializeEx, which valgrind flags without us: CPython is not
-    built for it). Returns (all error blocks, those)."""
+def _valgrind_blocks(log):
+    """valgrind's message blocks (lists of lines without the ==pid== prefix)."""
     blocks, current = [], []
     for line in log.splitlines():
         body = line.split("== ", 1)[-1] if line.startswith("==") else line
@@ -116,74 +142,57 @@ def _valgrind_errors_in(binary, log):
             current.append(body)
     if current:
         blocks.append(current)
-    memory = ("Invalid read", "Invalid write", "Invalid free", "Mismatched free", "Source and destination overlap",
-              "Syscall param")
-    uninitialised = ("Use of uninitialised", "Conditional jump")
-    errors = [b for b in blocks if b[0].startswith(memory + uninitialised)]
-    ours = []
-    for b in errors:
-        frames = b[1:]
-        mine = [i for i, f in enumerate(frames) if binary in f]
-        if not mine:
-            continue
-        if b[0].startswith(memory) or not any("Py_InitializeEx" in f for f in frames[:mine[0]]):
-            ours.append(b)
-    return errors, ours
+    return blocks
 
 
-def test_valgrind_no_invalid_access_in_our_binary(c_host, tmp_path):
-    """valgrind (PYTHONMALLOC=malloc) over load, three steps, free and exit of our binary, in a Python host (fmpy,
-    which unloads the binary after fmi2FreeInstance; the host interpreter finalizes at exit) and in the C host
-    (the binary starts Python and never finalizes it): no error that concerns the binary.
+MEMORY_ERRORS = ("Invalid read", "Invalid write", "Invalid free", "Mismatched free", "Source and destination overlap",
+                 "Syscall param", "Use of uninitialised", "Conditional jump")
 
-    The slave is the trivial y = u one (benchmarks/trivial_slave.py), packed by the build with our binary: the
-    binary is the same in every FMU, and under valgrind the mechanism FMUs' numba import alone takes many
-    minutes. (Run by hand on SliderCrank and SpinUp, the runs report invalid reads inside ld.so's own rpath
-    handling and uninitialised values inside CPython, none with a frame of ours; pythonfmu 0.7's binary shows
-    an invalid read in its finalizer.)"""
+
+def _errors_in(binary, log):
+    """(memory errors and definite leaks with a frame of ``binary`` in their stack, all of them)"""
+    blocks = [b for b in _valgrind_blocks(log)
+              if b[0].startswith(MEMORY_ERRORS) or ("definitely lost" in b[0] and "blocks are" in b[0])]
+    return [b for b in blocks if any(binary in f for f in b[1:])], blocks
+
+
+def test_valgrind_no_invalid_access_or_leak_in_our_binary(fmus, c_host):
+    """valgrind --leak-check=full over the C host running both FMUs at their start values (the prebuilt plans:
+    no builder process, no Python, no numba anywhere) from two threads at once, with an FMU state round trip
+    (one state left to fmi2FreeInstance), then free and exit: no memory error and no definitely lost block
+    with a frame in either binary."""
     valgrind = shutil.which("valgrind")
     if valgrind is None:
         pytest.skip("valgrind not found on PATH (Debian: apt-get install valgrind)")
-    fmu = package(ROOT / "benchmarks" / "trivial_slave.py", "Trivial", tmp_path / "trivial",
-                            binary=prepare_binary("ours", tmp_path))
-    base = [valgrind, "--error-limit=no", "--num-callers=40"]
-    py = base + [sys.executable, "-c", FMPY_WORKER, str(fmu), str(unzipped(fmu))]
-    c = base + [str(c_host), "0.003", "0.001"] + c_host_args(fmu, "u", 0.5, ("y",))
-    runs = {"python": subprocess.Popen(py, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                       env=dict(os.environ, PYTHONMALLOC="malloc")),
-            "c": subprocess.Popen(c, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                  env=scrubbed_env(PYTHONMALLOC="malloc"))}
-    for host, proc in runs.items():
-        out, err = proc.communicate(timeout=900)
-        assert proc.returncode == 0, (host, err[-3000:])
-        assert "ERROR SUMMARY" in err
-        _, ours = _valgrind_errors_in("Trivial.so", err)
-        assert not ours, (host, ["\n".join(b) for b in ours])
-        assert out.strip(), host
+    _, paths = fmus
+    cmd = [valgrind, "--error-limit=no", "--num-callers=40", "--leak-check=full", "--show-leak-kinds=definite",
+           str(c_host), "-threads", "2", "-states", "0.004", "0.001"] + _both(paths)
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900, env=scrubbed_env())
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "ERROR SUMMARY" in proc.stderr and len(proc.stdout.splitlines()) == 2
+    for name in ("SliderCrank.so", "SpinUp.so"):
+        ours, _ = _errors_in(name, proc.stderr)
+        assert not ours, ["\n".join(b) for b in ours]
+    assert "definitely lost: 0 bytes" in proc.stderr or "no leaks are possible" in proc.stderr, proc.stderr[-2000:]
 
 
 def test_valgrind_filter_reports_errors_of_our_binary():
-    """The valgrind filter above flags a memory error with a frame of the binary, an uninitialised value used
-    in it, and leaves CPython's start-up noise and errors without a frame of ours alone."""
+    """The valgrind filter above flags a memory error and a definite leak with a frame of the binary, and
+    leaves errors without a frame of ours alone."""
     log = "\n".join([
         "==1== Invalid read of size 8",
-        "==1==    at 0x1: PyObject_GetAttr (object.c:1)",
-        "==1==    by 0x2: fmi2DoStep (in /tmp/u/binaries/linux64/SliderCrank.so)",
+        "==1==    at 0x1: plan_parse (plan.c:1)",
+        "==1==    by 0x2: fmi2Instantiate (in /tmp/u/binaries/linux64/SliderCrank.so)",
         "==1== ",
-        "==1== Conditional jump or move depends on uninitialised value(s)",
-        "==1==    at 0x3: maybe_small_long (longobject.c:71)",
-        "==1==    by 0x4: Py_InitializeEx (pylifecycle.c:1292)",
-        "==1==    by 0x5: fmi2Instantiate (in /tmp/u/binaries/linux64/SliderCrank.so)",
-        "==1== ",
-        "==1== Use of uninitialised value of size 8",
-        "==1==    at 0x6: fmi2GetReal (in /tmp/u/binaries/linux64/SliderCrank.so)",
+        "==1== 16 bytes in 1 blocks are definitely lost in loss record 1 of 1",
+        "==1==    at 0x3: malloc (vg_replace_malloc.c:1)",
+        "==1==    by 0x4: core_get_state (in /tmp/u/binaries/linux64/SliderCrank.so)",
         "==1== ",
         "==1== Invalid read of size 8",
         "==1==    at 0x7: strncmp (strcmp-sse2.S:160)",
         "==1==    by 0x8: is_dst (dl-load.c:216)",
         "==1== ",
     ])
-    errors, ours = _valgrind_errors_in("SliderCrank.so", log)
-    assert len(errors) == 4
-    assert [b[0] for b in ours] == ["Invalid read of size 8", "Use of uninitialised value of size 8"]
-    assert "fmi2DoStep" in ours[0][2] and "fmi2GetReal" in ours[1][1]
+    ours, blocks = _errors_in("SliderCrank.so", log)
+    assert len(blocks) == 3
+    assert [b[0].split(" of ")[0] for b in ours] == ["Invalid read", "16 bytes in 1 blocks are definitely lost in loss record 1"]

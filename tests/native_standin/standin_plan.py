@@ -67,3 +67,12 @@ def _controller(mech, t0):
 
 def native_model(slave, family, mech, integ, t0):
     return _controller(mech, t0) if family == "controller" else _mechanism(slave, mech, integ)
+
+
+if os.environ.get("ANCF_FMU_STANDIN_SLEEP"):            # tests: a builder that takes its time
+    import time
+    _native_model = native_model
+
+    def native_model(slave, family, mech, integ, t0):  # noqa: F811
+        time.sleep(float(os.environ["ANCF_FMU_STANDIN_SLEEP"]))
+        return _native_model(slave, family, mech, integ, t0)
