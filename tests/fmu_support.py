@@ -55,6 +55,13 @@ def native_object(tmp_path_factory):
     return _BUILT["native"]
 
 
+def standin_lacks(feature):
+    """Skip a test of ``feature``, which the native stand-in does not implement (the library's entries do)."""
+    if os.environ.get(ENV_STANDIN):
+        import pytest
+        pytest.skip(f"the native stand-in (the prototype's step) lacks {feature}")
+
+
 def built_fmus(tmp_path_factory):
     """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) and short cross-check files of the
     mechanisms, built once per session."""
@@ -272,6 +279,6 @@ def max_rel_error(y, y_ref):
 
 
 __all__ = ["ROOT", "SHORT", "FMI_OK", "FMI_WARNING", "FMI_DISCARD", "FMI_ERROR", "FMI_FATAL", "SC_OUT",
-           "SU_OUT", "ENV_PYTHON", "ENV_TIMEOUT", "built_fmus", "native_object", "unzipped", "Instance", "fresh_instance_works", "FMPY_WORKER", "torque", "lockstep",
+           "SU_OUT", "ENV_PYTHON", "ENV_TIMEOUT", "built_fmus", "native_object", "standin_lacks", "unzipped", "Instance", "fresh_instance_works", "FMPY_WORKER", "torque", "lockstep",
            "fmpy_command", "lib_sim", "c_compiler", "compile_c_host", "scrubbed_env", "c_host_args", "parse_c_host",
            "max_rel_error", "slider_crank", "spin_up", "Simulation", "math", "shutil"]

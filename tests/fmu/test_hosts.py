@@ -1,5 +1,6 @@
 """The FMUs in each kind of host give the library's numbers: fmpy's API (one and several instances, both
-FMUs in one process, many unzip directories), libcosim, and a plain C host."""
+FMUs in one process, many unzip directories), libcosim, and a plain C host; a Python host's interpreter is
+left as it was (no module, no sys.path entry added)."""
 import subprocess
 import sys
 from pathlib import Path
@@ -10,8 +11,8 @@ import pytest
 fmpy = pytest.importorskip("fmpy")
 from fmpy import extract  # noqa: E402
 
-from fmu_support import (SC_OUT, SU_OUT, Instance, c_compiler, c_host_args, compile_c_host, lib_sim,  # noqa: E402
-                         lockstep, parse_c_host, scrubbed_env, torque)
+from fmu_support import (SC_OUT, SU_OUT, Instance, c_compiler, c_host_args, compile_c_host,  # noqa: E402
+                         lib_sim, lockstep, parse_c_host, scrubbed_env, standin_lacks, torque, unzipped)
 
 
 def test_fmpy_api_equals_library_slider_crank(fmus):
@@ -27,6 +28,7 @@ def test_fmpy_api_equals_library_slider_crank(fmus):
 
 
 def test_fmpy_api_equals_library_spin_up_speed_drive(fmus):
+    standin_lacks("the held-speed drive")
     _, paths = fmus
     inst = Instance(paths["SpinUp"], params={"drive": "speed", "elements": 1, "modes": 1})
     sim = lib_sim("SpinUp", {"drive": "speed", "elements": 1, "modes": 1})
@@ -169,3 +171,46 @@ def test_c_host_runs_both_fmus_without_preload_or_pythonpath(fmus, tmp_path):
         finally:
             inst.close()
     assert abs(rows[0][-1][2]) > 1e-6          # the crank turned
+
+
+_ISOLATION = r"""
+import json, sys
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+import fmpy.fmi1, fmpy.fmi2, fmpy.model_description   # fmpy's own modules, imported before the snapshot
+changed = json.loads(sys.argv[1])
+mds = [read_model_description(path) for path in sys.argv[2::2]]       # fmpy's reading: before the snapshot
+before = (list(sys.path), set(sys.modules))
+for md, unzip in zip(mds, sys.argv[3::2]):
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="p")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    for name, value in changed.get(md.modelName, {}).items():
+        fmu.setReal([vr[name]], [value])
+    fmu.exitInitializationMode()
+    for k in range(3):
+        fmu.doStep(k * 1e-3, 1e-3)
+    fmu.terminate()
+    fmu.freeInstance()
+after = (list(sys.path), set(sys.modules))
+print(json.dumps({"path": [before[0], after[0]], "new": sorted(after[1] - before[1])}))
+"""
+
+
+def test_a_python_host_is_left_as_it_was(fmus):
+    """fmpy loading, stepping and freeing both FMUs (at their start values, and SliderCrank with E_rod set, whose
+    model a separate builder process makes): sys.path is unchanged and no module is imported into the host,
+    not numpy, not the bundled library."""
+    import json
+    _, paths = fmus
+    args = [a for name in ("SliderCrank", "SpinUp") for a in (str(paths[name]), str(unzipped(paths[name])))]
+    for changed in ({}, {"SliderCrank": {"E_rod": 1e8}}):
+        proc = subprocess.run([sys.executable, "-c", _ISOLATION, json.dumps(changed)] + args, capture_output=True,
+                              text=True, timeout=120)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        got = json.loads(proc.stdout.splitlines()[-1])
+        assert got["path"][0] == got["path"][1]
+        assert got["new"] == [], got["new"]

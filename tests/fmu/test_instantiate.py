@@ -1,73 +1,86 @@
-"""fmi2Instantiate failures (wrong Python, wrong GUID, no configuration, no libpython) return NULL with a
-message that says what to do, in a Python host and in a C host."""
+"""fmi2Instantiate and the FMU's resources: a wrong GUID, a missing or corrupt model table, a corrupt
+prebuilt plan: NULL or fmi2Error with a message that names the file and what is wrong, never a crash; in a
+Python host and in a C host."""
+import shutil
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
+from fmpy.fmi1 import FMICallException  # noqa: E402
+from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE  # noqa: E402
 
-from fmu_support import (FMI_ERROR, SC_OUT, Instance, c_host_args, fresh_instance_works, scrubbed_env,  # noqa: E402
-                         unzipped)
-from fmu_src.packaging.python_config import CONFIG_FILE, ENV_PYTHON  # noqa: E402
-
-
-def _copy_with_config(fmu_path, dest, **changes):
-    """An unzipped copy of the FMU with entries of resources/fmu_python.cfg replaced."""
-    unzip = Path(extract(str(fmu_path), unzipdir=str(dest)))
-    cfg = unzip / "resources" / CONFIG_FILE
-    lines = []
-    for line in cfg.read_text().splitlines():
-        key = line.split("=", 1)[0]
-        lines.append(f"{key}={changes[key]}" if key in changes and "=" in line else line)
-    cfg.write_text("\n".join(lines) + "\n")
-    return unzip
+from fmu_support import FMI_ERROR, SC_OUT, Instance, c_host_args, fresh_instance_works, scrubbed_env  # noqa: E402
 
 
 def _instantiate_messages(fmu_path, unzip, guid=None):
     md = read_model_description(str(fmu_path))
-    inst = Instance.__new__(Instance)
-    inst.messages = []
-    from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+    messages = []
     cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(inst._log)
+    cb.logger = fmi2CallbackLoggerTYPE(lambda e, i, s, c, m: messages.append((s, c.decode(), m.decode())))
     fmu = FMU2Slave(guid=guid or md.guid, unzipDirectory=str(unzip), modelIdentifier=md.coSimulation.modelIdentifier,
                     instanceName="bad")
     with pytest.raises(Exception, match="Failed to instantiate"):
         fmu.instantiate(callbacks=cb, loggingOn=False)
     fmu.freeLibrary()
-    return inst.messages
+    return messages
+
+
+def _copy(fmu_path, dest):
+    return Path(extract(str(fmu_path), unzipdir=str(dest)))
 
 
 def test_instantiate_fails_with_a_message_in_a_python_host(fmus, tmp_path):
     _, paths = fmus
     path = paths["SliderCrank"]
-    msgs = _instantiate_messages(path, _copy_with_config(path, tmp_path / "v", version="3.99"))
-    assert msgs and msgs[0][0] == FMI_ERROR
-    assert "built for Python 3.99" in msgs[0][2] and f"{sys.version_info[0]}.{sys.version_info[1]}" in msgs[0][2]
-    msgs = _instantiate_messages(path, unzipped(path), guid="{not-the-guid}")
-    assert "GUID {not-the-guid} does not match" in msgs[0][2]
-    unzip = _copy_with_config(path, tmp_path / "s")
-    (unzip / "resources" / CONFIG_FILE).unlink()
+    msgs = _instantiate_messages(path, _copy(path, tmp_path / "g"), guid="{not-the-guid}")
+    assert msgs[0][0] == FMI_ERROR and "GUID {not-the-guid} does not match" in msgs[0][2]
+    unzip = _copy(path, tmp_path / "m")
+    (unzip / "resources" / "model.bin").unlink()
     msgs = _instantiate_messages(path, unzip)
-    assert "fmu_python.cfg" in msgs[0][2]
+    assert "model.bin" in msgs[0][2] and "No such file" in msgs[0][2]
+    unzip = _copy(path, tmp_path / "c")
+    table = unzip / "resources" / "model.bin"
+    table.write_bytes(table.read_bytes()[:100])
+    msgs = _instantiate_messages(path, unzip)
+    assert "model.bin" in msgs[0][2] and "truncated or corrupt" in msgs[0][2], msgs
     assert fresh_instance_works(path, "SliderCrank")
 
 
-def test_instantiate_fails_with_a_message_when_python_is_missing(fmus, c_host, tmp_path):
-    """A C tool, and the recorded libpython is gone (or the variable names a missing one): fmi2Instantiate
-    returns NULL and the message names the path it tried and the variable to set."""
+def test_a_corrupt_prebuilt_plan_is_an_error_with_its_reason(fmus, tmp_path):
+    """resources/plan.bin truncated, with a flipped byte, or replaced by another FMU's: fmi2Error at the end of
+    initialization naming the file and the reason, never a crash."""
+    dest, paths = fmus
+    path = paths["SliderCrank"]
+    good = (_copy(path, tmp_path / "ok") / "resources" / "plan.bin").read_bytes()
+    other = (_copy(paths["SpinUp"], tmp_path / "su") / "resources" / "plan.bin").read_bytes()
+    flipped = bytearray(good)
+    flipped[len(good) // 2] ^= 0x40
+    cases = {"truncated": (good[:len(good) // 3], "truncated or corrupt"),
+             "a flipped byte": (bytes(flipped), "corrupt"),
+             "another FMU's": (other, "value reference")}
+    for case, (data, words) in cases.items():
+        unzip = _copy(path, tmp_path / case.replace(" ", "_").replace("'", ""))
+        (unzip / "resources" / "plan.bin").write_bytes(data)
+        inst = Instance(path, unzip=unzip, init=False, logging_on=False)
+        try:
+            with pytest.raises(FMICallException) as exc:
+                inst.initialize({})
+            assert exc.value.status == FMI_ERROR
+            text = " ".join(inst.errors())
+            assert "plan.bin" in text and words in text, (case, text)
+        finally:
+            inst.fmu.freeInstance()
+
+
+def test_instantiate_fails_with_a_message_in_a_c_host(fmus, c_host, tmp_path):
     _, paths = fmus
     path = paths["SliderCrank"]
-    missing = "/nonexistent/lib/libpython3.11.so.1.0"
-    cases = [(_copy_with_config(path, tmp_path / "cfg", libpython=missing), {}),
-             (unzipped(path), {ENV_PYTHON: missing})]
-    for unzip, env in cases:
-        cmd = [str(c_host), "0.001", "0.001"] + c_host_args(path, "crank_torque", 0.0, SC_OUT, unzip=unzip)
-        proc = subprocess.run(cmd, capture_output=True, text=True, env=scrubbed_env(**env), timeout=60)
-        assert proc.returncode == 2, proc.stderr
-        assert "fmi2Instantiate failed" in proc.stderr
-        assert missing in proc.stderr and ENV_PYTHON in proc.stderr, proc.stderr
+    unzip = _copy(path, tmp_path / "cfg")
+    shutil.rmtree(unzip / "resources")
+    cmd = [str(c_host), "0.001", "0.001"] + c_host_args(path, "crank_torque", 0.0, SC_OUT, unzip=unzip)
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=scrubbed_env(), timeout=60)
+    assert proc.returncode == 2, proc.stderr
+    assert "fmi2Instantiate failed" in proc.stderr and "model.bin" in proc.stderr, proc.stderr
