@@ -266,8 +266,8 @@ static int step_failed(Instance *c, const char *fname, double h, int64_t status)
     c->time = c->last_ok = reached;
     c->terminated = 1;
     c->phase = P_FAILED;
-    core_log(c, ST_DISCARD, NULL, "%s from t=%.17g with step %g discarded: %s. The state is the last good one, at "
-             "t=%.17g (the last successful time); the FMU cannot go on from there (terminated): restore an earlier "
+    core_log(c, ST_DISCARD, NULL, "%s from t=%.15g with step %g discarded: %s. The state is the last good one, at "
+             "t=%.15g (the last successful time); the FMU cannot go on from there (terminated): restore an earlier "
              "FMU state and retry with a shorter step, or reset", fname, t, h,
              native_reason(c, status, reason, sizeof reason), reached);
     return ST_DISCARD;
