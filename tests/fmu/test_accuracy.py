@@ -92,7 +92,7 @@ def test_accuracy_set_after_an_output_read_in_initialization_mode_is_the_one_use
         inst.get(["rod_midpoint_deflection"])
         inst.set(accuracy=0.06)
         inst.fmu.exitInitializationMode()
-        in_use = (inst.fmu.getInteger([inst.vr["rod_elements"]])[0], inst.get(["h_max"])[0])
+        in_use = (inst.fmu.getInteger([inst.vr["rod_elements_in_use"]])[0], inst.get(["h_max_in_use"])[0])
         assert in_use == (chosen.elements, chosen.h_max), in_use
     finally:
         inst.close()
