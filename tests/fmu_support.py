@@ -5,7 +5,7 @@ The build is fmu_src.packaging (imported from the repository's root, which this 
 The FMUs' builder process (the python3 that builds the model for parameters other than the start values)
 is this Python (``ANCF_FMU_PYTHON``, set for the whole session: it has numpy, scipy and numba). Until the
 library's native entries and their ahead-of-time build exist, the FMUs link the stand-in of
-tests/native_standin (the native ABI over the feasibility prototype's objects)."""
+tests/proto_native (the native ABI over the feasibility prototype's objects)."""
 import math
 import os
 import shutil
@@ -28,7 +28,7 @@ from fmu_src.packaging.build import build  # noqa: E402
 from fmu_src.packaging.cross_check import write_cross_check  # noqa: E402
 from fmu_src.packaging.slaves import fmu_parameters, with_cross_check  # noqa: E402
 from fmu_src.runtime.native_model import ENV_STANDIN  # noqa: E402
-import native_standin  # noqa: E402
+import proto_native  # noqa: E402
 from ancf_model.drives import crank_torque_law  # noqa: E402
 from ancf_model.mechanisms import slider_crank, spin_up  # noqa: E402
 from ancf_model.simulation import Simulation  # noqa: E402
@@ -45,13 +45,13 @@ _BUILT = {}
 
 
 def native_object(tmp_path_factory):
-    """The native entries the FMUs link: the stand-in (tests/native_standin) until the library's own exist."""
+    """The native entries the FMUs link: the stand-in (tests/proto_native) until the library's own exist."""
     if "native" not in _BUILT:
         import pytest
-        if not native_standin.available():
+        if not proto_native.available():
             pytest.skip("neither the library's native entries nor the stand-in's prototype objects exist")
-        os.environ[ENV_STANDIN] = str(native_standin.PLAN)
-        _BUILT["native"] = native_standin.native_object(tmp_path_factory.mktemp("native"))
+        os.environ[ENV_STANDIN] = str(proto_native.PLAN)
+        _BUILT["native"] = proto_native.native_object(tmp_path_factory.mktemp("native"))
     return _BUILT["native"]
 
 

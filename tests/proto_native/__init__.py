@@ -20,7 +20,7 @@ def available() -> bool:
 
 
 def native_object(dest: Path, cc: str = "cc") -> Path:
-    """dest/native_standin.o: standin.c and the prototype's objects in one relocatable object."""
+    """dest/proto_native.o: standin.c and the prototype's objects in one relocatable object."""
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     controller = dest / "controller_proto.o"
@@ -28,7 +28,7 @@ def native_object(dest: Path, cc: str = "cc") -> Path:
                     str(PROTO_OBJECTS / "controller.o"), str(controller)], check=True)
     shim = dest / "standin.o"
     subprocess.run([cc, "-O2", "-fPIC", "-Wall", "-c", str(HERE / "standin.c"), "-o", str(shim)], check=True)
-    out = dest / "native_standin.o"
+    out = dest / "proto_native.o"
     subprocess.run([shutil.which("ld") or "ld", "-r", "-o", str(out), str(shim), str(controller),
                     *(str(PROTO_OBJECTS / o) for o in OBJECTS)], check=True)
     return out

@@ -13,8 +13,11 @@ for _p in (PROTO, os.path.join(PROTO, "src")):
 import numpy as np  # noqa: E402
 
 HDR = 16
-TEMPLATES = ((s, "generalized-alpha step failed (status %d) between t=%.6g and t+h with h=%g", (0, 2, 3))
-             for s in range(1, 16))
+#: the prototype's generalized-alpha statuses (its MESSAGES), with the step's start time and size
+_REASONS = {1: "Newton iteration diverged", 2: "Newton iteration did not converge", 3: "non-finite state",
+            4: "singular or non-finite iteration matrix", 5: "the step reached its minimum",
+            6: "the model could not be evaluated"}
+TEMPLATES = tuple((s, f"{text} in the step from t=%.6g with h=%g", (2, 3)) for s, text in _REASONS.items())
 
 
 def _mechanism(slave, mech, integ):
