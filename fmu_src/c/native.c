@@ -17,17 +17,11 @@
 
 #include "instance.h"
 
-/* the native entries (the AOT object linked into the binary) */
-int64_t ancf_mechanism_sizes(const double *F, const int64_t *I, int64_t *sizes);
-int64_t ancf_mechanism_init(const double *F, const int64_t *I, double *S, int64_t *SI, double *W, int64_t *WI,
-                            double t0, const double *u, const double *du, double *y, double *info);
-int64_t ancf_mechanism_step(const double *F, const int64_t *I, double *S, int64_t *SI, double *W, int64_t *WI,
-                            double t, double h, const double *u, const double *du, double *y, double *info);
-int64_t ancf_controller_sizes(const double *F, const int64_t *I, int64_t *sizes);
-int64_t ancf_controller_init(const double *F, const int64_t *I, double *S, int64_t *SI, double *W, int64_t *WI,
-                             double t0, const double *u, const double *du, double *y, double *info);
-int64_t ancf_controller_step(const double *F, const int64_t *I, double *S, int64_t *SI, double *W, int64_t *WI,
-                             double t, double h, const double *u, const double *du, double *y, double *info);
+/* the native entries: the object compiled ahead of time (fmu_src/packaging/native.py) declares them */
+#include "native/ancf_native.h"
+
+_Static_assert(NATIVE_RAISED == ANCF_NATIVE_RAISED, "the raised status of the native ABI");
+_Static_assert(SZ_ABI == ANCF_SIZE_ABI && N_SIZES == ANCF_N_SIZES, "the sizes of the native ABI");
 
 static const Family FAMILIES[] = {
     {"mechanism", ancf_mechanism_sizes, ancf_mechanism_init, ancf_mechanism_step},

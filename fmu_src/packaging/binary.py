@@ -4,9 +4,9 @@ object compiled ahead of time from ancf_model.native), linked into binaries/linu
     cc -O2 -fPIC -shared -fvisibility=hidden -I<FMI 2.0 headers> <core>.c fmi2.c <native object> -o <id>.so \
        -lm -pthread -Wl,--version-script=<only fmi2*>
 
-With zig (``zig`` on PATH, or the ``ziglang`` package in this Python) the link targets glibc 2.17
-(``zig cc -target x86_64-linux-gnu.2.17``); otherwise the build's C compiler, and the binary needs the glibc
-the build found (``glibc_floor`` reads it from the binary). Without a C compiler the build stops.
+The toolchain is the native build's (native_toolchain.py): zig (the ``ziglang`` package) for glibc 2.17
+(``zig cc -target x86_64-linux-gnu.2.17``), else gcc, whose binary needs the build machine's glibc
+(``glibc_floor`` reads it from the binary); else cc or clang. Without a C compiler the build stops.
 """
 from __future__ import annotations
 
@@ -14,10 +14,12 @@ import os
 import re
 import shutil
 import subprocess
-import sys
 import warnings
 from pathlib import Path
 from typing import List, Optional
+
+from . import native_toolchain
+from .native_toolchain import NativeBuildError
 
 C_DIR = Path(__file__).resolve().parents[1] / "c"
 #: the version-agnostic core, then the FMI 2.0 layer
@@ -25,9 +27,12 @@ CORE_SOURCES = ("records.c", "model.c", "plan.c", "builder.c", "instance.c", "va
                 "state_bytes.c")
 FMI2_SOURCES = ("fmi2.c",)
 PLATFORM = "linux64"
-GLIBC_TARGET = "2.17"
-NO_COMPILER = ("build_fmu: no C compiler found (tried $CC, cc, gcc, clang, and zig): the FMU's binary (its C core "
-               "and the native model) cannot be built. Install one (Debian: apt-get install gcc) and rebuild.")
+TARGET = "x86_64-linux-gnu.2.17"
+#: the registry of the library's native entries (the native build compiles it ahead of time)
+REGISTRY = "ancf_model.native.cfuncs"
+NO_COMPILER = ("build_fmu: no C compiler found (tried zig from the ziglang package, gcc, $CC, cc, clang): the FMU's "
+               "binary (its C core and the native model) cannot be built. Install one (pip install ziglang, or "
+               "Debian: apt-get install gcc) and rebuild.")
 
 
 def find_c_compiler() -> Optional[str]:
@@ -45,16 +50,19 @@ def find_c_compiler() -> Optional[str]:
     return None
 
 
-def zig_cc() -> Optional[List[str]]:
-    """The command of zig's C compiler (``zig`` on PATH, or ``python -m ziglang``), or None."""
-    zig = shutil.which("zig")
-    if zig:
-        return [zig, "cc"]
+def link_command(use_zig: Optional[bool] = None) -> List[str]:
+    """The compiler driver (with its target flags): the native build's toolchain (zig for glibc 2.17 unless
+    ``use_zig`` is False, else gcc), else $CC, cc or clang. RuntimeError(NO_COMPILER) without any."""
+    choice = {None: "auto", True: "zig", False: "gcc"}[use_zig]
     try:
-        import ziglang  # noqa: F401
-    except ImportError:
-        return None
-    return [sys.executable, "-m", "ziglang", "cc"]
+        return list(native_toolchain.find_toolchain(TARGET, choice).cc)
+    except NativeBuildError:
+        if use_zig:
+            raise RuntimeError("zig was asked for but the ziglang package is not installed (pip install ziglang)")
+    found = find_c_compiler()
+    if found is None:
+        raise RuntimeError(NO_COMPILER)
+    return [found]
 
 
 def fmi2_headers() -> Path:
@@ -70,16 +78,7 @@ def compile_binary(dest: Path, native_object: Path, use_zig: Optional[bool] = No
     """Compile the core and the FMI 2.0 layer and link them with ``native_object`` into ``dest`` (a .so).
     ``use_zig``: None = when available. Raises RuntimeError with the compiler's output."""
     dest = Path(dest)
-    zig = zig_cc() if use_zig is not False else None
-    if use_zig and zig is None:
-        raise RuntimeError("zig was asked for but is neither on PATH nor importable (pip install ziglang)")
-    if zig:
-        cc = zig + ["-target", f"x86_64-linux-gnu.{GLIBC_TARGET}"]
-    else:
-        found = find_c_compiler()
-        if found is None:
-            raise RuntimeError(NO_COMPILER)
-        cc = [found]
+    cc = link_command(use_zig)
     exports = dest.with_suffix(".map")
     exports.write_text("{ global: fmi2*; local: *; };\n")
     sources = [str(C_DIR / s) for s in CORE_SOURCES + FMI2_SOURCES]
@@ -104,10 +103,13 @@ def glibc_floor(binary: Path) -> str:
 
 
 def native_object(workdir: Path) -> Path:
-    """The library's native entries compiled ahead of time (fmu_src/packaging/native.py)."""
+    """The library's native entries compiled ahead of time (fmu_src/packaging/native.py; cached)."""
+    from importlib.util import find_spec
+    from .native import build_native
+    if find_spec(REGISTRY.rsplit(".", 1)[0]) is None:
+        raise RuntimeError(f"build_fmu: the library has no native entries ({REGISTRY}); give a compiled object "
+                           f"with --native-object")
     try:
-        from . import native
-    except ImportError:
-        raise RuntimeError("build_fmu: the ahead-of-time build of the native entries (fmu_src/packaging/native.py) "
-                           "is missing; give a compiled object with --native-object") from None
-    return Path(native.build_object(Path(workdir)))
+        return Path(build_native(REGISTRY, Path(workdir), target=TARGET).object)
+    except NativeBuildError as exc:
+        raise RuntimeError(f"build_fmu: the native build failed: {exc}") from None

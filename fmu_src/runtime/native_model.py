@@ -1,7 +1,7 @@
 """The native model of a built ``System``: the library's plan of buffers and entries (``ancf_model.native``),
 as the FMU's plan needs it. Runs in the builder process only.
 
-``ANCF_FMU_NATIVE_STANDIN`` (a path to a Python file; tests/native_standin/ in this repository) replaces the
+``ANCF_FMU_NATIVE_STANDIN`` (a path to a Python file; tests/proto_native/ in this repository) replaces the
 library's plan by a stand-in with the same contract, until the library's native entries exist.
 """
 from __future__ import annotations

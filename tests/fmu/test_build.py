@@ -159,8 +159,10 @@ def test_source_hash():
 def test_no_c_compiler_stops_the_build_with_a_clear_message(tmp_path, monkeypatch):
     """No pythonfmu binary fallback any more: without a C compiler the build stops and says what to install
     (build_fmu exits with status 1 and the message on stderr)."""
+    def none(*args):
+        raise binary.NativeBuildError("no toolchain")
     monkeypatch.setattr(binary, "find_c_compiler", lambda: None)
-    monkeypatch.setattr(binary, "zig_cc", lambda: None)
+    monkeypatch.setattr(binary.native_toolchain, "find_toolchain", none)
     with pytest.raises(RuntimeError, match="no C compiler found") as exc:
         build(["SliderCrank"], dest=tmp_path, cross_check=False, verbose=False, native=tmp_path / "x.o")
     assert "Install one" in str(exc.value)
