@@ -64,10 +64,10 @@ def native_host(tmp_path_factory):
 
 def slider_crank_default():
     """The SliderCrank FMU's model at its default configuration (the slave's own parameter mapping)."""
-    from fmu_src.slidercrank_fmu import SliderCrank
-    slave = SliderCrank(instance_name="native", resources="/tmp", visible=False)
-    mech, integ = slave._configuration()
-    return SliderCrank.Simulation(SliderCrank.make_system(**mech), t0=0.0, **integ)
+    from ancf_model.simulation import Simulation
+    from fmu_src.packaging.slaves import fmu_parameters, slave_class
+    mech, integ = fmu_parameters("SliderCrank")
+    return Simulation(slave_class("SliderCrank").make_system(**mech), t0=0.0, **integ)
 
 
 @pytest.fixture(scope="session")
