@@ -285,9 +285,10 @@ int core_do_step(Instance *c, const char *fname, double t, double h) {
                                fname, c->time, h);
     }
     if (status < 0) {
+        char reason[1024];
         c->phase = P_ERROR;
-        return core_error(c, "%s: the native step refused its arguments at t=%.17g, h=%g (status %lld)", fname,
-                          c->time, h, (long long)status);
+        return core_error(c, "%s: the native step refused its arguments at t=%.17g, h=%g: %s", fname, c->time, h,
+                          native_reason(c, status, reason, sizeof reason));
     }
     for (uint32_t k = 0; k < p->n_out; k++) {
         if (p->out_vr[k] != NO_VARIABLE && !isfinite(n->y[k])) {

@@ -76,8 +76,14 @@ static void format_one(const char *d, size_t len, char conv, double value, char 
     }
 }
 
-int plan_format(const Plan *p, int64_t code, const double *info, size_t n_info, char *out, size_t n_out) {
+int plan_format(const Plan *p, int64_t status, const double *info, size_t n_info, char *out, size_t n_out) {
     const Template *t = NULL;
+    int64_t code = status;
+    if (p->has_info_message) {
+        double named = p->info_message < n_info ? info[p->info_message] : -1.0;
+        if (!(named >= 0 && named < 1e9)) return 0;
+        code = (int64_t)named;
+    }
     for (uint32_t k = 0; k < p->n_tpl && !t; k++)
         if (p->tpl[k].code == code) t = &p->tpl[k];
     if (!t || n_out == 0) return 0;
@@ -174,6 +180,7 @@ static int read_record(Plan *p, uint32_t tag, Cursor *c) {
     case 13: ok = cur_u64(c, &p->digest); p->has_digest = 1; break;
     case 14: ok = cur_u32(c, &p->info_t); p->has_info_t = 1; break;
     case 16: ok = !p->env_error && cur_str(c, &p->env_error); break;
+    case 17: ok = cur_u32(c, &p->info_message); p->has_info_message = 1; break;
     default: ok = 1; /* an unknown record of a newer writer: skipped */
     }
     return ok && cur_left(c) == 0;

@@ -8,12 +8,13 @@
  *    6 INPUTS u32[]: value references in the order of u       7 OUTPUTS u32[]: in the order of y
  *      (NO_VARIABLE for an output of the library that the FMU does not declare)
  *    8 CALCULATED* u32 vr, u8 type, value                     9 MESSAGE* u32 status, str text
- *   10 TEMPLATE* i64 status, u32 n, u32 info index[n], str printf text (%g %e %f %d with flags, width,
+ *   10 TEMPLATE* i64 number, u32 n, u32 info index[n], str printf text (%g %e %f %d with flags, width,
  *      precision; one info slot per directive)
  *   11 ERROR str (instead of everything else: the parameters make no model, and why)
  *   12 T0 f64 (the plan holds for this start time only)   13 DIGEST u64 (of the parameters it was built for)
  *   14 INFO_T u32 (the info slot holding the time the step reached)
  *   16 ENV_ERROR str (instead of everything else: the builder's Python lacks something it needs)
+ *   17 INFO_MESSAGE u32 (the info slot that names a message's template; without it: the status names it)
  *   15 CHECKSUM u64, the last record: CRC-32 (zlib's) of every byte before this record (header
  *      included)
  * Arrays are the record's whole payload (length a multiple of the element size).
@@ -59,10 +60,10 @@ typedef struct {
     uint32_t n_msgs;
     Template *tpl;
     uint32_t n_tpl;
-    int has_t0, has_digest, has_info_t;
+    int has_t0, has_digest, has_info_t, has_info_message;
     double t0;
     uint64_t digest;
-    uint32_t info_t;
+    uint32_t info_t, info_message;
     int logged; /* its messages were delivered */
 } Plan;
 
@@ -71,8 +72,9 @@ typedef struct {
 Plan *plan_parse(const uint8_t *data, size_t n, const Model *m, char *err, size_t n_err);
 void plan_free(Plan *p);
 
-/* The message of template ``code`` with the values of ``info`` (n_info slots) into ``out``; 0 if the plan has
- * no template for ``code``. */
-int plan_format(const Plan *p, int64_t code, const double *info, size_t n_info, char *out, size_t n_out);
+/* The message of the entries' call that returned ``status``, from its template (the one info[INFO_MESSAGE]
+ * names, else the one of ``status``) and the values of ``info`` (n_info slots) into ``out``; 0 if the plan has
+ * no such template. */
+int plan_format(const Plan *p, int64_t status, const double *info, size_t n_info, char *out, size_t n_out);
 
 #endif

@@ -9,10 +9,11 @@ from __future__ import annotations
 import importlib.util
 import os
 from dataclasses import dataclass
-from typing import Sequence, Tuple
+from typing import Optional, Sequence, Tuple
 
 try:
     from ancf_model import native as _library_native
+    from ancf_model.native import abi as _abi, plan as _plan  # noqa: F401 - the build bundles them
 except ImportError:                 # a library without native entries: only the stand-in can build
     _library_native = None
 
@@ -22,8 +23,9 @@ ENV_STANDIN = "ANCF_FMU_NATIVE_STANDIN"
 @dataclass
 class NativeModel:
     """family: "mechanism" or "controller"; F, I, S0, SI0: the buffers; inputs, outputs: the library's names
-    in the order of u and y; templates: (status, printf text, info slots) of the step's messages; info_t: the
-    info slot of the time reached; t0_dependent: S0 holds for this start time only."""
+    in the order of u and y; templates: (number, printf text, info slots) of the entries' messages; info_t:
+    the info slot of the time of the state on return; info_message: the info slot that names the message's
+    template (None: the template of the status); t0_dependent: S0 holds for this start time only."""
 
     family: str
     F: Sequence[float]
@@ -34,6 +36,7 @@ class NativeModel:
     outputs: Tuple[str, ...]
     templates: Tuple[Tuple[int, str, Tuple[int, ...]], ...]
     info_t: int
+    info_message: Optional[int] = None
     t0_dependent: bool = True
 
 
@@ -51,6 +54,12 @@ def native_model(slave: str, family: str, system, mech: dict, integ: dict, t0: f
         return NativeModel(**_standin(standin).native_model(slave, family, mech, integ, t0))
     if _library_native is None:
         raise ImportError("ancf_model.native: this library has no native entries")
-    plan = _library_native.build_plan(system, t0=t0, **integ)
-    return NativeModel(family, plan.F, plan.I, plan.S0, plan.SI0, tuple(plan.input_names),
-                       tuple(plan.output_names), tuple(plan.templates), plan.info_t)
+    if family == "controller":
+        plan = _library_native.build_controller_plan(system, t0=t0)
+    else:
+        from ancf_model.integrators import make_integrator
+        plan = _library_native.mechanism_plan(system, make_integrator(system, "generalized_alpha", **integ), t0)
+    abi = _library_native.abi
+    templates = tuple((k, text, tuple(args)) for k, (text, args) in enumerate(plan.templates))
+    return NativeModel(plan.family, plan.F, plan.I, plan.S0, plan.SI0, tuple(plan.inputs), tuple(plan.outputs),
+                       templates, abi.INFO_T, abi.INFO_MESSAGE)

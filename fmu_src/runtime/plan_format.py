@@ -16,12 +16,13 @@ from .records import Container, Reader, iter_tags, read_container, string, value
 MAGIC = b"ANCFPLAN"
 VERSION = 1
 (FAMILY, F, I, S0, SI0, INPUTS, OUTPUTS, CALCULATED, MESSAGE, TEMPLATE, ERROR, T0, DIGEST, INFO_T, CHECKSUM,
- ENV_ERROR) = range(1, 17)
+ ENV_ERROR, INFO_MESSAGE) = range(1, 18)
 
 
 @dataclass
 class Template:
-    """A message of the native step for one status: printf ``text`` (%g %e %f %d with flags, width and
+    """A message of the native entries, number ``code`` (the value of the info slot INFO_MESSAGE names, or
+    the status when the plan has no such slot): printf ``text`` (%g %e %f %d with flags, width and
     precision) whose directives take the values of the info slots ``args``, in order."""
 
     code: int
@@ -42,6 +43,7 @@ class Plan:
     messages: List[Tuple[int, str]] = field(default_factory=list)             # (FMI status, text)
     templates: List[Template] = field(default_factory=list)
     info_t: int = 0
+    info_message: Optional[int] = None
     digest: int = 0
     t0: Optional[float] = None
     error: Optional[str] = None       # the parameters make no model (instead of everything else)
@@ -75,6 +77,8 @@ def encode(plan: Plan) -> bytes:
     for t in plan.templates:
         c.add(TEMPLATE, struct.pack(f"<qI{len(t.args)}I", t.code, len(t.args), *t.args) + string(t.text))
     c.add(INFO_T, struct.pack("<I", plan.info_t))
+    if plan.info_message is not None:
+        c.add(INFO_MESSAGE, struct.pack("<I", plan.info_message))
     if plan.t0 is not None:
         c.add(T0, struct.pack("<d", plan.t0))
     return bytes(c)
@@ -108,6 +112,8 @@ def decode(data: bytes) -> Plan:
         args = tuple(r.take("I") for _ in range(n))
         plan.templates.append(Template(code, r.string(), args))
     plan.info_t = struct.unpack("<I", one(INFO_T))[0]
+    if one(INFO_MESSAGE) is not None:
+        plan.info_message = struct.unpack("<I", one(INFO_MESSAGE))[0]
     if one(T0) is not None:
         plan.t0 = struct.unpack("<d", one(T0))[0]
     return plan

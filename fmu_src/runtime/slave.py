@@ -177,4 +177,4 @@ class AncfSlaveBase(Fmi2Slave):
                     input_vrs=[vr[by_library[n]] for n in native.inputs], output_vrs=outputs,
                     calculated=calculated, messages=messages,
                     templates=[Template(code, text, tuple(args)) for code, text, args in native.templates],
-                    info_t=native.info_t, digest=digest, t0=t0 if native.t0_dependent else None)
+                    info_t=native.info_t, info_message=native.info_message, digest=digest, t0=t0 if native.t0_dependent else None)
