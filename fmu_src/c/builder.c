@@ -107,8 +107,8 @@ static int request(const Instance *c, Buf *b) {
         write_value(b, v->type, &c->values[vr]);
         record_end(b, at), count++;
     }
-    at = record_begin(b, 2), buf_f64(b, c->t0), record_end(b, at), count++;
-    at = record_begin(b, 3), buf_u8(b, (uint8_t)c->tol_defined), buf_f64(b, c->tolerance), record_end(b, at), count++;
+    at = record_begin(b, 2), buf_f64(b, c->run.t0), record_end(b, at), count++;
+    at = record_begin(b, 3), buf_u8(b, (uint8_t)c->run.tol_defined), buf_f64(b, c->run.tolerance), record_end(b, at), count++;
     at = record_begin(b, 4), buf_str(b, c->name), record_end(b, at), count++;
     at = record_begin(b, 5), buf_u8(b, (uint8_t)c->logging_on), record_end(b, at), count++;
     container_end(b, count);

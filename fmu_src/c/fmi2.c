@@ -143,45 +143,26 @@ fmi2Status fmi2Reset(fmi2Component comp) {
 }
 
 /* ------------------------------------------------------------------ get and set */
-fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    INSTANCE();
-    return core_get_real(c, "fmi2GetReal", vr, nvr, value);
-}
+#define GETTER(fn, TYPE, core_fn)                                                                 \
+    fmi2Status fn(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, TYPE value[]) { \
+        INSTANCE();                                                                               \
+        return core_fn(c, #fn, vr, nvr, value);                                                   \
+    }
 
-fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[]) {
-    INSTANCE();
-    return core_get_int(c, "fmi2GetInteger", vr, nvr, value);
-}
+#define SETTER(fn, TYPE, core_fn)                                                                       \
+    fmi2Status fn(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const TYPE value[]) { \
+        INSTANCE();                                                                                     \
+        return core_fn(c, #fn, vr, nvr, value);                                                         \
+    }
 
-fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[]) {
-    INSTANCE();
-    return core_get_bool(c, "fmi2GetBoolean", vr, nvr, value);
-}
-
-fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) {
-    INSTANCE();
-    return core_get_string(c, "fmi2GetString", vr, nvr, value);
-}
-
-fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
-    INSTANCE();
-    return core_set_real(c, "fmi2SetReal", vr, nvr, value);
-}
-
-fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[]) {
-    INSTANCE();
-    return core_set_int(c, "fmi2SetInteger", vr, nvr, value);
-}
-
-fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[]) {
-    INSTANCE();
-    return core_set_bool(c, "fmi2SetBoolean", vr, nvr, value);
-}
-
-fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) {
-    INSTANCE();
-    return core_set_string(c, "fmi2SetString", vr, nvr, value);
-}
+GETTER(fmi2GetReal, fmi2Real, core_get_real)
+GETTER(fmi2GetInteger, fmi2Integer, core_get_int)
+GETTER(fmi2GetBoolean, fmi2Boolean, core_get_bool)
+GETTER(fmi2GetString, fmi2String, core_get_string)
+SETTER(fmi2SetReal, fmi2Real, core_set_real)
+SETTER(fmi2SetInteger, fmi2Integer, core_set_int)
+SETTER(fmi2SetBoolean, fmi2Boolean, core_set_bool)
+SETTER(fmi2SetString, fmi2String, core_set_string)
 
 /* ------------------------------------------------------------------ FMU state */
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate) {

@@ -106,22 +106,22 @@ int refuse(Instance *c, const char *fname, int mask) {
         if (*list) strncat(list, ", ", sizeof list - strlen(list) - 1);
         strncat(list, phase_name(bit), sizeof list - strlen(list) - 1);
     }
-    const char *next = c->phase == P_ERROR ? "; after an error: reset, restore an FMU state or free the instance"
-                       : c->phase == P_FAILED ? "; the last step failed and the FMU cannot go on from there "
+    const char *next = c->run.phase == P_ERROR ? "; after an error: reset, restore an FMU state or free the instance"
+                       : c->run.phase == P_FAILED ? "; the last step failed and the FMU cannot go on from there "
                                                "(terminated): restore an earlier FMU state, reset or terminate"
                                              : "";
     core_log(c, ST_ERROR, NULL, "%s: illegal call in the %s state (allowed in: %s); nothing was done%s", fname,
-             phase_name(c->phase), list, next);
+             phase_name(c->run.phase), list, next);
     return ST_ERROR;
 }
 
 int allowed(Instance *c, const char *fname, int mask) {
-    if (c->phase & mask) return 1;
-    if (c->phase != P_FATAL) refuse(c, fname, mask);
+    if (c->run.phase & mask) return 1;
+    if (c->run.phase != P_FATAL) refuse(c, fname, mask);
     return 0;
 }
 
-int core_is_fatal(const Instance *c) { return c->phase == P_FATAL; }
+int core_is_fatal(const Instance *c) { return c->run.phase == P_FATAL; }
 
 void *core_log_env(const Instance *c) { return c->env; }
 
@@ -148,7 +148,7 @@ Instance *core_instantiate(const char *fname, const char *name, const char *guid
     c->env = env;
     c->logging_on = logging_on;
     c->all_categories = 1;
-    c->phase = P_INSTANTIATED;
+    c->run.phase = P_INSTANTIATED;
     c->name = dup_str(name ? name : "");
     c->resources = resources ? dup_str(resources) : NULL;
     if (!c->name || !c->resources) {
@@ -213,18 +213,18 @@ int core_setup_experiment(Instance *c, const char *fname, int tol_defined, doubl
     if (stop_defined && !(isfinite(stop) && stop >= t0))
         return core_error(c, "%s: stopTime must be finite and >= startTime %g, got %g; nothing was set", fname, t0,
                           stop);
-    c->t0 = c->time = c->last_ok = t0;
-    c->tol_defined = tol_defined;
-    c->tolerance = tol_defined ? tolerance : 0.0;
-    c->stop_defined = stop_defined;
-    c->stop = stop_defined ? stop : 0.0;
+    c->run.t0 = c->run.time = c->run.last_ok = t0;
+    c->run.tol_defined = tol_defined;
+    c->run.tolerance = tol_defined ? tolerance : 0.0;
+    c->run.stop_defined = stop_defined;
+    c->run.stop = stop_defined ? stop : 0.0;
     c->dirty = 1;
     return ST_OK;
 }
 
 int core_enter_initialization(Instance *c, const char *fname) {
     if (!allowed(c, fname, P_INSTANTIATED)) return ST_ERROR;
-    c->phase = P_INIT;
+    c->run.phase = P_INIT;
     c->dirty = 1;
     return ST_OK;
 }
@@ -232,46 +232,46 @@ int core_enter_initialization(Instance *c, const char *fname) {
 int core_exit_initialization(Instance *c, const char *fname) {
     if (!allowed(c, fname, P_INIT)) return ST_ERROR;
     if (model_ready(c, fname) != ST_OK) {
-        c->phase = P_ERROR;
+        c->run.phase = P_ERROR;
         return ST_ERROR;
     }
-    c->phase = P_STEP;
-    c->time = c->last_ok = c->t0;
-    c->terminated = 0;
+    c->run.phase = P_STEP;
+    c->run.time = c->run.last_ok = c->run.t0;
+    c->run.terminated = 0;
     return ST_OK;
 }
 
 int core_terminate(Instance *c, const char *fname) {
     if (!allowed(c, fname, P_STEP | P_FAILED)) return ST_ERROR;
-    c->phase = P_TERMINATED;
+    c->run.phase = P_TERMINATED;
     return ST_OK;
 }
 
 int core_reset(Instance *c, const char *fname) {
     if (!allowed(c, fname, P_ANY)) return ST_ERROR;
     if (!values_reset(c)) {
-        c->phase = P_FATAL;
+        c->run.phase = P_FATAL;
         return core_log_status(c, ST_FATAL, "%s: out of memory", fname);
     }
     native_close(&c->nat); /* the plans are kept: the same parameters need no builder again */
     Plan *plans[] = {c->prebuilt, c->built[0], c->built[1]};
     for (int k = 0; k < 3; k++)
         if (plans[k]) plans[k]->logged = 0; /* their messages again for the new initialization */
-    c->phase = P_INSTANTIATED;
-    c->t0 = c->time = c->last_ok = 0.0;
-    c->stop_defined = c->tol_defined = c->terminated = 0;
+    c->run.phase = P_INSTANTIATED;
+    c->run.t0 = c->run.time = c->run.last_ok = 0.0;
+    c->run.stop_defined = c->run.tol_defined = c->run.terminated = 0;
     c->dirty = 1;
     return ST_OK;
 }
 
 int core_last_successful_time(Instance *c, const char *fname, double *t) {
     if (!allowed(c, fname, P_STEP | P_FAILED | P_TERMINATED)) return ST_ERROR;
-    *t = c->last_ok;
+    *t = c->run.last_ok;
     return ST_OK;
 }
 
 int core_terminated(Instance *c, const char *fname, int *terminated) {
     if (!allowed(c, fname, P_STEP | P_FAILED | P_TERMINATED)) return ST_ERROR;
-    *terminated = c->terminated;
+    *terminated = c->run.terminated;
     return ST_OK;
 }

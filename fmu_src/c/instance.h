@@ -27,6 +27,12 @@ enum {
 /* |currentCommunicationPoint - FMU time| <= TIME_TOLERANCE * max(1, |time|); the same for stopTime */
 #define TIME_TOLERANCE 1e-9
 
+/* where an instance is: its phase and times (an FMU state copies it whole) */
+typedef struct {
+    int phase, terminated, stop_defined, tol_defined;
+    double time, t0, last_ok, stop, tolerance;
+} Run;
+
 struct Instance {
     char *name, *resources;
     Model model;
@@ -34,11 +40,9 @@ struct Instance {
     void *env;
     int logging_on, all_categories;
     uint64_t categories; /* bit k: model.categories[k] is switched on */
-    int phase;
+    Run run;
     Value *values; /* by value reference */
     double *du;    /* input derivatives, by model.inputs index */
-    double t0, time, stop, tolerance, last_ok;
-    int stop_defined, tol_defined, terminated;
     int dirty;     /* a parameter or an input changed since the model was initialised */
     Plan *prebuilt, *built[2]; /* resources/plan.bin (for the start values); the builder's last two answers */
     int prebuilt_read;

@@ -21,7 +21,7 @@
 #include "native/ancf_native.h"
 
 _Static_assert(NATIVE_RAISED == ANCF_NATIVE_RAISED, "the raised status of the native ABI");
-_Static_assert(SZ_ABI == ANCF_SIZE_ABI && N_SIZES == ANCF_N_SIZES, "the sizes of the native ABI");
+_Static_assert((int)SZ_ABI == (int)ANCF_SIZE_ABI && (int)N_SIZES == (int)ANCF_N_SIZES, "the sizes of the native ABI");
 
 static const Family FAMILIES[] = {
     {"mechanism", ancf_mechanism_sizes, ancf_mechanism_init, ancf_mechanism_step},
@@ -103,7 +103,7 @@ void native_close(Native *n) {
 
 /* ------------------------------------------------------------------ the plan */
 static int plan_fits(const Instance *c, const Plan *p, uint64_t digest) {
-    return p && p->has_digest && p->digest == digest && (!p->has_t0 || p->t0 == c->t0);
+    return p && p->has_digest && p->digest == digest && (!p->has_t0 || p->t0 == c->run.t0);
 }
 
 static Plan *read_prebuilt(Instance *c, const char *fname) {
@@ -218,13 +218,13 @@ int model_ready(Instance *c, const char *fname) {
         return core_error(c, "%s: input %s is %g: the model cannot start from an input that is not finite", fname,
                           c->model.vars[p->in_vr[bad]].name, c->nat.u[bad]);
     Native *n = &c->nat;
-    int64_t status = n->fam->init(p->F, p->I, n->S, n->SI, n->W, n->WI, c->t0, n->u, n->du, n->y, n->info);
+    int64_t status = n->fam->init(p->F, p->I, n->S, n->SI, n->W, n->WI, c->run.t0, n->u, n->du, n->y, n->info);
     if (status != 0) return core_error(c, "%s: the initial state cannot be computed: %s", fname,
                                        native_reason(c, status, err, sizeof err));
     publish_outputs(c);
     n->initialised = 1;
     c->dirty = 0;
-    core_log(c, ST_OK, "logEvents", "%s: %s initialised at t=%g (%lld state numbers)", fname, c->model.name, c->t0,
+    core_log(c, ST_OK, "logEvents", "%s: %s initialised at t=%g (%lld state numbers)", fname, c->model.name, c->run.t0,
              (long long)n->sizes[SZ_S]);
     return ST_OK;
 }
@@ -234,12 +234,12 @@ static int step_checks(Instance *c, const char *fname, double t, double h) {
     if (!(isfinite(h) && h > 0.0))
         return core_error(c, "%s: communicationStepSize must be a finite number > 0, got %g; nothing was done",
                           fname, h);
-    if (!isfinite(t) || fabs(t - c->time) > TIME_TOLERANCE * fmax(1.0, fabs(c->time)))
+    if (!isfinite(t) || fabs(t - c->run.time) > TIME_TOLERANCE * fmax(1.0, fabs(c->run.time)))
         return core_error(c, "%s: currentCommunicationPoint %.17g is not the FMU's time %.17g (the end of the "
-                          "last step); nothing was done", fname, t, c->time);
-    if (c->stop_defined && c->time + h > c->stop + TIME_TOLERANCE * fmax(1.0, fabs(c->stop)))
+                          "last step); nothing was done", fname, t, c->run.time);
+    if (c->run.stop_defined && c->run.time + h > c->run.stop + TIME_TOLERANCE * fmax(1.0, fabs(c->run.stop)))
         return core_error(c, "%s: a step of %g from t=%.17g ends past stopTime %.17g; nothing was done", fname, h,
-                          c->time, c->stop);
+                          c->run.time, c->run.stop);
     return ST_OK;
 }
 
@@ -250,16 +250,16 @@ static void advance_inputs(Instance *c, double dt) {
 
 static int step_failed(Instance *c, const char *fname, double h, int64_t status) {
     Native *n = &c->nat;
-    double t = c->time, reached = n->info[n->plan->info_t];
+    double t = c->run.time, reached = n->info[n->plan->info_t];
     char reason[1024];
     if (!(isfinite(reached) && reached >= t && reached <= t + h)) reached = t;
     if (reached > t) {
         publish_outputs(c);
         advance_inputs(c, reached - t);
     }
-    c->time = c->last_ok = reached;
-    c->terminated = 1;
-    c->phase = P_FAILED;
+    c->run.time = c->run.last_ok = reached;
+    c->run.terminated = 1;
+    c->run.phase = P_FAILED;
     core_log(c, ST_DISCARD, NULL, "%s from t=%.15g with step %g discarded: %s. The state is the last good one, at "
              "t=%.15g (the last successful time); the FMU cannot go on from there (terminated): restore an earlier "
              "FMU state and retry with a shorter step, or reset", fname, t, h,
@@ -276,32 +276,32 @@ int core_do_step(Instance *c, const char *fname, double t, double h) {
         return core_log_status(c, ST_DISCARD, "%s: input %s is %g, not a finite number: the step was not taken "
                                "(nothing changed); set a finite value and step again", fname,
                                c->model.vars[p->in_vr[bad]].name, n->u[bad]);
-    int64_t status = n->fam->step(p->F, p->I, n->S, n->SI, n->W, n->WI, c->time, h, n->u, n->du, n->y, n->info);
+    int64_t status = n->fam->step(p->F, p->I, n->S, n->SI, n->W, n->WI, c->run.time, h, n->u, n->du, n->y, n->info);
     if (status > 0) return step_failed(c, fname, h, status);
     if (status == NATIVE_RAISED) {
-        c->phase = P_FATAL;
+        c->run.phase = P_FATAL;
         return core_log_status(c, ST_FATAL, "%s: the native step raised an exception at t=%.17g, h=%g (a defect: "
                                "its state may be partly written); this instance cannot be used any more, free it",
-                               fname, c->time, h);
+                               fname, c->run.time, h);
     }
     if (status < 0) {
         char reason[1024];
-        c->phase = P_ERROR;
-        return core_error(c, "%s: the native step refused its arguments at t=%.17g, h=%g: %s", fname, c->time, h,
+        c->run.phase = P_ERROR;
+        return core_error(c, "%s: the native step refused its arguments at t=%.17g, h=%g: %s", fname, c->run.time, h,
                           native_reason(c, status, reason, sizeof reason));
     }
     for (uint32_t k = 0; k < p->n_out; k++) {
         if (p->out_vr[k] != NO_VARIABLE && !isfinite(n->y[k])) {
-            c->terminated = 1;
-            c->phase = P_FAILED;
+            c->run.terminated = 1;
+            c->run.phase = P_FAILED;
             return core_log_status(c, ST_DISCARD, "%s from t=%.17g with step %g: output %s is not finite; the "
                                    "FMU cannot go on (terminated): restore an earlier FMU state, or reset", fname,
-                                   c->time, h, c->model.vars[p->out_vr[k]].name);
+                                   c->run.time, h, c->model.vars[p->out_vr[k]].name);
         }
     }
     publish_outputs(c);
     advance_inputs(c, h);
-    c->time = c->time + h;
-    c->last_ok = c->time;
+    c->run.time = c->run.time + h;
+    c->run.last_ok = c->run.time;
     return ST_OK;
 }

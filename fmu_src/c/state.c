@@ -48,15 +48,7 @@ void state_store(Instance *c, FmuState *tmp, FmuState **s) {
 /* a copy of the instance now into ``s`` (zeroed); 0 when out of memory */
 static int capture(const Instance *c, FmuState *s) {
     const Native *n = &c->nat;
-    s->phase = c->phase;
-    s->terminated = c->terminated;
-    s->stop_defined = c->stop_defined;
-    s->tol_defined = c->tol_defined;
-    s->time = c->time;
-    s->t0 = c->t0;
-    s->last_ok = c->last_ok;
-    s->stop = c->stop;
-    s->tolerance = c->tolerance;
+    s->run = c->run;
     s->has_model = n->initialised && !c->dirty;
     s->values = values_copy(c->values, &c->model);
     s->du = malloc((c->model.n_inputs + 1) * sizeof *s->du);
@@ -137,15 +129,7 @@ int core_set_state(Instance *c, const char *fname, FmuState *s) {
     } else {
         c->nat.initialised = 0;
     }
-    c->phase = s->phase;
-    c->terminated = s->terminated;
-    c->stop_defined = s->stop_defined;
-    c->tol_defined = s->tol_defined;
-    c->time = s->time;
-    c->t0 = s->t0;
-    c->last_ok = s->last_ok;
-    c->stop = s->stop;
-    c->tolerance = s->tolerance;
+    c->run = s->run;
     c->dirty = !s->has_model;
     return ST_OK;
 }

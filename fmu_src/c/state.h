@@ -10,8 +10,8 @@
 
 struct FmuState {
     FmuState *next; /* the instance's list of the states it handed out */
-    int phase, terminated, stop_defined, tol_defined, has_model;
-    double time, t0, last_ok, stop, tolerance;
+    Run run;
+    int has_model;
     Value *values;
     double *du;
     uint64_t digest; /* of the parameters in ``values`` */

@@ -40,10 +40,10 @@ static void write_all(const Instance *c, const FmuState *s, Buf *b) {
     buf_u32(b, m->n_inputs);
     buf_u64(b, s->nS);
     buf_u64(b, s->nSI);
-    buf_u32(b, (uint32_t)s->phase);
-    buf_u32(b, (s->has_model ? F_MODEL : 0) | (s->terminated ? F_TERMINATED : 0) | (s->stop_defined ? F_STOP : 0) |
-                   (s->tol_defined ? F_TOL : 0));
-    double times[] = {s->time, s->t0, s->last_ok, s->stop, s->tolerance};
+    buf_u32(b, (uint32_t)s->run.phase);
+    buf_u32(b, (s->has_model ? F_MODEL : 0) | (s->run.terminated ? F_TERMINATED : 0) | (s->run.stop_defined ? F_STOP : 0) |
+                   (s->run.tol_defined ? F_TOL : 0));
+    double times[] = {s->run.time, s->run.t0, s->run.last_ok, s->run.stop, s->run.tolerance};
     buf_raw(b, times, sizeof times);
     for (uint32_t vr = 0; vr < m->n_vars; vr++) {
         int type = m->vars[vr].type;
@@ -124,17 +124,17 @@ static int read_scalars(Cursor *k, FmuState *s, char *err, size_t n_err) {
     if (flags & ~(uint32_t)(F_MODEL | F_TERMINATED | F_STOP | F_TOL)) FAIL("unknown flags %#x", flags);
     for (int i = 0; i < 5; i++)
         if (!isfinite(t[i])) FAIL("time %d of the state is not finite", i);
-    s->phase = (int)phase;
+    s->run.phase = (int)phase;
     s->has_model = !!(flags & F_MODEL);
-    s->terminated = !!(flags & F_TERMINATED);
-    s->stop_defined = !!(flags & F_STOP);
-    s->tol_defined = !!(flags & F_TOL);
-    s->time = t[0], s->t0 = t[1], s->last_ok = t[2], s->stop = t[3], s->tolerance = t[4];
+    s->run.terminated = !!(flags & F_TERMINATED);
+    s->run.stop_defined = !!(flags & F_STOP);
+    s->run.tol_defined = !!(flags & F_TOL);
+    s->run.time = t[0], s->run.t0 = t[1], s->run.last_ok = t[2], s->run.stop = t[3], s->run.tolerance = t[4];
     int stepping = (phase & (P_STEP | P_FAILED | P_TERMINATED)) != 0;
-    if ((stepping && !s->has_model) || (s->has_model && (s->nS == 0 || s->time < s->t0)))
+    if ((stepping && !s->has_model) || (s->has_model && (s->nS == 0 || s->run.time < s->run.t0)))
         FAIL("phase %u and its model (flags %#x, %llu state numbers) do not go together", phase, flags,
              (unsigned long long)s->nS);
-    if ((s->stop_defined && s->stop < s->t0) || (s->tol_defined && !(s->tolerance > 0)))
+    if ((s->run.stop_defined && s->run.stop < s->run.t0) || (s->run.tol_defined && !(s->run.tolerance > 0)))
         FAIL("the stopTime or tolerance of the state is out of range");
     return 1;
 }

@@ -55,7 +55,7 @@ int values_reset(Instance *c) {
 static const char *set_refusal(const Instance *c, uint32_t vr) {
     int causality = c->model.vars[vr].causality;
     if (causality == C_INPUT) return NULL;
-    if (causality == C_PARAMETER) return (c->phase & (P_INSTANTIATED | P_INIT)) ? NULL : "fixed";
+    if (causality == C_PARAMETER) return (c->run.phase & (P_INSTANTIATED | P_INIT)) ? NULL : "fixed";
     return "never";
 }
 
@@ -93,7 +93,7 @@ static int begin_get(Instance *c, const char *fname, const uint32_t vr[], size_t
     if (!allowed(c, fname, P_GET)) return ST_ERROR;
     if (n && (!vr || !out)) return core_error(c, "%s: vr or value is NULL", fname);
     if (check_refs(c, fname, vr, n, type, 0) != ST_OK) return ST_ERROR;
-    if (c->phase != P_INIT) return ST_OK;
+    if (c->run.phase != P_INIT) return ST_OK;
     for (size_t k = 0; k < n; k++) {
         int causality = c->model.vars[vr[k]].causality;
         if (causality == C_OUTPUT || causality == C_CALCULATED) {
@@ -114,7 +114,7 @@ static int begin_set(Instance *c, const char *fname, const uint32_t vr[], size_t
 
 /* after a set of ``vr``: re-initialise before the end of initialization; an input loses its derivative */
 static void touched(Instance *c, uint32_t vr) {
-    if (c->phase & (P_INSTANTIATED | P_INIT)) c->dirty = 1;
+    if (c->run.phase & (P_INSTANTIATED | P_INIT)) c->dirty = 1;
     int k = input_index(&c->model, vr);
     if (k >= 0) c->du[k] = 0.0;
 }
@@ -217,6 +217,6 @@ int core_set_input_derivatives(Instance *c, const char *fname, const uint32_t vr
                               name, value[k]);
     }
     for (size_t k = 0; k < n; k++) c->du[input_index(&c->model, vr[k])] = value[k];
-    if (c->phase & (P_INSTANTIATED | P_INIT)) c->dirty = 1;
+    if (c->run.phase & (P_INSTANTIATED | P_INIT)) c->dirty = 1;
     return ST_OK;
 }
