@@ -240,23 +240,17 @@ static fmi2Status no_status(Instance *c, const char *fname, fmi2StatusKind s) {
                            fname, (unsigned)s < 4 ? kinds[s] : "this status kind");
 }
 
-fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value) {
-    INSTANCE();
-    (void)value;
-    return no_status(c, "fmi2GetStatus", s);
-}
+/* the status getters with no value of any kind */
+#define NO_STATUS(fn, TYPE)                                                  \
+    fmi2Status fn(fmi2Component comp, const fmi2StatusKind s, TYPE *value) { \
+        INSTANCE();                                                          \
+        (void)value;                                                         \
+        return no_status(c, #fn, s);                                         \
+    }
 
-fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *value) {
-    INSTANCE();
-    (void)value;
-    return no_status(c, "fmi2GetIntegerStatus", s);
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value) {
-    INSTANCE();
-    (void)value;
-    return no_status(c, "fmi2GetStringStatus", s);
-}
+NO_STATUS(fmi2GetStatus, fmi2Status)
+NO_STATUS(fmi2GetIntegerStatus, fmi2Integer)
+NO_STATUS(fmi2GetStringStatus, fmi2String)
 
 fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value) {
     INSTANCE();
