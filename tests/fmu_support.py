@@ -45,13 +45,18 @@ _BUILT = {}
 
 
 def native_object(tmp_path_factory):
-    """The native entries the FMUs link: the stand-in (tests/proto_native) until the library's own exist."""
+    """The native entries the FMUs link: None (the build compiles the library's registry ahead of time, cached)
+    when the library has them, else the prototype's stand-in (tests/proto_native)."""
     if "native" not in _BUILT:
+        import importlib.util
         import pytest
-        if not proto_native.available():
+        if importlib.util.find_spec("ancf_model.native") is not None:
+            _BUILT["native"] = None
+        elif proto_native.available():
+            os.environ[ENV_STANDIN] = str(proto_native.PLAN)
+            _BUILT["native"] = proto_native.native_object(tmp_path_factory.mktemp("native"))
+        else:
             pytest.skip("neither the library's native entries nor the stand-in's prototype objects exist")
-        os.environ[ENV_STANDIN] = str(proto_native.PLAN)
-        _BUILT["native"] = proto_native.native_object(tmp_path_factory.mktemp("native"))
     return _BUILT["native"]
 
 

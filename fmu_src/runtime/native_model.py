@@ -12,10 +12,10 @@ from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
 try:
-    from ancf_model import native as _library_native
-    from ancf_model.native import abi as _abi, plan as _plan  # noqa: F401 - the build bundles them
+    from ancf_model.native import abi as _abi, plan as _plan
+    from ancf_model.native import controller as _controller  # noqa: F401 - the plan imports it late: bundle it
 except ImportError:                 # a library without native entries: only the stand-in can build
-    _library_native = None
+    _abi = _plan = None
 
 ENV_STANDIN = "ANCF_FMU_NATIVE_STANDIN"
 
@@ -52,14 +52,13 @@ def native_model(slave: str, family: str, system, mech: dict, integ: dict, t0: f
     standin = os.environ.get(ENV_STANDIN)
     if standin:
         return NativeModel(**_standin(standin).native_model(slave, family, mech, integ, t0))
-    if _library_native is None:
+    if _plan is None:
         raise ImportError("ancf_model.native: this library has no native entries")
     if family == "controller":
-        plan = _library_native.build_controller_plan(system, t0=t0)
+        plan = _plan.build_controller_plan(system, t0=t0)
     else:
         from ancf_model.integrators import make_integrator
-        plan = _library_native.mechanism_plan(system, make_integrator(system, "generalized_alpha", **integ), t0)
-    abi = _library_native.abi
+        plan = _plan.mechanism_plan(system, make_integrator(system, "generalized_alpha", **integ), t0)
     templates = tuple((k, text, tuple(args)) for k, (text, args) in enumerate(plan.templates))
     return NativeModel(plan.family, plan.F, plan.I, plan.S0, plan.SI0, tuple(plan.inputs), tuple(plan.outputs),
-                       templates, abi.INFO_T, abi.INFO_MESSAGE)
+                       templates, _abi.INFO_T, _abi.INFO_MESSAGE)

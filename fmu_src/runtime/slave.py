@@ -162,11 +162,11 @@ class AncfSlaveBase(Fmi2Slave):
         native = native_model(cls.__name__, cls.FAMILY, system, mech, integ, t0)
         vr = cls.value_references()
         declared = cls.declared()
-        by_library = {v.library_name: v.name for v in declared if v.kind in ("input", "output")}
-        missing = [n for n in native.inputs if n not in by_library]
+        inputs = {v.library_name: v.name for v in declared if v.kind == "input"}
+        outputs = {v.library_name: v.name for v in declared if v.kind == "output"}
+        missing = [n for n in native.inputs if n not in inputs]
         if missing:
             raise FmiError(f"{cls.__name__}: the library model needs inputs {missing} that this FMU does not declare")
-        outputs = [vr[by_library[n]] if n in by_library else 0xFFFFFFFF for n in native.outputs]
         ctx = Context(values, mech, integ, getattr(system, "model_description", None) or {})
         calculated = [(vr[v.name], TYPES[v.type], v.type(v.in_use(ctx))) for v in declared if v.kind == "calculated"]
         messages.append((OK, f"{cls.__name__}: built {getattr(system, 'name', 'the model')} with "
@@ -174,7 +174,8 @@ class AncfSlaveBase(Fmi2Slave):
                              + "".join(f", {v.name}={val!r}" for v, (_, _, val) in
                                        zip([v for v in declared if v.kind == "calculated"], calculated))))
         return Plan(family=native.family, F=native.F, I=native.I, S0=native.S0, SI0=native.SI0,
-                    input_vrs=[vr[by_library[n]] for n in native.inputs], output_vrs=outputs,
+                    input_vrs=[vr[inputs[n]] for n in native.inputs],
+                    output_vrs=[vr[outputs[n]] if n in outputs else 0xFFFFFFFF for n in native.outputs],
                     calculated=calculated, messages=messages,
                     templates=[Template(code, text, tuple(args)) for code, text, args in native.templates],
                     info_t=native.info_t, info_message=native.info_message, digest=digest, t0=t0 if native.t0_dependent else None)

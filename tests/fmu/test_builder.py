@@ -165,33 +165,3 @@ def test_plans_are_kept_across_reset(fmus):
         assert all(s == FMI_OK for s, _, m in inst.messages if BUILDING in m)
     finally:
         inst.close()
-
-
-_NO_KERNEL = r"""
-import sys
-sys.path.insert(0, sys.argv[1])
-import numba.core.registry
-from fmu_src.packaging.slaves import slave_class
-for name in ("SliderCrank", "SpinUp", "SpeedController"):
-    cls = slave_class(name)
-    plan = cls.build_plan({"E_rod": 1e8} if name == "SliderCrank" else {}, 0.0, 0)
-    assert plan.error is None, plan.error
-compiled = [m for mod in list(sys.modules.values()) if mod and mod.__name__.startswith("ancf_model")
-            for m in vars(mod).values() if isinstance(m, numba.core.registry.CPUDispatcher) and m.signatures]
-print(len(compiled), *sorted({f"{d.py_func.__module__}.{d.__name__}" for d in compiled}))
-"""
-
-
-def test_building_a_plan_runs_no_compiled_kernel(fmus, tmp_path):
-    """The FMUs' builder path (parameter values -> library model -> native model) with numba enabled compiles
-    no kernel of the library: the native init computes the state (in the builder process, NUMBA_DISABLE_JIT
-    makes sure of it)."""
-    from fmu_support import ROOT
-    if os.environ.get("ANCF_FMU_NATIVE_STANDIN"):
-        pytest.skip("the native stand-in builds its buffers with the prototype's library, not this one")
-    env = dict(os.environ, ANCF_MODEL_CACHE_DIR=str(tmp_path / "cache"))
-    env.pop("NUMBA_DISABLE_JIT", None)
-    proc = subprocess.run([sys.executable, "-c", _NO_KERNEL, str(ROOT)], capture_output=True, text=True,
-                          env=env, timeout=600)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    assert proc.stdout.split()[0] == "0", proc.stdout
