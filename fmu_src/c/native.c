@@ -124,28 +124,48 @@ static Plan *read_prebuilt(Instance *c, const char *fname) {
     return c->prebuilt;
 }
 
+/* a plan that says why there is no model (kept like any plan: the same parameters do not retry) */
+static Plan *error_plan(uint64_t digest, const char *text) {
+    Plan *p = calloc(1, sizeof *p);
+    size_t n = strlen(text) + 1;
+    if (p && (p->error = malloc(n))) {
+        memcpy(p->error, text, n);
+        p->has_digest = 1;
+        p->digest = digest;
+        return p;
+    }
+    free(p);
+    return NULL;
+}
+
+static Plan *keep(Instance *c, Plan *p) {
+    int slot = c->built[0] == c->nat.plan; /* keep the plan in use (an FMU state may still need it) */
+    plan_free(c->built[slot]);
+    return c->built[slot] = p;
+}
+
 static Plan *build(Instance *c, const char *fname, uint64_t digest) {
-    char err[4096], tried[4400];
+    char err[4096], tried[4400], text[8800];
     uint8_t *data = NULL;
     size_t n = 0;
-    if (!builder_run(c, &data, &n, tried, sizeof tried, err, sizeof err))
-        return core_error(c, "%s: %s", fname, err), NULL;
+    if (!builder_run(c, &data, &n, tried, sizeof tried, err, sizeof err)) {
+        Plan *p = error_plan(digest, err);
+        return p ? keep(c, p) : (core_error(c, "%s: %s", fname, err), NULL);
+    }
     Plan *p = plan_parse(data, n, &c->model, err, sizeof err);
     free(data);
     if (!p) return core_error(c, "%s: the builder's plan is corrupt: %s", fname, err), NULL;
-    if (p->env_error) {
-        core_error(c, "%s: parameters other than the start values need a Python process to build the model: %s: "
-                   "%s. Set ANCF_FMU_PYTHON to a python executable that has them", fname, tried, p->env_error);
-        plan_free(p);
-        return NULL;
-    }
     if (!p->has_digest || p->digest != digest) {
         plan_free(p);
         return core_error(c, "%s: the builder answered for other parameter values", fname), NULL;
     }
-    int slot = c->built[0] == c->nat.plan; /* keep the plan in use (an FMU state may still need it) */
-    plan_free(c->built[slot]);
-    return c->built[slot] = p;
+    if (p->env_error) {
+        snprintf(text, sizeof text, "parameters other than the start values need a Python process to build the "
+                 "model: %s: %s. Set ANCF_FMU_PYTHON to a python executable that has them", tried, p->env_error);
+        plan_free(p);
+        if (!(p = error_plan(digest, text))) return core_error(c, "%s: %s", fname, text), NULL;
+    }
+    return keep(c, p);
 }
 
 const Plan *plan_for(Instance *c, const char *fname, const Value *values) {
