@@ -1,9 +1,12 @@
 """The FMUs of cms-ancf-fmu: one slave module per FMU over one runtime, and the build that packs them.
 
-    runtime/      what runs inside every FMU (bundled, renamed per source hash): variables, the slave base
-                  class, the binding the C binary calls, the bootstrap, the FMU-state format
-    c/            the FMI binary: a model-agnostic core, the Python link, the FMI 2.0 layer
-    packaging/    the build (staging, compiling, modelDescription.xml, cross-check files, SSP, zipping);
+    c/            the FMU's binary: a version-agnostic C core that owns the FMU (values, phases, logging, FMU
+                  states, the plan, the builder process, the native step) and the FMI 2.0 layer; c/native/
+                  the native entries' header (the object comes from packaging/native.py)
+    runtime/      the Python side (bundled, renamed per source hash; run only by the builder process):
+                  variable declarations, the slave base class, parameters -> plan
+    packaging/    the build (staging, compiling and linking, model table, prebuilt plan, modelDescription.xml,
+                  documentation, cross-check files, SSP, zipping);
                   ``build_fmu.py`` at the top of the repository is its command line
     *_fmu.py      one slave per FMU: its variables and its data (cross-check inputs, SSP systems), no physics
 
