@@ -69,9 +69,7 @@ class AncfSlaveBase(Fmi2Slave):
         out = []
         for v in cls.VARIABLES:
             if v.name in cls.BUILD_DEFAULTS and v.kind in ("parameter", "input"):
-                new = v.type(cls.BUILD_DEFAULTS[v.name])
-                v = replace(v, start=new, auto=v.auto if v.auto == new else None) if v.auto is not None else \
-                    replace(v, start=new)
+                v = replace(v, start=v.type(cls.BUILD_DEFAULTS[v.name]))     # its "chosen" value still means it
             out.append(v)
         return tuple(out)
 
