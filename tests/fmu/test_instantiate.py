@@ -13,6 +13,7 @@ from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE  # noqa: E402
 
 from fmu_support import FMI_ERROR, SC_OUT, Instance, c_host_args, fresh_instance_works, scrubbed_env  # noqa: E402
+from fmu_src.runtime.plan_format import Template, decode, encode  # noqa: E402
 
 
 def _instantiate_messages(fmu_path, unzip, guid=None):
@@ -50,19 +51,23 @@ def test_instantiate_fails_with_a_message_in_a_python_host(fmus, tmp_path):
 
 
 def test_a_corrupt_prebuilt_plan_is_an_error_with_its_reason(fmus, tmp_path):
-    """resources/plan.bin truncated, with a flipped byte, or replaced by another FMU's: fmi2Error at the end of
-    initialization naming the file and the reason, never a crash."""
+    """resources/plan.bin truncated, with a flipped byte, replaced by another FMU's, or with a message template
+    that would read past its arguments (%s, %n): fmi2Error at the end of initialization naming the file and
+    the reason, never a crash."""
     dest, paths = fmus
     path = paths["SliderCrank"]
     good = (_copy(path, tmp_path / "ok") / "resources" / "plan.bin").read_bytes()
     other = (_copy(paths["SpinUp"], tmp_path / "su") / "resources" / "plan.bin").read_bytes()
     flipped = bytearray(good)
     flipped[len(good) // 2] ^= 0x40
+    plan = decode(good)
+    plan.templates = list(plan.templates) + [Template(999, "reads %s from the stack %n", (0, 1))]
     cases = {"truncated": (good[:len(good) // 3], "truncated or corrupt"),
              "a flipped byte": (bytes(flipped), "corrupt"),
-             "another FMU's": (other, "value reference")}
-    for case, (data, words) in cases.items():
-        unzip = _copy(path, tmp_path / case.replace(" ", "_").replace("'", ""))
+             "another FMU's": (other, "value reference"),
+             "a template with %s and %n (well formed otherwise)": (encode(plan), "tag 10")}
+    for k, (case, (data, words)) in enumerate(cases.items()):
+        unzip = _copy(path, tmp_path / f"case{k}")
         (unzip / "resources" / "plan.bin").write_bytes(data)
         inst = Instance(path, unzip=unzip, init=False, logging_on=False)
         try:
