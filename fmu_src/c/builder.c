@@ -146,7 +146,7 @@ static char **child_env(void) {
 static int spawn(Child *ch, const Instance *c, char *err, size_t n_err) {
     int in[2] = {-1, -1}, out[2] = {-1, -1};
     if (!make_pipe(in) || !make_pipe(out)) {
-        snprintf(err, n_err, "cannot create pipes for the builder: %s", strerror(errno));
+        snprintf(err, n_err, "cannot create pipes for the builder: %s", error_text(errno));
         return 0;
     }
     posix_spawn_file_actions_t fa;
@@ -178,7 +178,7 @@ static int spawn(Child *ch, const Instance *c, char *err, size_t n_err) {
     if (rc != 0) {
         close(in[1]);
         close(out[0]);
-        snprintf(err, n_err, "%s: cannot start it: %s", ch->tried, strerror(rc));
+        snprintf(err, n_err, "%s: cannot start it: %s", ch->tried, error_text(rc));
         return 0;
     }
     ch->to_child = in[1];
@@ -220,7 +220,7 @@ static void reap(Child *ch, char *out, size_t n) {
         while ((r = waitpid(ch->pid, &status, 0)) < 0 && errno == EINTR) {}
         snprintf(out, n, "it did not end; killed");
     } else if (r < 0) {
-        snprintf(out, n, "its exit status is unknown (%s)", strerror(errno)); /* a host that ignores SIGCHLD */
+        snprintf(out, n, "its exit status is unknown (%s)", error_text(errno)); /* a host that ignores SIGCHLD */
     } else if (WIFEXITED(status)) {
         snprintf(out, n, "it exited with status %d", WEXITSTATUS(status));
     } else {
@@ -234,7 +234,7 @@ static int read_some(Child *ch, uint8_t *head, uint8_t **data, size_t *got, size
     ssize_t r = read(ch->from_child, dst, *want - *got);
     if (r < 0 && (errno == EAGAIN || errno == EINTR)) return 1;
     if (r <= 0) {
-        snprintf(err, n_err, "it gave no plan (%zu bytes, then %s)", *got, r == 0 ? "end of output" : strerror(errno));
+        snprintf(err, n_err, "it gave no plan (%zu bytes, then %s)", *got, r == 0 ? "end of output" : error_text(errno));
         return 0;
     }
     *got += (size_t)r;
@@ -269,7 +269,7 @@ static int exchange(Child *ch, const Buf *req, uint8_t **plan, size_t *n_plan, c
         struct pollfd fds[2] = {{ch->from_child, POLLIN, 0}, {ch->to_child, POLLOUT, 0}};
         int r = poll(fds, written < req->n ? 2 : 1, (int)ceil(left * 1000));
         if (r < 0 && errno != EINTR) {
-            snprintf(err, n_err, "poll failed: %s", strerror(errno));
+            snprintf(err, n_err, "poll failed: %s", error_text(errno));
             free(data);
             return 0;
         }

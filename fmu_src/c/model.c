@@ -25,7 +25,7 @@ int read_file(const char *path, uint8_t **data, size_t *n, int *missing, char *e
     FILE *f = fopen(path, "rb");
     if (!f) {
         *missing = errno == ENOENT;
-        snprintf(err, n_err, "cannot open %s: %s", path, strerror(errno));
+        snprintf(err, n_err, "cannot open %s: %s", path, error_text(errno));
         return 0;
     }
     long size = fseek(f, 0, SEEK_END) == 0 ? ftell(f) : -1;

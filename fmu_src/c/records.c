@@ -3,11 +3,17 @@
  * and the FNV-1a digest. The machine is little-endian (x86-64); numbers are copied with memcpy, so the
  * input needs no alignment.
  */
+#define _GNU_SOURCE
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "records.h"
+
+const char *error_text(int e) {
+    static __thread char buf[128];
+    return strerror_r(e, buf, sizeof buf); /* GNU: the message, in buf or a static string */
+}
 
 Cursor cursor(const void *p, size_t n) {
     Cursor c = {(const uint8_t *)p, n, 0, 0};

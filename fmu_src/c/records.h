@@ -69,6 +69,9 @@ size_t record_begin(Buf *b, uint32_t tag);
 void record_end(Buf *b, size_t at);
 void container_end(Buf *b, uint32_t count);
 
+/* the text of errno value ``e`` (strerror_r: no shared buffer; a thread-local one per call site's thread) */
+const char *error_text(int e);
+
 /* FNV-1a, 64 bits (the digest of the fixed parameters; fmu_src/runtime/records.py computes the same) */
 #define FNV_OFFSET 0xcbf29ce484222325ULL
 uint64_t fnv1a(uint64_t h, const void *p, size_t n);
