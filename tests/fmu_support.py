@@ -3,9 +3,8 @@ an fmpy FMU2Slave wrapper that captures the log, the C host, and library runs to
 
 The build is fmu_src.packaging (imported from the repository's root, which this module puts on sys.path).
 The FMUs' builder process (the python3 that builds the model for parameters other than the start values)
-is this Python (``ANCF_FMU_PYTHON``, set for the whole session: it has numpy, scipy and numba). Until the
-library's native entries and their ahead-of-time build exist, the FMUs link the stand-in of
-tests/proto_native (the native ABI over the feasibility prototype's objects)."""
+is this Python (``ANCF_FMU_PYTHON``, set for the whole session: it has numpy, scipy and numba). The FMUs link
+the library's native entries (ancf_model.native.cfuncs), compiled ahead of time by the build (cached)."""
 import math
 import os
 import shutil
@@ -27,8 +26,6 @@ from fmu_src.packaging.binary import find_c_compiler  # noqa: E402
 from fmu_src.packaging.build import build  # noqa: E402
 from fmu_src.packaging.cross_check import write_cross_check  # noqa: E402
 from fmu_src.packaging.slaves import fmu_parameters, with_cross_check  # noqa: E402
-from fmu_src.runtime.native_model import ENV_STANDIN  # noqa: E402
-import proto_native  # noqa: E402
 from ancf_model.drives import crank_torque_law  # noqa: E402
 from ancf_model.mechanisms import slider_crank, spin_up  # noqa: E402
 from ancf_model.simulation import Simulation  # noqa: E402
@@ -44,29 +41,6 @@ SU_OUT = ("tip_transverse_deflection", "tip_longitudinal_deflection", "midpoint_
 _BUILT = {}
 
 
-def native_object(tmp_path_factory):
-    """The native entries the FMUs link: None (the build compiles the library's registry ahead of time, cached)
-    when the library has them, else the prototype's stand-in (tests/proto_native)."""
-    if "native" not in _BUILT:
-        import importlib.util
-        import pytest
-        if importlib.util.find_spec("ancf_model.native") is not None:
-            _BUILT["native"] = None
-        elif proto_native.available():
-            os.environ[ENV_STANDIN] = str(proto_native.PLAN)
-            _BUILT["native"] = proto_native.native_object(tmp_path_factory.mktemp("native"))
-        else:
-            pytest.skip("neither the library's native entries nor the stand-in's prototype objects exist")
-    return _BUILT["native"]
-
-
-def standin_lacks(feature):
-    """Skip a test of ``feature``, which the native stand-in does not implement (the library's entries do)."""
-    if os.environ.get(ENV_STANDIN):
-        import pytest
-        pytest.skip(f"the native stand-in (the prototype's step) lacks {feature}")
-
-
 def built_fmus(tmp_path_factory):
     """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) and short cross-check files of the
     mechanisms, built once per session."""
@@ -74,9 +48,8 @@ def built_fmus(tmp_path_factory):
         if find_c_compiler() is None:
             import pytest
             pytest.skip("no C compiler (cc, gcc, clang) on PATH: the FMU binary cannot be built")
-        native = native_object(tmp_path_factory)
         dest = tmp_path_factory.mktemp("fmus")
-        paths = build(dest=dest, cross_check=False, verbose=False, native=native)
+        paths = build(dest=dest, cross_check=False, verbose=False)
         mechanisms = with_cross_check()
         for name in mechanisms:
             write_cross_check(name, dest, stop_time=SHORT[name])
@@ -284,6 +257,7 @@ def max_rel_error(y, y_ref):
 
 
 __all__ = ["ROOT", "SHORT", "FMI_OK", "FMI_WARNING", "FMI_DISCARD", "FMI_ERROR", "FMI_FATAL", "SC_OUT",
-           "SU_OUT", "ENV_PYTHON", "ENV_TIMEOUT", "built_fmus", "native_object", "standin_lacks", "unzipped", "Instance", "fresh_instance_works", "FMPY_WORKER", "torque", "lockstep",
+           "SU_OUT", "ENV_PYTHON", "ENV_TIMEOUT", "built_fmus", "unzipped", "Instance", "fresh_instance_works", "FMPY_WORKER", "torque",
+           "lockstep",
            "fmpy_command", "lib_sim", "c_compiler", "compile_c_host", "scrubbed_env", "c_host_args", "parse_c_host",
            "max_rel_error", "slider_crank", "spin_up", "Simulation", "math", "shutil"]

@@ -15,7 +15,6 @@ import threading
 from pathlib import Path
 
 from fmu_src.runtime.builder import BOOTSTRAP, encode_request
-from fmu_src.runtime.native_model import ENV_STANDIN
 from fmu_src.runtime.plan_format import decode
 from fmu_src.runtime.records import TYPES
 
@@ -41,8 +40,6 @@ def build_prebuilt_plan(cls, staged: Staged, python: str = sys.executable) -> by
     """The plan bytes of ``cls`` (the slave class with the build's start values) at its DefaultExperiment's
     start time, from the builder on the staged sources. RuntimeError with the builder's reason."""
     originals = (LIBRARY, RUNTIME.split(".")[0], PYTHONFMU)
-    if os.environ.get(ENV_STANDIN):            # the stand-in's prototype library has the original name
-        originals = originals[1:]
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     env["NUMBA_DISABLE_JIT"] = "1"
     cmd = [python, "-I", "-B", "-c", _BLOCK % (originals,) + BOOTSTRAP, str(staged.stage), staged.entry_module,

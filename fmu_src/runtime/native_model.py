@@ -1,23 +1,18 @@
 """The native model of a built ``System``: the library's plan of buffers and entries (``ancf_model.native``),
-as the FMU's plan needs it. Runs in the builder process only.
-
-``ANCF_FMU_NATIVE_STANDIN`` (a path to a Python file; tests/proto_native/ in this repository) replaces the
-library's plan by a stand-in with the same contract, until the library's native entries exist.
+as the FMU's plan needs it. Runs in the builder process only: it builds the buffers and runs no kernel (the
+builder sets NUMBA_DISABLE_JIT; the native init in the FMU computes the consistent state).
 """
 from __future__ import annotations
 
-import importlib.util
-import os
 from dataclasses import dataclass
 from typing import Optional, Sequence, Tuple
 
-try:
+try:        # at import, so that the build bundles these modules; a Python without numpy fails in native_model()
     from ancf_model.native import abi as _abi, plan as _plan
     from ancf_model.native import controller as _controller  # noqa: F401 - the plan imports it late: bundle it
-except ImportError:                 # a library without native entries: only the stand-in can build
+except ImportError as exc:
     _abi = _plan = None
-
-ENV_STANDIN = "ANCF_FMU_NATIVE_STANDIN"
+    _MISSING = exc
 
 
 @dataclass
@@ -40,20 +35,10 @@ class NativeModel:
     t0_dependent: bool = True
 
 
-def _standin(path: str):
-    spec = importlib.util.spec_from_file_location("ancf_fmu_native_standin", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
 def native_model(slave: str, family: str, system, mech: dict, integ: dict, t0: float) -> NativeModel:
     """The native model of ``system`` (built from ``mech``) with the integrator settings ``integ`` at ``t0``."""
-    standin = os.environ.get(ENV_STANDIN)
-    if standin:
-        return NativeModel(**_standin(standin).native_model(slave, family, mech, integ, t0))
     if _plan is None:
-        raise ImportError("ancf_model.native: this library has no native entries")
+        raise _MISSING
     if family == "controller":
         plan = _plan.build_controller_plan(system, t0=t0)
     else:

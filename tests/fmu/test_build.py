@@ -14,7 +14,7 @@ import pytest
 fmpy = pytest.importorskip("fmpy")
 from fmpy import read_model_description  # noqa: E402
 
-from fmu_support import ROOT, SC_OUT, native_object  # noqa: E402
+from fmu_support import ROOT, SC_OUT  # noqa: E402
 from fmu_src.packaging import binary  # noqa: E402
 from fmu_src.packaging.binary import glibc_floor  # noqa: E402
 from fmu_src.packaging.build import build  # noqa: E402
@@ -85,14 +85,13 @@ def glibc_floor_of(path):
         return glibc_floor(so)
 
 
-def test_module_names_are_content_hashes(fmus, tmp_path, tmp_path_factory):
+def test_module_names_are_content_hashes(fmus, tmp_path):
     """Same source: the same bundled module names and GUID; a different start value: a different slave module
     and GUID, the same library, and a prebuilt plan for the new start value."""
     _, paths = fmus
-    native = native_object(tmp_path_factory)
-    again = build(["SliderCrank"], dest=tmp_path / "same", cross_check=False, verbose=False, native=native)
+    again = build(["SliderCrank"], dest=tmp_path / "same", cross_check=False, verbose=False)
     other = build(["SliderCrank"], dest=tmp_path / "other", overrides={"SliderCrank": {"E_rod": 1e8}},
-                  cross_check=False, verbose=False, native=native)
+                  cross_check=False, verbose=False)
     a, b, c = _names(paths["SliderCrank"]), _names(again["SliderCrank"]), _names(other["SliderCrank"])
     assert a == b
     assert c["slave_module"] != a["slave_module"] and c["module"] == a["module"]
@@ -117,13 +116,13 @@ def test_build_help():
         assert opt in proc.stdout
 
 
-def test_a_bad_set_names_the_parameter(tmp_path, tmp_path_factory):
+def test_a_bad_set_names_the_parameter(tmp_path):
     with pytest.raises(ValueError, match="unknown parameter/input in --set: \\['E_rood'\\]"):
         build(["SliderCrank"], dest=tmp_path, overrides={"SliderCrank": {"E_rood": 1.0}}, cross_check=False,
-              verbose=False, native=native_object(tmp_path_factory))
+              verbose=False)
     with pytest.raises(ValueError, match="E_rod = -1.0 is invalid"):
         build(["SliderCrank"], dest=tmp_path, overrides={"SliderCrank": {"E_rod": -1.0}}, cross_check=False,
-              verbose=False, native=native_object(tmp_path_factory))
+              verbose=False)
 
 
 def test_rename_imports():

@@ -12,7 +12,7 @@ fmpy = pytest.importorskip("fmpy")
 from fmpy import extract  # noqa: E402
 
 from fmu_support import (SC_OUT, SU_OUT, Instance, c_compiler, c_host_args, compile_c_host,  # noqa: E402
-                         lib_sim, lockstep, parse_c_host, scrubbed_env, standin_lacks, torque, unzipped)
+                         lib_sim, lockstep, parse_c_host, scrubbed_env, torque, unzipped)
 
 
 def test_fmpy_api_equals_library_slider_crank(fmus):
@@ -28,7 +28,6 @@ def test_fmpy_api_equals_library_slider_crank(fmus):
 
 
 def test_fmpy_api_equals_library_spin_up_speed_drive(fmus):
-    standin_lacks("the held-speed drive")
     _, paths = fmus
     inst = Instance(paths["SpinUp"], params={"drive": "speed", "elements": 1, "modes": 1})
     sim = lib_sim("SpinUp", {"drive": "speed", "elements": 1, "modes": 1})

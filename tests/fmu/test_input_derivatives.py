@@ -6,7 +6,7 @@ import pytest
 fmpy = pytest.importorskip("fmpy")
 from fmpy.util import read_csv  # noqa: E402
 
-from fmu_support import Instance, Simulation, max_rel_error, slider_crank, standin_lacks  # noqa: E402
+from fmu_support import Instance, Simulation, max_rel_error, slider_crank  # noqa: E402
 from fmu_src.packaging.cross_check import write_input_file  # noqa: E402
 from fmu_src.packaging.slaves import fmu_parameters  # noqa: E402
 
@@ -33,7 +33,6 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
     (fmpy 0.3.32's simulate_fmu(set_input_derivatives=True) cannot drive an FMU that has not exactly 9
     continuous inputs: it assigns the derivatives to an array of 9, "ValueError: Can only assign sequence of
     same size"; so this test does what that loop does, with FMU2Slave.)"""
-    standin_lacks("input derivatives")
     _, paths = fmus
     inp = read_csv(str(write_input_file("SliderCrank", tmp_path / "SliderCrank_in.csv", 1.6, 0.01)))
     params, integ = fmu_parameters("SliderCrank")       # the FMU's default configuration
@@ -71,7 +70,6 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
 def test_speed_drive_follows_a_ramp_exactly_with_its_derivative(fmus):
     """SpinUp, drive = speed, commanded speed a t given with its derivative a at a 10 ms step: the hub speed is
     a t and the angle a t^2 / 2 at every communication point (the prescribed motion is integrated exactly)."""
-    standin_lacks("the held-speed drive")
     _, paths = fmus
     a = 0.4
     inst = Instance(paths["SpinUp"], params={"drive": "speed", "elements": 1, "modes": 1}, logging_on=False)
