@@ -3,30 +3,26 @@
 Only declarations and data live here; the mapping is in fmu_src/runtime. The build bundles this
 script with the imports below rewritten to per-FMU module names.
 """
-from pythonfmu import DefaultExperiment
-
-from fmu_src.runtime import (AncfSlaveBase, CrossCheck, FmiError, calculated, chosen, int_param,
-                             integrator_variables, real_input, real_output, real_param, str_param)
+from fmu_src.runtime import (AncfSlaveBase, FmiError, calculated, chosen, int_param, integrator_variables,
+                             real_input, real_output, real_param, str_param)
+from fmu_src.runtime.build_data import record_cross_check, record_experiment
 from fmu_src.runtime.status import WARNING
 from ancf_model import checks
-from ancf_model.drives import crank_torque_law
 from ancf_model.forces import FORMULATIONS
-from ancf_model.mechanisms import SLIDER_CRANK_MODELS, slider_crank
+from ancf_model.mechanisms import SLIDER_CRANK_MODELS, fmu_record, slider_crank
 from ancf_model.mechanisms.models import resolve
 from ancf_model.modes import MAX_MODES
-from ancf_model.selection import FMU_DEFAULT_STEP, fmu_selection
+from ancf_model.selection import fmu_selection
 
 BUILD_DEFAULTS: dict = {}  # start-value overrides, written by build_fmu.py
 
-_ACCURACY = 0.03
-_DEFAULT = fmu_selection("slider-crank", _ACCURACY)     # the integrator settings of an explicit model letter
+#: the mechanism's facts: DefaultExperiment, accuracy, the cross-check input and its law (the paper's crank
+#: torque, 0 after its cut). The DefaultExperiment step is stop time / 1000, the smallest interval fmpy uses
+#: by default; a master holds the torque over each step (docs/stability.md).
+_RECORD = fmu_record("SliderCrank")
+_ACCURACY = _RECORD.fmu.accuracy
+_DEFAULT = fmu_selection(_RECORD.name, _ACCURACY)     # the integrator settings of an explicit model letter
 _MODEL = " the model"
-#: DefaultExperiment step: stop time / 1000, the smallest interval fmpy uses by default (it doubles a step
-#: until there are at most 1000 intervals). A master holds the torque over each step: the shorter the step,
-#: the closer the held torque to the law (docs/stability.md).
-_STEP = FMU_DEFAULT_STEP["slider-crank"]
-#: the paper's crank torque law, 0 after its cut at t_off: the input of the cross-check files
-_TORQUE = crank_torque_law()
 
 
 def _make_system(**kwargs):
@@ -49,7 +45,7 @@ class SliderCrank(AncfSlaveBase):
     description = ("Flexible slider-crank mechanism with ANCF/CMA beam links, driven by a crank torque input. "
                    "Runs natively; parameters other than the start values need python3 with numpy to build "
                    "the model (documentation/index.html).")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=1.6, step_size=_STEP)
+    default_experiment = record_experiment(_RECORD)
 
     make_system = staticmethod(_make_system)
     DEFAULT_INTEGRATOR = {"rho_inf": _DEFAULT.rho_inf, "h_max": _DEFAULT.h_max}
@@ -99,13 +95,13 @@ class SliderCrank(AncfSlaveBase):
         real_output("slider_velocity", "m/s", "Slider velocity", nominal=0.5),
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
-    CROSS_CHECK = CrossCheck(inputs=lambda t: {"crank_torque": _TORQUE(t)}, events=(_TORQUE.t_off,))
+    CROSS_CHECK = record_cross_check(_RECORD)
 
     select = staticmethod(fmu_selection)
 
     @classmethod
     def selection_name(cls, mech):
-        return "slider-crank"
+        return _RECORD.name
 
     @classmethod
     def selection_mesh(cls, sel):

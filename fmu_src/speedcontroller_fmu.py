@@ -16,11 +16,14 @@ from pythonfmu import DefaultExperiment
 from fmu_src.runtime import AncfSlaveBase, SspSystem, int_param, real_input, real_output, real_param, str_param
 from ancf_model.control import (MAX_FILTER_ORDER, SETPOINT_PROFILE_DEFAULTS, SETPOINT_SOURCES,
                                 SPEED_CONTROL_DEFAULTS, speed_controller)
+from ancf_model.mechanisms import fmu_record
 
 BUILD_DEFAULTS: dict = {}  # start-value overrides, written by build_fmu.py
 
 _GAINS = SPEED_CONTROL_DEFAULTS
 _PROFILE = SETPOINT_PROFILE_DEFAULTS
+#: the spin_up setpoint's defaults: the Eq. 56 profile of the SpinUp FMU's record
+_SPIN_UP = next(law for law in fmu_record("SpinUp").loads if law.law == "SpinUpProfile").kwargs
 _STOP = 40.0
 
 
@@ -57,8 +60,10 @@ class SpeedController(AncfSlaveBase):
                    nominal=_PROFILE["level_2"]),
         real_param("step_time", _PROFILE["step_time"], "s", "Time of the step to speed_2 (>= ramp_time)",
                    min=0.0, nominal=_PROFILE["step_time"]),
-        real_param("omega_s", 6.0, "rad/s", "Final speed of the Eq. 56 spin-up setpoint", nominal=6.0),
-        real_param("T_s", 15.0, "s", "Spin-up time of the Eq. 56 setpoint", positive=True, nominal=15.0),
+        real_param("omega_s", _SPIN_UP["omega_s"], "rad/s", "Final speed of the Eq. 56 spin-up setpoint",
+                   nominal=_SPIN_UP["omega_s"]),
+        real_param("T_s", _SPIN_UP["T_s"], "s", "Spin-up time of the Eq. 56 setpoint", positive=True,
+                   nominal=_SPIN_UP["T_s"]),
         real_input("speed_setpoint", "rad/s", "Speed setpoint (used when setpoint = input)", nominal=5.0),
         real_input("measured_speed", "rad/s", "Measured speed (SliderCrank's crank_speed)", nominal=5.0),
         real_output("torque", "N.m", "Torque command sampled at the start of the last step and held over it "

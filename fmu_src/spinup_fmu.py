@@ -7,13 +7,12 @@ The beam and profile data (length, density, area, E, second_moment, omega_s, T_s
 "the case's": Simo & Vu-Quoc's or Wu & Haug's values; a value set is used as given. <name>_in_use tells the
 value in use.
 """
-from pythonfmu import DefaultExperiment
-
-from fmu_src.runtime import (AncfSlaveBase, CrossCheck, FmiError, calculated, chosen, int_param,
-                             integrator_variables, real_input, real_output, real_param, str_param)
+from fmu_src.runtime import (AncfSlaveBase, FmiError, calculated, chosen, int_param, integrator_variables,
+                             real_input, real_output, real_param, str_param)
+from fmu_src.runtime.build_data import record_cross_check, record_experiment
 from ancf_model import checks
 from ancf_model.forces import FORMULATIONS
-from ancf_model.mechanisms import SPIN_UP_CASES, SPIN_UP_MODELS, spin_up
+from ancf_model.mechanisms import SPIN_UP_CASES, SPIN_UP_MODELS, fmu_record, spin_up
 from ancf_model.mechanisms.models import resolve
 from ancf_model.mechanisms.spin_up import DRIVES
 from ancf_model.modes import MAX_MODES
@@ -21,9 +20,12 @@ from ancf_model.selection import fmu_selection
 
 BUILD_DEFAULTS: dict = {}  # start-value overrides, written by build_fmu.py
 
-_CASE = "simo"
-_ACCURACY = 0.03
-_DEFAULT = fmu_selection(f"spin-up-{_CASE}", _ACCURACY)   # the integrator settings of an explicit model letter
+#: the mechanism's facts (the record of the default case): DefaultExperiment, accuracy, no cross-check input
+#: (the built-in Eq. 56 profile drives the hub)
+_RECORD = fmu_record("SpinUp")
+_CASE = _RECORD.name.rsplit("-", 1)[1]            # spin-up-<case>
+_ACCURACY = _RECORD.fmu.accuracy
+_DEFAULT = fmu_selection(_RECORD.name, _ACCURACY)   # the integrator settings of an explicit model letter
 _SIMO = SPIN_UP_CASES["simo"]
 _WU = SPIN_UP_CASES["wu"]
 _MODEL_VAR = str_param("model", "auto", "auto (the cheapest measured configuration within accuracy for the case: "
@@ -45,7 +47,7 @@ class SpinUp(AncfSlaveBase):
     description = ("Spin-up of a flexible ANCF/CMA beam clamped to a hub: the built-in Eq. 56 profile, a "
                    "hub_speed input or a hub_torque input drives the hub. Runs natively; parameters other than "
                    "the start values need python3 with numpy to build the model (documentation/index.html).")
-    default_experiment = DefaultExperiment(start_time=0.0, stop_time=30.0, step_size=1e-2)
+    default_experiment = record_experiment(_RECORD)
 
     make_system = staticmethod(spin_up)
     DEFAULT_INTEGRATOR = {"rho_inf": _DEFAULT.rho_inf, "h_max": _DEFAULT.h_max}
@@ -100,7 +102,7 @@ class SpinUp(AncfSlaveBase):
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
     #: the default drive is the built-in profile: the inputs are unused (zero)
-    CROSS_CHECK = CrossCheck(inputs=lambda t: {"hub_speed_command": 0.0, "hub_torque": 0.0})
+    CROSS_CHECK = record_cross_check(_RECORD, unused_inputs=("hub_speed_command", "hub_torque"))
 
     select = staticmethod(fmu_selection)
 

@@ -10,7 +10,7 @@ from fmpy import read_model_description  # noqa: E402
 from fmu_support import SU_OUT, Instance, Simulation, spin_up  # noqa: E402
 from fmu_src.packaging.model_description import package_version  # noqa: E402
 from ancf_model import selection  # noqa: E402
-from ancf_model.mechanisms import SPIN_UP_CASES  # noqa: E402
+from ancf_model.mechanisms import SPIN_UP_CASES, fmu_record  # noqa: E402
 from ancf_model.modes import MAX_MODES  # noqa: E402
 
 CHOSEN = {"SliderCrank": ["formulation", "crank_elements", "crank_modes", "rod_elements", "rod_modes", "rho_inf",
@@ -61,7 +61,12 @@ def test_model_description_tells_the_truth(fmus, name):
     for p in positive:
         assert 0.0 < float(var[p].min) <= 1e-300 and var[p].max is None, p
     assert all(v.nominal is not None and float(v.nominal) > 0 for v in outputs)
-    assert float(var["accuracy"].start) == 0.03
+    # the defaults are the mechanism record's (DefaultExperiment, accuracy), the paper's 3 %
+    record = fmu_record(name).fmu
+    experiment = md.defaultExperiment
+    assert (float(experiment.startTime), float(experiment.stopTime), float(experiment.stepSize)) == \
+        (0.0, record.stop_time, record.step)
+    assert float(var["accuracy"].start) == record.accuracy == 0.03
     assert 0.0 < float(var["accuracy"].min) <= 1e-300 and float(var["accuracy"].max) == 1.0
 
 
