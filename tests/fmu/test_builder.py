@@ -76,7 +76,8 @@ def test_one_message_names_what_was_tried_and_what_is_missing(fmus, c_host, tmp_
 
 
 def test_a_builder_that_does_not_answer_is_killed_at_its_timeout(fmus, c_host, tmp_path):
-    hang = _script(tmp_path, "python3", "exec sleep 60")
+    sleeper = f"sleep 60.{os.getpid()}"      # this test's own (other test sessions may run on the machine)
+    hang = _script(tmp_path, "python3", f"exec {sleeper}")
     env = scrubbed_env(**{ENV_PYTHON: str(hang), ENV_TIMEOUT: "1"})
     start = time.monotonic()
     proc = subprocess.run(_host(c_host, fmus[1]["SliderCrank"]), capture_output=True, text=True, env=env, timeout=60)
@@ -84,7 +85,7 @@ def test_a_builder_that_does_not_answer_is_killed_at_its_timeout(fmus, c_host, t
     assert proc.returncode == 2 and 1.0 <= took < 20, (took, proc.stderr)
     assert f"did not answer within 1 s ({ENV_TIMEOUT}); it did not end; killed" in proc.stderr, proc.stderr
     assert str(hang) in proc.stderr
-    left = subprocess.run(["pgrep", "-f", "sleep 60"], capture_output=True, text=True).stdout.split()
+    left = subprocess.run(["pgrep", "-f", sleeper], capture_output=True, text=True).stdout.split()
     assert not left
 
 
@@ -94,12 +95,22 @@ def _builders(resources):
     return out.stdout.split()
 
 
-def test_the_builder_dies_with_its_host(fmus, c_host):
+#: the real builder (python -I -B -c <bootstrap> <resources> <module> ...) whose plan takes 30 s longer
+_SLOW_BUILDER = ("#!/bin/sh\nexec {python} -I -B -c 'import importlib, sys, time\nsys.path.insert(0, sys.argv[1])\n"
+                 "m = importlib.import_module(sys.argv[2])\nmake = m.make_plan\n"
+                 "m.make_plan = lambda *a: (time.sleep(30), make(*a))[1]\nm.main(sys.argv[1:])' \"$5\" \"$6\" "
+                 "\"$7\" \"$8\" \"$9\"\n")
+
+
+def test_the_builder_dies_with_its_host(fmus, c_host, tmp_path):
     """A host killed (SIGKILL) while its builder works: the builder goes too (PR_SET_PDEATHSIG, and the end of
     its stdin)."""
     path = fmus[1]["SliderCrank"]
     resources = unzipped(path) / "resources"
-    env = scrubbed_env(**{ENV_PYTHON: sys.executable, "ANCF_FMU_STANDIN_SLEEP": "30"})
+    slow = tmp_path / "python3"
+    slow.write_text(_SLOW_BUILDER.format(python=sys.executable))
+    slow.chmod(0o755)
+    env = scrubbed_env(**{ENV_PYTHON: str(slow)})
     host = subprocess.Popen(_host(c_host, path), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     try:
         deadline = time.monotonic() + 20
