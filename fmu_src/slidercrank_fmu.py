@@ -42,9 +42,7 @@ class SliderCrank(AncfSlaveBase):
     """Flexible slider-crank mechanism (ANCF beam crank and connecting rod)."""
 
     author = "cms-ancf-fmu"
-    description = ("Flexible slider-crank mechanism with ANCF/CMA beam links, driven by a crank torque input. "
-                   "Runs natively; parameters other than the start values need python3 with numpy to build "
-                   "the model (documentation/index.html).")
+    description = "Flexible slider-crank mechanism with ANCF/CMA beam links, driven by a crank torque input."
     default_experiment = record_experiment(_RECORD)
 
     make_system = staticmethod(_make_system)

@@ -45,8 +45,7 @@ class SpinUp(AncfSlaveBase):
 
     author = "cms-ancf-fmu"
     description = ("Spin-up of a flexible ANCF/CMA beam clamped to a hub: the built-in Eq. 56 profile, a "
-                   "hub_speed input or a hub_torque input drives the hub. Runs natively; parameters other than "
-                   "the start values need python3 with numpy to build the model (documentation/index.html).")
+                   "hub_speed_command input or a hub_torque input drives the hub.")
     default_experiment = record_experiment(_RECORD)
 
     make_system = staticmethod(spin_up)

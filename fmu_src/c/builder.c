@@ -292,7 +292,7 @@ static int exchange(Child *ch, const Buf *req, uint8_t **plan, size_t *n_plan, c
 int builder_run(Instance *c, uint8_t **plan, size_t *n, char *tried, size_t n_tried, char *err, size_t n_err) {
     Child ch;
     memset(&ch, 0, sizeof ch);
-    const char *requires = c->model.requires ? c->model.requires : "python3 with numpy";
+    const char *requires = c->model.requires ? c->model.requires : "python3 >= 3.9 with numpy, scipy and numba";
     snprintf(tried, n_tried, "no Python");
     if (!find_python(&ch, requires, err, n_err)) return 0;
     snprintf(tried, n_tried, "%s", ch.tried);

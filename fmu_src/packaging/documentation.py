@@ -62,7 +62,7 @@ def documentation(cls, glibc: str) -> bytes:
 <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto}} td,th{{border:1px solid #ccc;padding:2px 6px;
 vertical-align:top}} table{{border-collapse:collapse}}</style></head><body>
 <h1>{name} (FMI 2.0 co-simulation)</h1>
-<p>{html.escape(cls.description)}</p>
+<p>{html.escape(cls.fmu_description())}</p>
 <p>{html.escape(cls.__doc__ or "")} Built by cms-ancf-fmu {package_version()} (a library of planar ANCF beams with
 component-mode-synthesis modes after Iwai &amp; Kobayashi, DETC2003/VIB-48353). DefaultExperiment: {ex.start_time:g}
 to {ex.stop_time:g} s, step {ex.step_size:g} s.</p>

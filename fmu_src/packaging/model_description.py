@@ -123,7 +123,7 @@ def model_description(cls, guid: str, generation_tool: str) -> bytes:
     if problems:
         raise RuntimeError(f"{cls.__name__}: variables without a description: {problems}")
     root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": cls.__name__, "guid": guid, "description": cls.description,
+        "fmiVersion": "2.0", "modelName": cls.__name__, "guid": guid, "description": cls.fmu_description(),
         "author": cls.author, "version": package_version(), "copyright": cls.copyright, "license": cls.license,
         "generationTool": generation_tool, "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
     ET.SubElement(root, "CoSimulation", {"modelIdentifier": cls.__name__, **CAPABILITIES})

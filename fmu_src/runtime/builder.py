@@ -24,6 +24,9 @@ import traceback
 #: what the builder's Python needs (the library's dependencies; numba is imported, never run); one text for
 #: every message that names it
 REQUIREMENTS = "python3 >= 3.9 with numpy, scipy and numba"
+#: the sentence every FMU's description ends with (modelDescription.xml, documentation/index.html)
+RUNTIME_NOTE = (f"Runs natively; parameters other than the start values are built by a separate {REQUIREMENTS} "
+                f"(documentation/index.html).")
 REQUEST_MAGIC = b"ANCFRQST"
 #: what the core runs with ``python -I -B -c`` (fmu_src/c/builder.c holds the same text)
 BOOTSTRAP = ("import sys, importlib\nsys.path.insert(0, sys.argv[1])\n"

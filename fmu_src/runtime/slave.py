@@ -81,6 +81,12 @@ class AncfSlaveBase(Fmi2Slave):
     def value_references(cls) -> Dict[str, int]:
         return {v.name: vr for vr, v in enumerate(cls.declared())}
 
+    @classmethod
+    def fmu_description(cls) -> str:
+        """The description of the FMU: the slave's, then what the runtime needs (one text for every FMU)."""
+        from .builder import RUNTIME_NOTE
+        return f"{cls.description} {RUNTIME_NOTE}"
+
     # ----------------------------------------------------------------- parameters -> library
     @classmethod
     def check(cls, values: Dict[str, Any]):

@@ -176,3 +176,22 @@ def test_plans_are_kept_across_reset(fmus):
         assert all(s == FMI_OK for s, _, m in inst.messages if BUILDING in m)
     finally:
         inst.close()
+
+
+def test_every_text_names_the_same_requirements(fmus):
+    """What a host needs for other parameters is one text: the builder's errors (above), each FMU's
+    modelDescription and documentation, and the C core's fallback name it alike, and nothing else names numpy."""
+    import html
+    import zipfile
+    from fmpy import read_model_description
+    dest, _ = fmus
+    c_source = (Path(__file__).resolve().parents[2] / "fmu_src" / "c" / "builder.c").read_text()
+    texts = {"builder.c": c_source[c_source.index("c->model.requires ?"):][:200]}
+    for name in ("SliderCrank", "SpinUp", "SpeedController"):
+        path = Path(dest) / f"{name}.fmu"
+        texts[f"{name} modelDescription"] = read_model_description(str(path)).description
+        with zipfile.ZipFile(path) as z:
+            texts[f"{name} documentation"] = html.unescape(z.read("documentation/index.html").decode())
+    for where, text in texts.items():
+        assert REQUIREMENTS in text, where
+        assert "numpy" not in text.replace(REQUIREMENTS, ""), where
