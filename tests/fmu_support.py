@@ -22,7 +22,7 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-from fmu_src.packaging.binary import find_c_compiler  # noqa: E402
+from fmu_src.packaging.binary import find_c_compiler, link_command  # noqa: E402
 from fmu_src.packaging.build import build  # noqa: E402
 from fmu_src.packaging.cross_check import write_cross_check  # noqa: E402
 from fmu_src.packaging.slaves import fmu_parameters, with_cross_check  # noqa: E402
@@ -45,9 +45,11 @@ def built_fmus(tmp_path_factory):
     """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) and short cross-check files of the
     mechanisms, built once per session."""
     if "fmus" not in _BUILT:
-        if find_c_compiler() is None:
+        try:
+            link_command()
+        except RuntimeError as exc:
             import pytest
-            pytest.skip("no C compiler (cc, gcc, clang) on PATH: the FMU binary cannot be built")
+            pytest.skip(f"the FMU binary cannot be built: {exc}")
         dest = tmp_path_factory.mktemp("fmus")
         paths = build(dest=dest, cross_check=False, verbose=False)
         mechanisms = with_cross_check()
@@ -207,14 +209,19 @@ def lib_sim(name, mech=None, **integ):
 
 # ----------------------------------------------------------------------------- the C host
 def c_compiler():
-    return find_c_compiler()
+    """The compiler command of the test hosts: cc, gcc or clang on PATH, else zig's (the test extra), else None."""
+    found = find_c_compiler()
+    if found:
+        return [found]
+    import importlib.util
+    return [sys.executable, "-m", "ziglang", "cc"] if importlib.util.find_spec("ziglang") else None
 
 
 def compile_c_host(dest):
     cc = c_compiler()
     exe = Path(dest) / "fmu_host"
-    proc = subprocess.run([cc, "-O1", "-g", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
-                           str(ROOT / "tests" / "c_host" / "fmu_host.c"), "-ldl", "-pthread"],
+    proc = subprocess.run(cc + ["-O1", "-g", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
+                                str(ROOT / "tests" / "c_host" / "fmu_host.c"), "-ldl", "-pthread"],
                           capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return exe

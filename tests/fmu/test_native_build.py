@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from fmu_src.packaging import native, native_toolchain as tools
-from fmu_src.packaging.binary import find_c_compiler
+from fmu_support import c_compiler
 from fmu_src.packaging.native import NativeBuildError
 
 REGISTRY = "ancf_model.native.cfuncs"
@@ -53,12 +53,12 @@ def gcc_build(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def native_host(tmp_path_factory):
-    cc = find_c_compiler()
+    cc = c_compiler()
     if cc is None:
         pytest.skip("no C compiler for the test host")
     exe = tmp_path_factory.mktemp("native_host") / "native_host"
-    subprocess.run([cc, "-O2", "-Wall", "-Wextra", "-Werror", f"-I{tools.C_NATIVE_DIR}", str(HOST_C), "-o", str(exe),
-                    "-ldl"], check=True)
+    subprocess.run(cc + ["-O2", "-Wall", "-Wextra", "-Werror", f"-I{tools.C_NATIVE_DIR}", str(HOST_C), "-o",
+                         str(exe), "-ldl"], check=True)
     return exe
 
 
