@@ -109,6 +109,30 @@ def test_module_names_are_content_hashes(fmus, tmp_path):
     assert plans[0].digest != plans[1].digest and list(plans[0].F) != list(plans[1].F)
 
 
+@pytest.mark.parametrize("name", ["SliderCrank", "SpinUp", "SpeedController"])
+def test_the_prebuilt_plan_is_the_library_plan_bit_for_bit(fmus, name):
+    """resources/plan.bin, made by the FMU's builder on its bundled sources with numba's JIT off (no kernel
+    compiled or run), holds the buffers the library's plan API gives in this process, byte for byte."""
+    import numpy as np
+    from ancf_model.integrators import make_integrator
+    from ancf_model.native.plan import build_controller_plan, mechanism_plan
+    from fmu_src.packaging.slaves import fmu_parameters, slave_class
+    dest, _ = fmus
+    with zipfile.ZipFile(dest / f"{name}.fmu") as z:
+        plan = decode(z.read("resources/plan.bin"))
+    cls = slave_class(name)
+    if cls.FAMILY == "controller":
+        ref = build_controller_plan(cls.make_system(**fmu_parameters(name)[0]), t0=0.0)
+    else:
+        mech, integ = fmu_parameters(name)
+        system = cls.make_system(**mech)
+        ref = mechanism_plan(system, make_integrator(system, "generalized_alpha", **integ), 0.0)
+    assert plan.family == ref.family
+    for key in ("F", "I", "S0", "SI0"):
+        got, want = np.asarray(getattr(plan, key)), getattr(ref, key)
+        assert got.dtype == want.dtype and got.tobytes() == want.tobytes(), key
+
+
 def test_build_help():
     proc = subprocess.run([sys.executable, str(ROOT / "build_fmu.py"), "--help"], capture_output=True, text=True)
     assert proc.returncode == 0
