@@ -169,7 +169,8 @@ torque = crank_torque_law()
 
 def lockstep(inst, sim, outputs, h, n, fmu_input, lib_input, law):
     """Step the FMU and a library Simulation side by side with the same held input ``law(t)``; after
-    every step the outputs agree to 1e-9 (relative, absolute below 1)."""
+    every step the outputs are the same numbers, bit for bit (the FMU's binary runs the library's entries
+    compiled ahead of time, the library the same entries through numba's JIT)."""
     t = 0.0
     for _ in range(n):
         value = law(t)
@@ -180,7 +181,7 @@ def lockstep(inst, sim, outputs, h, n, fmu_input, lib_input, law):
         t = t + h
         ref = [sim.outputs()[o] for o in outputs]
         got = inst.get(outputs)
-        assert np.all(np.abs(np.subtract(got, ref)) <= 1e-9 * np.maximum(1.0, np.abs(ref))), (t, got, ref)
+        assert got == ref, (t, got, ref)
 
 
 def fmpy_command():

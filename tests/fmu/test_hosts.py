@@ -21,7 +21,7 @@ def test_fmpy_api_equals_library_slider_crank(fmus):
     inst = Instance(paths["SliderCrank"], params=params)
     sim = lib_sim("SliderCrank", {"E_rod": 1e8}, h_max=5e-4)
     try:
-        assert np.allclose(inst.get(SC_OUT), [sim.outputs()[n] for n in SC_OUT], rtol=0, atol=1e-12)
+        assert inst.get(SC_OUT) == [sim.outputs()[n] for n in SC_OUT]
         lockstep(inst, sim, SC_OUT, 2e-3, 50, "crank_torque", "crank_torque", torque)
     finally:
         inst.close()
