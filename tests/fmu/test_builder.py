@@ -195,3 +195,41 @@ def test_every_text_names_the_same_requirements(fmus):
     for where, text in texts.items():
         assert REQUIREMENTS in text, where
         assert "numpy" not in text.replace(REQUIREMENTS, ""), where
+
+
+#: the builder's work for SliderCrank with E_rod set, as the builder process does it (numba's JIT off),
+#: with a profiler: prints the library functions it called from the integration's and the entries' modules
+_PROFILED_PLAN = r"""
+import json, os, sys
+os.environ["NUMBA_DISABLE_JIT"] = "1"
+sys.path.insert(0, sys.argv[1])
+from fmu_src.packaging.slaves import slave_class
+KERNELS = ("compiled/assembly.py", "integrators/generalized_alpha/step.py", "integrators/generalized_alpha/drivers.py",
+           "integrators/generalized_alpha/python_driver.py", "native/mechanism.py", "native/restart.py",
+           "native/controller.py")
+cls = slave_class("SliderCrank")
+called = set()
+def profile(frame, event, arg):
+    name = frame.f_code.co_filename.replace(os.sep, "/")
+    if event == "call" and "/ancf_model/" in name:
+        called.add((name.split("/ancf_model/")[-1], frame.f_code.co_name))
+values = dict(cls.start_values(), E_rod=1e8)
+sys.setprofile(profile)
+plan = cls.build_plan(values, 0.0, 0)
+sys.setprofile(None)
+print(json.dumps({"kernels": sorted(f"{f}:{n}" for f, n in called if f in KERNELS), "plan": plan.family,
+                  "library": len(called)}))
+"""
+
+
+def test_the_builder_runs_no_kernel_of_the_integration():
+    """The plan is buffers only: building it calls no function of the assembly, the generalized-alpha step
+    or the native entries (the consistent state at t0 is the native init's, in the FMU)."""
+    import json
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.run([sys.executable, "-c", _PROFILED_PLAN, str(root)], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    got = json.loads(proc.stdout.splitlines()[-1])
+    assert got["plan"] == "mechanism" and got["library"] > 20          # it did build the model
+    assert got["kernels"] == [], got["kernels"]
