@@ -1,7 +1,10 @@
 """Shared helpers of the FMU tests (tests/fmu/, tests/test_cosim.py): one build of the FMUs per test session,
 an fmpy FMU2Slave wrapper that captures the log, the C host, and library runs to compare with.
 
-The build is fmu_src.packaging (imported from the repository's root, which this module puts on sys.path)."""
+The build is fmu_src.packaging (imported from the repository's root, which this module puts on sys.path).
+The FMUs' builder process (the python3 that builds the model for parameters other than the start values)
+is this Python (``ANCF_FMU_PYTHON``, set for the whole session: it has numpy, scipy and numba). The FMUs link
+the library's native entries (ancf_model.native.cfuncs), compiled ahead of time by the build (cached)."""
 import math
 import os
 import shutil
@@ -19,16 +22,17 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
-from fmu_src.packaging.binary import find_c_compiler  # noqa: E402
+from fmu_src.packaging.binary import find_c_compiler, link_command  # noqa: E402
 from fmu_src.packaging.build import build  # noqa: E402
 from fmu_src.packaging.cross_check import write_cross_check  # noqa: E402
-from fmu_src.packaging.python_config import ENV_PYTHON, ENV_SITE  # noqa: E402
 from fmu_src.packaging.slaves import fmu_parameters, with_cross_check  # noqa: E402
 from ancf_model.drives import crank_torque_law  # noqa: E402
 from ancf_model.mechanisms import slider_crank, spin_up  # noqa: E402
 from ancf_model.simulation import Simulation  # noqa: E402
 
 SHORT = {"SliderCrank": 0.2, "SpinUp": 0.5}    # cross-check horizons for the tests [s]
+ENV_PYTHON, ENV_TIMEOUT = "ANCF_FMU_PYTHON", "ANCF_FMU_BUILDER_TIMEOUT"
+os.environ[ENV_PYTHON] = sys.executable           # the builder process of every FMU in this session
 FMI_OK, FMI_WARNING, FMI_DISCARD, FMI_ERROR, FMI_FATAL = 0, 1, 2, 3, 4
 SC_OUT = ("rod_midpoint_deflection", "crank_angle", "crank_speed", "slider_position", "slider_velocity")
 SU_OUT = ("tip_transverse_deflection", "tip_longitudinal_deflection", "midpoint_transverse_deflection",
@@ -38,14 +42,16 @@ _BUILT = {}
 
 
 def built_fmus(tmp_path_factory):
-    """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) with our binary and short cross-check
-    files of the mechanisms, built once per session."""
+    """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) and short cross-check files of the
+    mechanisms, built once per session."""
     if "fmus" not in _BUILT:
-        if find_c_compiler() is None:
+        try:
+            link_command()
+        except RuntimeError as exc:
             import pytest
-            pytest.skip("no C compiler (cc, gcc, clang) on PATH: our FMI binary cannot be built")
+            pytest.skip(f"the FMU binary cannot be built: {exc}")
         dest = tmp_path_factory.mktemp("fmus")
-        paths = build(dest=dest, cross_check=False, verbose=False, binary="ours")
+        paths = build(dest=dest, cross_check=False, verbose=False)
         mechanisms = with_cross_check()
         for name in mechanisms:
             write_cross_check(name, dest, stop_time=SHORT[name])
@@ -163,7 +169,8 @@ torque = crank_torque_law()
 
 def lockstep(inst, sim, outputs, h, n, fmu_input, lib_input, law):
     """Step the FMU and a library Simulation side by side with the same held input ``law(t)``; after
-    every step the outputs agree to 1e-9 (relative, absolute below 1)."""
+    every step the outputs are the same numbers, bit for bit (the FMU's binary runs the library's entries
+    compiled ahead of time, the library the same entries through numba's JIT)."""
     t = 0.0
     for _ in range(n):
         value = law(t)
@@ -174,7 +181,7 @@ def lockstep(inst, sim, outputs, h, n, fmu_input, lib_input, law):
         t = t + h
         ref = [sim.outputs()[o] for o in outputs]
         got = inst.get(outputs)
-        assert np.all(np.abs(np.subtract(got, ref)) <= 1e-9 * np.maximum(1.0, np.abs(ref))), (t, got, ref)
+        assert got == ref, (t, got, ref)
 
 
 def fmpy_command():
@@ -203,23 +210,30 @@ def lib_sim(name, mech=None, **integ):
 
 # ----------------------------------------------------------------------------- the C host
 def c_compiler():
-    return find_c_compiler()
+    """The compiler command of the test hosts: cc, gcc or clang on PATH, else zig's (the test extra), else None."""
+    found = find_c_compiler()
+    if found:
+        return [found]
+    import importlib.util
+    return [sys.executable, "-m", "ziglang", "cc"] if importlib.util.find_spec("ziglang") else None
 
 
 def compile_c_host(dest):
     cc = c_compiler()
     exe = Path(dest) / "fmu_host"
-    proc = subprocess.run([cc, "-O1", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
-                           str(ROOT / "tests" / "c_host" / "fmu_host.c"), "-ldl"], capture_output=True, text=True)
+    proc = subprocess.run(cc + ["-O1", "-g", "-Wall", "-Wextra", "-Werror", "-o", str(exe),
+                                str(ROOT / "tests" / "c_host" / "fmu_host.c"), "-ldl", "-pthread"],
+                          capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return exe
 
 
 def scrubbed_env(**extra):
-    """The environment of a plain C tool: no LD_PRELOAD, no PYTHONPATH, no Python home or venv."""
+    """The environment of a plain C tool: no LD_PRELOAD, no PYTHONPATH, no Python home or venv, no builder
+    Python (``extra`` adds what a test needs)."""
     env = {k: v for k, v in os.environ.items()
            if k not in ("LD_PRELOAD", "LD_LIBRARY_PATH", "PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV",
-                        "PYTHONSTARTUP", "PYTHONMALLOC", ENV_PYTHON, ENV_SITE)}
+                        "PYTHONSTARTUP", "PYTHONMALLOC", ENV_PYTHON, ENV_TIMEOUT)}
     env["PATH"] = "/usr/local/bin:/usr/bin:/bin"
     env.update(extra)
     return env
@@ -251,6 +265,7 @@ def max_rel_error(y, y_ref):
 
 
 __all__ = ["ROOT", "SHORT", "FMI_OK", "FMI_WARNING", "FMI_DISCARD", "FMI_ERROR", "FMI_FATAL", "SC_OUT",
-           "SU_OUT", "built_fmus", "unzipped", "Instance", "fresh_instance_works", "FMPY_WORKER", "torque", "lockstep",
+           "SU_OUT", "ENV_PYTHON", "ENV_TIMEOUT", "built_fmus", "unzipped", "Instance", "fresh_instance_works", "FMPY_WORKER", "torque",
+           "lockstep",
            "fmpy_command", "lib_sim", "c_compiler", "compile_c_host", "scrubbed_env", "c_host_args", "parse_c_host",
            "max_rel_error", "slider_crank", "spin_up", "Simulation", "math", "shutil"]

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from fmu_src.packaging import native, native_toolchain as tools
-from fmu_src.packaging.binary import find_c_compiler
+from fmu_support import c_compiler
 from fmu_src.packaging.native import NativeBuildError
 
 REGISTRY = "ancf_model.native.cfuncs"
@@ -53,21 +53,21 @@ def gcc_build(tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def native_host(tmp_path_factory):
-    cc = find_c_compiler()
+    cc = c_compiler()
     if cc is None:
         pytest.skip("no C compiler for the test host")
     exe = tmp_path_factory.mktemp("native_host") / "native_host"
-    subprocess.run([cc, "-O2", "-Wall", "-Wextra", "-Werror", f"-I{tools.C_NATIVE_DIR}", str(HOST_C), "-o", str(exe),
-                    "-ldl"], check=True)
+    subprocess.run(cc + ["-O2", "-Wall", "-Wextra", "-Werror", f"-I{tools.C_NATIVE_DIR}", str(HOST_C), "-o",
+                         str(exe), "-ldl"], check=True)
     return exe
 
 
 def slider_crank_default():
     """The SliderCrank FMU's model at its default configuration (the slave's own parameter mapping)."""
-    from fmu_src.slidercrank_fmu import SliderCrank
-    slave = SliderCrank(instance_name="native", resources="/tmp", visible=False)
-    mech, integ = slave._configuration()
-    return SliderCrank.Simulation(SliderCrank.make_system(**mech), t0=0.0, **integ)
+    from ancf_model.simulation import Simulation
+    from fmu_src.packaging.slaves import fmu_parameters, slave_class
+    mech, integ = fmu_parameters("SliderCrank")
+    return Simulation(slave_class("SliderCrank").make_system(**mech), t0=0.0, **integ)
 
 
 @pytest.fixture(scope="session")
