@@ -5,6 +5,7 @@
     law_value         a time law of the system at t (with the system's inputs)
     outputs           every compiled output at once
     energy            strain energy of every element
+    largest_axial_strain  the plausibility of a state: its largest axial strain, and where
 
 Elastic forces come from each formulation's kernel (``forces``), loads from ``loads.load_force``,
 constraint rows from ``joints.constraint_row``, laws from ``drives.law_eval``. Element and load vectors
@@ -274,6 +275,33 @@ def restore_controllers(F, I, dyn, saved):
         o = I[I[H_LAW] + LAW_W * I[I[H_CTRL] + CTRL_W * c] + 1]
         for k in range(LAW_PARAMS):
             dyn[o + k] = saved[c, k]
+
+
+@njit
+def largest_axial_strain(F, I, V, Wk, z):
+    """(largest |axial strain| ||r'| - 1| over the Gauss points of every element at z, its element; -1 if
+    there is none): the plausibility of a state (Eq. 39)."""
+    N1 = V[2]
+    q = Wk[0]
+    full_coordinates(F, I, z, q)
+    worst, where = 0.0, -1
+    for el in range(I[H_NEL]):
+        row = I[H_EL] + EL_W * el
+        body = I[row]
+        brow = I[H_BODY] + BODY_W * body
+        nv, ng = I[brow + 1], I[brow + 2]
+        length = F[I[brow + 3] + 2]
+        dofs = I[row + 1]
+        for g in range(ng):
+            rx = 0.0
+            ry = 0.0
+            for A in range(nv):
+                rx += N1[body, g, A] * q[I[dofs + 2 * A]]
+                ry += N1[body, g, A] * q[I[dofs + 2 * A + 1]]
+            strain = abs(np.sqrt(rx * rx + ry * ry) / length - 1.0)
+            if not strain <= worst:
+                worst, where = strain, el
+    return worst, where
 
 
 @njit

@@ -32,6 +32,7 @@ Tables (one row each, ``*_W`` ints wide, in ``I``; "F@" marks an offset into ``F
   mass        the reduced mass, dense (F@) and as CSR rows (I@ptr, I@col, F@val)
   band        I@pos: where each row of the Newton iteration matrix [[M, K], G^T; G, 0] goes in the order
               (reverse Cuthill-McKee) that narrows its band; kl, ku: the band in that order (``linalg``)
+  breakpoints F@ the times where a law's value or a derivative jumps, ascending (``TimeLaw.breakpoints``)
   options     F@ the integrator options (generalized_alpha.method's O_* slots; a native plan only)
   outputs     I@ the output table (System._tables: rows code, law, @idx, n_idx, @data, n_data, offsets
               relative to the table), F@ its floats, I@ one unwrap flag per output (a native plan only)
@@ -45,7 +46,7 @@ from ..native.abi import ABI_VERSION, FAMILY_MECHANISM, I_ABI, I_FAMILY, I_NF, I
  H_QFIX, H_ZIDX, H_MASS, H_BODY, H_EL, H_LOAD, H_CON, H_LAW, H_INPUTS, H_SCALE,
  H_KL, H_KU, H_MPTR, H_MCOL, H_MVAL, H_NVMAX, H_NGMAX, H_KA, H_KB, H_N1, H_N2, H_GW, H_PERM,
  H_NCTRL, H_CTRL, H_ND, H_NDRIVE, H_DRIVE, H_OPTS, H_NOUT, H_OUT, H_OUTF,
- H_UNWRAP) = range(N_ABI_SLOTS, N_ABI_SLOTS + 44)
+ H_UNWRAP, H_NBRK, H_BRK) = range(N_ABI_SLOTS, N_ABI_SLOTS + 46)
 HEADER = 64
 BODY_W, EL_W, LOAD_W, CON_W, LAW_W, CTRL_W, DRIVE_W = 4, 2, 7, 6, 3, 7, 2
 

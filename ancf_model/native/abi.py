@@ -27,7 +27,7 @@ SZ_NS, SZ_NSI, SZ_NW, SZ_NWI, SZ_NIN, SZ_NOUT, SZ_NINFO, SZ_ABI = range(8)
 N_SIZES = 8
 
 # statuses: 0 ok; > 0 the step failed (the generalized-alpha statuses); < 0 a bad argument
-OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION = range(7)
+OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION, IMPLAUSIBLE = range(8)
 BAD_BUFFERS, BAD_TIME, BAD_STEP, BAD_INPUT = -1, -2, -3, -4
 
 # info[]
@@ -51,13 +51,17 @@ BAD_BUFFERS, BAD_TIME, BAD_STEP, BAD_INPUT = -1, -2, -3, -4
  INFO_H_MIN,           # the integrator's h_min
  INFO_ARG,             # a bad argument's value (t, h, an input)
  INFO_EXPECTED,        # what it should have been (the state's time)
- ) = range(19)
+ INFO_STRAIN,          # IMPLAUSIBLE: the largest axial strain of the step's result
+ INFO_STRAIN_ELEMENT,  # its element (system order, from 0)
+ INFO_HALVINGS,        # how often a fixed step may be halved after a failure (the floor is h_max / 2^this)
+ ) = range(22)
 N_INFO = 24                # the slots after INFO_EXPECTED are reserved
 
 _AT = " at t=%.6g (h=%.3g)"
 _HMIN = "step size %.3g below h_min=%.3g at t=%.6g: "
 _FAILED = (INFO_FAIL_T, INFO_FAIL_H)
 _FAILED_HMIN = (INFO_FAIL_H, INFO_H_MIN, INFO_T_REACHED)
+
 #: the reasons of the failure statuses (their texts alone; the templates add where)
 REASONS = {DIVERGED: ("Newton iteration diverged", ()),
            MAX_ITERATIONS: ("Newton iteration did not converge in %.0f iterations", (INFO_MAX_ITERATIONS,)),
@@ -80,15 +84,21 @@ def _templates():
             ("input %.0f is not finite: %.17g", (INFO_DETAIL, INFO_ARG)),
             ("no consistent accelerations at t=%.6g: the mass matrix, augmented with the constraint Jacobian, "
              "is singular (a body without mass and without a drive?)", (INFO_T,))]
+    out.append(("the model tears apart: an axial strain of %.3g in element %.0f" + _AT,
+                (INFO_STRAIN, INFO_STRAIN_ELEMENT) + _FAILED))
     return tuple(out)
 
 
 #: (printf format, info slots of its arguments) by message number
 TEMPLATES = _templates()
-#: message numbers: a failure status is its own; H_MIN after a failure status k is MSG_H_MIN_AFTER + k
+#: message numbers: a failure status k <= EVALUATION is its own; H_MIN after a failure status k is
+#: MSG_H_MIN_AFTER + k; IMPLAUSIBLE (a step whose result has an axial strain beyond ``PLAUSIBLE_STRAIN``)
+#: is MSG_IMPLAUSIBLE
 MSG_H_MIN_AFTER = 6
-MSG_BAD_BUFFERS, MSG_BAD_TIME, MSG_BAD_STEP, MSG_BAD_INPUT, MSG_INCONSISTENT = range(13, 18)
-assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 18
+MSG_BAD_BUFFERS, MSG_BAD_TIME, MSG_BAD_STEP, MSG_BAD_INPUT, MSG_INCONSISTENT, MSG_IMPLAUSIBLE = range(13, 19)
+#: an axial strain beyond which no beam model here holds (a step that reaches it fails: the model tears)
+PLAUSIBLE_STRAIN = 0.1
+assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 19
 
 
 def format_message(info) -> str:

@@ -4,7 +4,8 @@ state S, SI and the scratch W, WI, computed from the model's I alone (``compiled
 S (float64), the complete dynamic state (copying S and SI is a complete state):
 
     [0, N_SCALARS)          the integrator's scalars (generalized_alpha.method S_*: t, h_prev, has_prev,
-                            lu_h, lu_valid, h_next, err, fail_t, fail_h, late, inc, tol)
+                            lu_h, lu_valid, h_next, err, fail_t, fail_h, late, inc, tol, the halved
+                            fixed step and its run of successes, the strain report of a failure)
     SI[SI_X]      +5nz+m    X = z, v, a, lambda, abar (the pseudo-accelerations), a_prev
     SI[SI_DYN]    +I[H_ND]  the model's dynamic block (layout: load factor, input slots [value, slope,
                             time set], the sampled controllers' and held-speed drives' parameters)
@@ -17,8 +18,9 @@ SI (int64):
 
     [0, SI_HEADER)          the header: the ABI version, then len(S), len(SI) and the offsets SI_X .. SI_CNT
     SI[SI_PIV]    +n        the pivots of the LU factors
-    SI[SI_CNT]    +5        the counters (steps, rejected, Newton iterations, factorizations, force
-                            evaluations; generalized_alpha.method C_*), statistics only
+    SI[SI_CNT]    +7        the counters (steps, rejected, Newton iterations, factorizations, force
+                            evaluations, shortened steps, breakpoints; generalized_alpha.method C_*),
+                            statistics only
 
 W (float64) and WI (int64), scratch (nothing in them survives a call): the arrays of one generalized-alpha
 step (``ga_work``'s, in its order), the load jump's and the consistent initial accelerations' (A, pivots,
@@ -30,13 +32,12 @@ import numpy as np
 from ..compiled.jit import njit
 from ..compiled.layout import H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ
 from ..drives import LAW_PARAMS
-from ..integrators.generalized_alpha.method import N_SCALARS
+from ..integrators.generalized_alpha.method import N_COUNTERS, N_SCALARS
 from .abi import ABI_VERSION
 
 # header slots of SI
 SI_ABI, SI_NS, SI_NSI, SI_X, SI_DYN, SI_HOLD, SI_Y, SI_LU, SI_PIV, SI_CNT = range(10)
 SI_HEADER = 12
-N_COUNTERS = 5
 
 
 @njit

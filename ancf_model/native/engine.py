@@ -10,8 +10,8 @@ import math
 import numpy as np
 
 from ..integrators.base import IntegratorState
-from ..integrators.generalized_alpha.method import (N_SCALARS, S_HASPREV, S_HNEXT, S_HPREV, S_LATE, S_LUH,
-                                                   S_LUVALID, S_T)
+from ..integrators.generalized_alpha.method import (N_SCALARS, S_HASPREV, S_HCUR, S_HNEXT, S_HPREV, S_LATE,
+                                                   S_LUH, S_LUVALID, S_RUN, S_T)
 from .abi import INFO_ERROR, N_INFO, OK, format_message
 from .buffers import N_COUNTERS, SI_CNT, SI_DYN, SI_HOLD, SI_LU, SI_PIV, SI_X, SI_Y
 from .mechanism import mechanism_init, mechanism_run, mechanism_step
@@ -112,6 +112,7 @@ class NativeMechanism:
         scal, X, dyn, hold, y_last, LU, piv, counters = self._blocks(*(saved or (self.S, self.SI)))
         extra = {"abar": X[3 * nz + m:4 * nz + m].copy(), "h_next": float(scal[S_HNEXT]),
                  "fresh_starts": float(scal[S_LATE]), "inputs": hold[:3 * len(self.inputs)].copy(),
+                 "h_halved": float(scal[S_HCUR]), "run": float(scal[S_RUN]),
                  "lu": (LU.copy(), piv.copy(), float(scal[S_LUH])) if scal[S_LUVALID] else None}
         if scal[S_HASPREV]:
             extra["a_prev"], extra["h_prev"] = X[4 * nz + m:].copy(), float(scal[S_HPREV])

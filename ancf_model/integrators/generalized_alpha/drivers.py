@@ -10,10 +10,11 @@ import numpy as np
 
 from ...compiled import assembly
 from ...compiled.jit import njit
-from ...compiled.layout import H_DAMPED, H_INPUTS, H_NCTRL, H_NIN, H_NM, H_NZ
+from ...compiled.layout import H_BRK, H_DAMPED, H_INPUTS, H_NBRK, H_NCTRL, H_NIN, H_NM, H_NZ
 from ...drives import LAW_PARAMS
-from .method import (OK, H_MIN, O_HMAX, O_HMIN, O_ADAPTIVE, O_HFIXED, S_T, S_HPREV, S_HASPREV,
-                    S_LUVALID, S_HNEXT, S_ERR, S_FAILT, S_FAILH, C_REJECTED)
+from .method import (OK, H_MIN, IMPLAUSIBLE, PLAUSIBLE_STRAIN, O_HMAX, O_HMIN, O_ADAPTIVE, O_HFIXED, O_HALVINGS,
+                    O_BREAK, S_T, S_HPREV, S_HASPREV, S_LUVALID, S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_HCUR, S_RUN,
+                    S_STRAIN, S_STRAIN_EL, O_PRED, P_LINEAR, C_REJECTED, C_SHORT, C_BREAK, GROW_AFTER)
 from .newton import ga_next_step
 from .step import ga_load_jump, ga_load_jump_undo, ga_step
 
@@ -115,7 +116,39 @@ def ga_run(F, I, dyn, OI, OF, X, LU, piv, scal, cnt, opts, times, out):
 
 
 @njit
+def next_breakpoint(F, I, t, eps):
+    """The first of the laws' breakpoints after t + eps (inf if none)."""
+    o = I[H_BRK]
+    for k in range(I[H_NBRK]):
+        if F[o + k] > t + eps:
+            return F[o + k]
+    return np.inf
+
+
+@njit
+def plausible(F, I, V, Wk, z1, scal):
+    """OK, or IMPLAUSIBLE if z1 has an axial strain beyond PLAUSIBLE_STRAIN (its size and element into scal)."""
+    strain, element = assembly.largest_axial_strain(F, I, V, Wk, z1)
+    scal[S_STRAIN], scal[S_STRAIN_EL] = strain, element
+    return OK if strain <= PLAUSIBLE_STRAIN else IMPLAUSIBLE
+
+
+@njit
+def plausible_entry(F, I, dyn, z1, scal):
+    """``plausible`` for calls from Python."""
+    return plausible(F, I, assembly.views(F, I, dyn), assembly.work(I), z1, scal)
+
+
+@njit
 def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
+    """The one loop (``ga_advance``). Fixed step: steps of h_max (equal steps that land on t_target); a
+    step whose Newton iteration failed from the linear predictor is taken back and tried again from the
+    constant one (a1 = a0); a failed step is then taken back and the step halved, down to h_max / 2^O_HALVINGS,
+    and doubled again after
+    ``GROW_AFTER`` successes (the halved step carries over to the next call, in scal[S_HCUR]). Adaptive:
+    ``ga_next_step``. Either lands a step on each breakpoint of the laws (O_BREAK), evaluates that step's
+    equations at the breakpoint's left limit, and restarts the next from the right limit: the loads' jump
+    (``ga_load_jump``) and no extrapolation from before it."""
     nz, m = I[H_NZ], I[H_NM]
     z = X[0:nz]
     v = X[nz:2 * nz]
@@ -133,32 +166,52 @@ def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
     single = opts[O_HFIXED] > 0.0
     if single:
         h = opts[O_HFIXED]
+    fixed = not (adaptive or single)
+    h_floor = h_max / 2.0 ** opts[O_HALVINGS]
+    h_fix = scal[S_HCUR] if (fixed and scal[S_HCUR] > 0.0) else h_max
+    breaks = opts[O_BREAK] != 0.0 and I[H_NBRK] > 0 and not single
+    linear = opts[O_PRED] == P_LINEAR
+    retry = False                # the step again from the constant predictor
     while scal[S_T] < t_target or single:
         t = scal[S_T]
+        seg_end = t_target
+        on_break = False
+        if breaks:
+            eps = 1e-12 * max(1.0, abs(t_target))
+            tb = next_breakpoint(F, I, t, eps)
+            if tb <= t_target + eps:
+                seg_end = tb if tb < t_target - eps else t_target      # no sliver of a step after it
+                on_break = True
         last = True
         if single:
             h_try = h
         elif adaptive:
-            last = t + h >= t_target - 1e-12 * max(1.0, abs(t_target))
-            h_try = t_target - t if last else h
+            last = t + h >= seg_end - 1e-12 * max(1.0, abs(seg_end))
+            h_try = seg_end - t if last else h
         else:
-            remaining = t_target - t
-            steps = max(1, int(math.ceil(remaining / h_max - 1e-9)))
+            remaining = seg_end - t
+            steps = max(1, int(math.ceil(remaining / h_fix - 1e-9)))
             h_try = remaining / steps
             last = steps == 1
+        # the step that ends on a breakpoint holds the law's left limit there
+        t_end = seg_end - 1e-13 * max(1.0, abs(seg_end)) if (on_break and last) else t + h_try
         jumped = False
         if controlled:          # sampled controllers: their commands are held over the step
             assembly.applied_loads(F, I, V, Wk, z, t, jQ0)
             assembly.sample_controllers(F, I, V, Wk, z, v, lam, t, csave)
             jumped = ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, jQ0, jQ1, jA, jpiv, jrhs, jxp, jdx,
                                   C, G, H, Ct, gam)
-        status = ga_step(F, I, t, h_try, z, v, a, lam, abar, a_prev, scal[S_HASPREV] != 0.0, scal[S_HPREV],
+        extrapolate = linear and not retry and scal[S_HASPREV] != 0.0
+        status = ga_step(F, I, t, h_try, t_end, z, v, a, lam, abar, a_prev, extrapolate, scal[S_HPREV],
                          LU, piv, scal, cnt, opts, z1, v1, ab1, lam1, a1, a_const, pz, pv, pab, plam, Q, K, D, H,
                          G, C, Ct, gam, rhs, xp, dx, damped, V, Wk)
+        if status == OK:
+            status = plausible(F, I, V, Wk, z1, scal)
         accepted = status == OK
         if adaptive and not single:
             accepted, h_new = ga_next_step(h_try, scal[S_ERR], status == OK, h_max)
         if accepted:
+            retry = False
             for i in range(nz):
                 a_prev[i] = a[i]
                 z[i] = z1[i]
@@ -169,11 +222,27 @@ def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
                 lam[k] = lam1[k]
             scal[S_HPREV] = h_try
             scal[S_HASPREV] = 1.0
-            scal[S_T] = t_target if (last and not single) else t + h_try
+            scal[S_T] = seg_end if (last and not single) else t + h_try
             if adaptive and not single:
                 if not last:
                     h = h_new
                 scal[S_HNEXT] = h
+            if fixed and h_fix < h_max:
+                cnt[C_SHORT] += 1
+                scal[S_RUN] += 1.0
+                if scal[S_RUN] >= GROW_AFTER:
+                    h_fix = min(h_max, 2.0 * h_fix)
+                    scal[S_RUN] = 0.0
+                    scal[S_HCUR] = h_fix if h_fix < h_max else 0.0
+            if on_break and last:
+                # restart from the right limit: the loads jump there, nothing extrapolates across
+                tb = scal[S_T]
+                dt = 1e-13 * max(1.0, abs(tb))
+                assembly.applied_loads(F, I, V, Wk, z, tb - dt, jQ0)
+                ga_load_jump(F, I, V, Wk, z, v, tb + dt, lam, a, abar, a_prev, jQ0, jQ1, jA, jpiv, jrhs, jxp, jdx,
+                             C, G, H, Ct, gam)
+                scal[S_HASPREV] = 0.0
+                cnt[C_BREAK] += 1
             if single:
                 return OK
             continue
@@ -186,10 +255,18 @@ def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
                 ga_load_jump_undo(jdx, a, abar, a_prev, lam)
         if status != OK:
             scal[S_LUVALID] = 0.0
-        if not adaptive or single:
+        retry = extrapolate and status != OK and status != IMPLAUSIBLE
+        if retry:
+            continue                     # the same step from a1 = a0
+        if fixed and 0.5 * h_try >= h_floor * (1.0 - 1e-9):
+            h_fix = 0.5 * h_try          # try again with half the step
+            scal[S_HCUR] = h_fix
+            scal[S_RUN] = 0.0
+            continue
+        if not adaptive or single or status == IMPLAUSIBLE:
             return status
         h = h_new
         if h < h_min:
             scal[S_FAILH] = h
-            return H_MIN if status == OK else -status  # -status: h_min reached because of that status
+            return H_MIN if status == OK else -status
     return OK

@@ -6,9 +6,10 @@ import numpy as np
 from ..base import Integrator, IntegratorState, StepResult
 from ...native.abi import N_INFO, format_message
 from .method import (OK, O_AM, O_AF, O_GAMMA, O_BETA, O_HMAX, O_HMIN, O_TOL, O_NTOL, O_MAXIT,
-                    O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE, O_HFIXED, N_OPTIONS, S_T, S_HPREV,
-                    S_HASPREV, S_LUH, S_LUVALID, S_HNEXT, S_ERR, S_LATE,
-                    N_SCALARS, C_STEPS, C_REJECTED, C_NEWTON, C_FACTOR, C_FORCE, ga_parameters)
+                    O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE, O_HFIXED, O_PRED, O_HALVINGS, O_BREAK,
+                    PREDICTORS, N_OPTIONS, S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID, S_HNEXT, S_ERR, S_LATE, S_HCUR,
+                    S_RUN,
+                    N_SCALARS, N_COUNTERS, COUNTER_NAMES, ga_parameters)
 from .drivers import ga_advance, ga_input_jump, ga_run
 from .python_driver import PythonDriver
 from .report import ga_report
@@ -18,7 +19,8 @@ class GeneralizedAlpha(PythonDriver, Integrator):
     name = "generalized_alpha"
 
     def __init__(self, system, rho_inf=0.9, h_max=1e-3, h_min=1e-10, tol=1e-6, adaptive=False,
-                 newton_tol=1e-7, max_iterations=15, jacobian="modified", refresh_rate=0.25):
+                 newton_tol=1e-7, max_iterations=15, jacobian="modified", refresh_rate=0.25, predictor="linear",
+                 max_halvings=6, breakpoints=True):
         super().__init__(system, h_max, h_min)
         if not np.isfinite(rho_inf) or not 0.0 <= rho_inf <= 1.0:
             raise ValueError(f"rho_inf must be in [0, 1], got {rho_inf!r}")
@@ -32,18 +34,25 @@ class GeneralizedAlpha(PythonDriver, Integrator):
             raise ValueError(f"newton_tol must be a finite number > 0, got {newton_tol!r}")
         if not (np.isfinite(refresh_rate) and 0 < refresh_rate < 1):
             raise ValueError(f"refresh_rate must be in (0, 1), got {refresh_rate!r}")
+        if predictor not in PREDICTORS:
+            raise ValueError(f"predictor must be one of {sorted(PREDICTORS)}, got {predictor!r}")
+        if not (isinstance(max_halvings, (int, np.integer)) and 0 <= max_halvings <= 20):
+            raise ValueError(f"max_halvings must be an integer in [0, 20], got {max_halvings!r}")
         self.rho_inf = float(rho_inf)
         self.alpha_m, self.alpha_f, self.gamma, self.beta = ga_parameters(rho_inf)
         self.tol, self.adaptive = float(tol), bool(adaptive)
         self.newton_tol, self.max_iterations = float(newton_tol), int(max_iterations)
         self.jacobian, self.refresh_rate = jacobian, float(refresh_rate)
+        self.predictor, self.max_halvings = predictor, int(max_halvings)
         self._opts = np.zeros(N_OPTIONS)
         self._opts[[O_AM, O_AF, O_GAMMA, O_BETA]] = self.alpha_m, self.alpha_f, self.gamma, self.beta
         self._opts[[O_HMAX, O_HMIN, O_TOL, O_NTOL, O_MAXIT]] = self.h_max, self.h_min, self.tol, self.newton_tol, \
             self.max_iterations
         self._opts[[O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE]] = float(jacobian == "newton"), self.refresh_rate, \
             float(self.adaptive), self.system.length_scale
-        self._cnt = np.zeros(5, dtype=np.int64)
+        self.breakpoints = bool(breakpoints)
+        self._opts[[O_PRED, O_HALVINGS, O_BREAK]] = PREDICTORS[predictor], self.max_halvings, float(self.breakpoints)
+        self._cnt = np.zeros(N_COUNTERS, dtype=np.int64)
         self._model = getattr(self.system, "compiled", None)
         n = self.system.n_reduced + self.system.n_constraints
         self._blank_lu = (np.zeros((n, n)), np.zeros(n, dtype=np.int64))
@@ -75,16 +84,15 @@ class GeneralizedAlpha(PythonDriver, Integrator):
     # ------------------------------------------------------------ state <-> arrays
     @property
     def counters(self):
-        c = self._cnt
-        return dict(steps=int(c[C_STEPS]), rejected=int(c[C_REJECTED]), newton_iterations=int(c[C_NEWTON]),
-                    factorizations=int(c[C_FACTOR]), force_evaluations=int(c[C_FORCE]))
+        """Steps, rejected steps, Newton iterations, factorizations, force evaluations, steps at a halved
+        fixed step (``shortened``) and breakpoints landed on."""
+        return {name: int(self._cnt[k]) for k, name in enumerate(COUNTER_NAMES)}
 
     @counters.setter
     def counters(self, values):
-        self._cnt = np.zeros(5, dtype=np.int64)
-        for key, k in (("steps", C_STEPS), ("rejected", C_REJECTED), ("newton_iterations", C_NEWTON),
-                       ("factorizations", C_FACTOR), ("force_evaluations", C_FORCE)):
-            self._cnt[k] = values.get(key, 0)
+        self._cnt = np.zeros(N_COUNTERS, dtype=np.int64)
+        for k, name in enumerate(COUNTER_NAMES):
+            self._cnt[k] = values.get(name, 0)
 
     def _pack(self, state):
         """Fresh arrays (the kernel writes into them) holding ``state``: X = [z, v, a, lambda, abar, a_prev],
@@ -108,6 +116,7 @@ class GeneralizedAlpha(PythonDriver, Integrator):
         scal[S_HASPREV] = float(a_prev is not None)
         scal[S_HNEXT] = ex.get("h_next", self.h_max)
         scal[S_LATE] = ex.get("fresh_starts", 0.0)
+        scal[S_HCUR], scal[S_RUN] = ex.get("h_halved", 0.0), ex.get("run", 0.0)
         if lu is None:
             LU, piv = self._blank_lu[0].copy(), self._blank_lu[1].copy()
         else:
@@ -120,7 +129,8 @@ class GeneralizedAlpha(PythonDriver, Integrator):
         z, v, a = X[:nz], X[nz:2 * nz], X[2 * nz:3 * nz]
         lam, abar, a_prev = X[3 * nz:3 * nz + m], X[3 * nz + m:4 * nz + m], X[4 * nz + m:]
         extra = {"abar": abar, "lu": (LU, piv, float(scal[S_LUH])) if scal[S_LUVALID] else None,
-                 "h_next": float(scal[S_HNEXT]), "fresh_starts": float(scal[S_LATE]), "packed": (X, LU, piv, scal)}
+                 "h_next": float(scal[S_HNEXT]), "fresh_starts": float(scal[S_LATE]), "packed": (X, LU, piv, scal),
+                 "h_halved": float(scal[S_HCUR]), "run": float(scal[S_RUN])}
         if self._model is not None:
             extra["inputs"] = self._model.input_array()
         if scal[S_HASPREV]:

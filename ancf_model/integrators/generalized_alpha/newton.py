@@ -12,8 +12,8 @@ from .method import (CONTINUE, CONVERGED, GROWING, REJECT)
 
 @njit(inline='always')
 def ga_predict(h, am, bet, gam, z, v, a, abar, a_prev, has_prev, h_prev, z1, v1, ab1):
-    """Predictor: a1 extrapolated linearly from the last two steps (a1 = a0 on a first step), then
-    abar1, z1, v1 from the recurrences."""
+    """Predictor: a1 = a0, or (``has_prev``: the linear predictor after a step) a1 extrapolated linearly from
+    the last two steps; then abar1, z1, v1 from the recurrences."""
     s = bet * h * h
     for i in range(z.shape[0]):
         a_pred = a[i] + (h / h_prev) * (a[i] - a_prev[i]) if has_prev else a[i]

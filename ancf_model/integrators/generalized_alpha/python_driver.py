@@ -1,12 +1,14 @@
 """The same compiled pieces driven from a Python loop: for a system with a Python time function, or a test
-double with only ``forces`` (``GeneralizedAlpha`` uses it when its system is not fully compiled)."""
+double with only ``forces`` (``GeneralizedAlpha`` uses it when its system is not fully compiled). Its step
+control is the compiled one's (``drivers.ga_advance_with``) but for the laws' breakpoints: it steps over
+them."""
 import numpy as np
 
-from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION,
+from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION, IMPLAUSIBLE,
                     CONVERGED, GROWING, REJECT, O_HFIXED, S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID,
-                    S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, S_INC, S_TOL, FRESH_STARTS, C_STEPS, C_REJECTED,
-                    C_NEWTON, C_FACTOR, C_FORCE)
-from .drivers import applied_loads_entry, ga_load_jump_entry
+                    S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, S_INC, S_TOL, S_HCUR, S_RUN, FRESH_STARTS, GROW_AFTER,
+                    C_STEPS, C_REJECTED, C_NEWTON, C_FACTOR, C_FORCE, C_SHORT)
+from .drivers import applied_loads_entry, ga_load_jump_entry, plausible_entry
 from .newton import (ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_next_step, ga_predict, ga_undo,
                      ga_verdict)
 
@@ -39,6 +41,10 @@ class PythonDriver:
         zeros = np.zeros((nz, nz))
         single = opts[O_HFIXED] > 0
         h = opts[O_HFIXED] if single else (min(scal[S_HNEXT], self.h_max) if self.adaptive else self.h_max)
+        fixed = not (self.adaptive or single)
+        h_fix = scal[S_HCUR] if (fixed and scal[S_HCUR] > 0) else self.h_max
+        h_floor = self.h_max / 2.0 ** self.max_halvings
+        retry = False
         while scal[S_T] < t_target or single:
             t = scal[S_T]
             last = True
@@ -48,22 +54,32 @@ class PythonDriver:
                 last = t + h >= t_target - 1e-12 * max(1.0, abs(t_target))
                 h_try = t_target - t if last else h
             else:
-                steps = max(1, int(np.ceil((t_target - t) / self.h_max - 1e-9)))
+                steps = max(1, int(np.ceil((t_target - t) / h_fix - 1e-9)))
                 h_try = (t_target - t) / steps
                 last = steps == 1
             saved = self._sample_controllers_python(X, t)
+            extrapolate = self.predictor == "linear" and not retry and scal[S_HASPREV] != 0
             status, z1, v1, a1, ab1, lam1 = self._step_python(t, h_try, z, v, a, lam, abar, a_prev, LU, piv, scal,
-                                                              mass, zeros, am, af, gm, bt)
+                                                              mass, zeros, am, af, gm, bt, extrapolate)
+            if status == OK and self._model is not None:
+                status = plausible_entry(self._model.F, self._model.I, self._model.dyn, z1, scal)
             accepted = status == OK
             if self.adaptive and not single:
                 accepted, h_new = ga_next_step(h_try, scal[S_ERR], status == OK, self.h_max)
             if accepted:
+                retry = False
                 a_prev[:], z[:], v[:], a[:], abar[:], lam[:] = a, z1, v1, a1, ab1, lam1
                 scal[S_HPREV], scal[S_HASPREV] = h_try, 1.0
                 scal[S_T] = t_target if (last and not single) else t + h_try
                 if self.adaptive and not single:
                     h = h_new if not last else h
                     scal[S_HNEXT] = h
+                if fixed and h_fix < self.h_max:
+                    self._cnt[C_SHORT] += 1
+                    scal[S_RUN] += 1.0
+                    if scal[S_RUN] >= GROW_AFTER:
+                        h_fix, scal[S_RUN] = min(self.h_max, 2.0 * h_fix), 0.0
+                        scal[S_HCUR] = h_fix if h_fix < self.h_max else 0.0
                 if single:
                     return OK
                 continue
@@ -75,7 +91,14 @@ class PythonDriver:
                 a[:], abar[:], a_prev[:], lam[:] = saved[1]
             if status != OK:
                 scal[S_LUVALID] = 0.0
-            if not self.adaptive or single:
+            retry = extrapolate and status not in (OK, IMPLAUSIBLE)
+            if retry:
+                continue
+            if fixed and 0.5 * h_try >= h_floor * (1.0 - 1e-9):
+                h_fix = scal[S_HCUR] = 0.5 * h_try
+                scal[S_RUN] = 0.0
+                continue
+            if not self.adaptive or single or status == IMPLAUSIBLE:
                 return status
             h = h_new
             if h < self.h_min:
@@ -102,13 +125,13 @@ class PythonDriver:
         ga_load_jump_entry(model.F, model.I, model.dyn, X, t, Q0)
         return saved, before
 
-    def _step_python(self, t, h, z, v, a, lam, abar, a_prev, LU, piv, scal, mass, zeros, am, af, gm, bt):
+    def _step_python(self, t, h, z, v, a, lam, abar, a_prev, LU, piv, scal, mass, zeros, am, af, gm, bt, linear):
         nz, m = z.size, lam.size
         t1, s = t + h, bt * h * h
         c_abar = (1 - am) / (1 - af)
         a_const = (am * abar - af * a) / (1 - af)
         z1, v1, ab1 = np.empty(nz), np.empty(nz), np.empty(nz)
-        ga_predict(h, am, bt, gm, z, v, a, abar, a_prev, scal[S_HASPREV] != 0, scal[S_HPREV], z1, v1, ab1)
+        ga_predict(h, am, bt, gm, z, v, a, abar, a_prev, linear, scal[S_HPREV], z1, v1, ab1)
         lam1 = lam.copy()
         fail = (EVALUATION, z1, v1, None, ab1, lam1)
         if scal[S_LUVALID] and abs(scal[S_LUH] - h) > 0.05 * h:

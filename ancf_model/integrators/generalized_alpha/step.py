@@ -7,17 +7,19 @@ from ...compiled.jit import njit
 from ...compiled.layout import H_KL, H_KU, H_MASS, H_MCOL, H_MPTR, H_MVAL, H_NM, H_NZ, H_PERM
 from ...compiled.linalg import lu_solve
 from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, CONVERGED, GROWING, REJECT,
-                    O_AM, O_AF, O_GAMMA, O_BETA, O_TOL, O_NTOL, O_MAXIT, O_NEWTON, O_REFRESH,
-                    O_ADAPTIVE, O_SCALE, S_LUH, S_LUVALID, S_ERR, S_LATE, S_INC, S_TOL, FRESH_STARTS, C_STEPS,
+                    O_AM, O_AF, O_GAMMA, O_BETA, O_TOL, O_NTOL, O_MAXIT, O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE,
+                    S_LUH, S_LUVALID, S_ERR, S_LATE, S_INC, S_TOL, FRESH_STARTS, C_STEPS,
                     C_NEWTON, C_FACTOR, C_FORCE)
 from .newton import ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_predict, ga_undo, ga_verdict
 
 
 @njit
-def ga_step(F, I, t, h, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, piv, scal, cnt, opts,
+def ga_step(F, I, t, h, t1, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, piv, scal, cnt, opts,
             z1, v1, ab1, lam1, a1, a_const, pz, pv, pab, plam, Q, K, D, H, G, C, Ct, gam, rhs, xp, dx, damped, V,
             Wk):
-    """One compiled step of size h from (t, z, v, a, lam, abar) into (z1, v1, a1, lam1, ab1).
+    """One compiled step of size h from (t, z, v, a, lam, abar) into (z1, v1, a1, lam1, ab1), its equations
+    at t1 (t + h, or just before it where a law jumps there: its left limit); the predictor extrapolates
+    a1 linearly if ``has_prev``, else a1 = a0.
     The LU factors (and scal[S_LUH], scal[S_LUVALID]) are refreshed in place when needed. Returns status."""
     nz, m = z.shape[0], lam.shape[0]
     am, af, gm, bt = opts[O_AM], opts[O_AF], opts[O_GAMMA], opts[O_BETA]
@@ -28,7 +30,6 @@ def ga_step(F, I, t, h, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, piv, s
     mval = F[I[H_MVAL]:I[H_MVAL] + mptr[nz]]
     kl, ku = I[H_KL], I[H_KU]
     pos = I[I[H_PERM]:I[H_PERM] + nz + m]
-    t1 = t + h
     s = bt * h * h
     c_abar = (1.0 - am) / (1.0 - af)
     for i in range(nz):

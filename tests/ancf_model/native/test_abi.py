@@ -33,9 +33,12 @@ def test_every_template_formats_the_same_in_c_and_python():
 
 def test_a_failure_reads_the_same_on_the_python_and_the_native_path():
     """The same torque beyond what the rod takes, as a compiled law (native entries) and as a Python
-    function (the integrator from Python): the same message, from the same template."""
+    function (the integrator from Python): the same message, from the same template. Halving the step does
+    not help: the rod tears (an axial strain beyond the plausible), and the message says so."""
     sims = [Simulation(slider_crank("B", crank_torque=torque), h_max=1e-3) for torque in (1e4, lambda t: 1e4)]
     assert sims[0].native and not sims[1].native
     results = [sim.advance_to(0.01) for sim in sims]
     assert not results[0].success and not results[1].success
-    assert results[0].message == results[1].message and "Newton iteration" in results[0].message
+    assert results[0].message == results[1].message, [r.message for r in results]
+    assert results[0].message.startswith("the model tears apart: an axial strain of")
+    assert all(np.all(np.isfinite(r.state.z)) for r in results)

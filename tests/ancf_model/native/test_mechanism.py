@@ -93,7 +93,7 @@ def _libc_format(text, args):
 
 
 def test_a_failed_step_keeps_the_last_good_state_and_says_why(cfuncs):
-    """A torque far beyond what the rod takes (1e4 N m): the step fails with a Newton status, S and SI are as
+    """A torque far beyond what the rod takes (1e4 N m): the step fails (the rod tears), S and SI are as
     before the call (the counters excepted), the outputs too, and the message (C's snprintf on the template
     or Python's format_message: the same text) names the failure; Simulation says the same. The state
     stays good: the run continues as one that never failed."""
@@ -114,7 +114,7 @@ def test_a_failed_step_keeps_the_last_good_state_and_says_why(cfuncs):
     text, args = TEMPLATES[int(caller.info[INFO_MESSAGE])]
     message = format_message(caller.info)
     assert _libc_format(text, [caller.info[a] for a in args]) == message
-    assert "Newton iteration" in message and f"t={caller.info[INFO_FAIL_T]:.6g}" in message
+    assert "the model tears apart" in message and f"t={caller.info[INFO_FAIL_T]:.6g}" in message
     sim.set_input("crank_torque", 1e4)
     result = sim.advance_to(t + 1e-2)
     assert not result.success and result.message == message and sim.t == t

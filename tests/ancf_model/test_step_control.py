@@ -1,0 +1,126 @@
+"""The step control of generalized-alpha: the predictor, the halving of a failed fixed step, the report of a
+true failure. The runs are communication steps of ``Simulation.advance_to`` (the native entries an FMU
+calls), with an input held over each, as a master drives the SliderCrank FMU."""
+import numpy as np
+import pytest
+
+from ancf_model.drives import crank_torque_law
+from ancf_model.mechanisms import MECHANISMS
+from ancf_model.native.abi import PLAUSIBLE_STRAIN
+from ancf_model.simulation import Simulation
+
+COMMUNICATION = 1.6e-3
+#: twice the paper's crank torque, sampled at each communication point and held over the step
+LAW = crank_torque_law(amplitude=0.02)
+
+
+def _held_torque_run(h_max, t_end=1.6, **options):
+    """Model D with 3 crank and 4 rod elements (3 modes), the torque held over 1.6 ms communication steps
+    (plus one ending at the cut, an input event): (outputs at every point, simulation, failure message)."""
+    system = MECHANISMS["slider-crank"](model="D", crank_elements=3, rod_elements=4, rod_modes=3,
+                                        crank_torque="input")
+    sim = Simulation(system, h_max=h_max, **options)
+    assert sim.native
+    n = int(round(t_end / COMMUNICATION))
+    points = sorted({round(k * COMMUNICATION, 12) for k in range(n + 1)} | {LAW.t_off})
+    rows = []
+    for t0, t1 in zip(points[:-1], points[1:]):
+        sim.set_input("crank_torque", LAW(t0 + 1e-12))
+        result = sim.advance_to(t1)
+        if not result.success:
+            return np.array(rows), sim, result.message
+        rows.append(list(sim.outputs().values()))
+    return np.array(rows), sim, ""
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """The same communication at a 16 times finer internal step."""
+    rows, sim, message = _held_torque_run(1e-4, rho_inf=0.9)
+    assert not message, message
+    return rows, list(sim.outputs())
+
+
+def _errors(rows, reference):
+    """Largest error of the rod deflection and the crank angle over the run, relative to their peaks."""
+    ref, names = reference
+    out = {}
+    for name in ("rod_midpoint_deflection", "crank_angle"):
+        k = names.index(name)
+        out[name] = np.max(np.abs(rows[:, k] - ref[:, k])) / np.max(np.abs(ref[:, k]))
+    return out
+
+
+@pytest.mark.parametrize("predictor", ["linear", "constant"])
+def test_the_steps_after_the_torque_cut_converge_at_the_full_step(reference, predictor):
+    """Right after the cut (rho_inf 0.9) the accelerations extrapolated from before it are far off and
+    Newton fails from them; the step is tried again from a(n+1) = a(n), which converges. The constant
+    predictor alone converges everywhere. Neither needs a shorter step, and both are as accurate as the
+    step allows against the finer run."""
+    rows, sim, message = _held_torque_run(COMMUNICATION, rho_inf=0.9, predictor=predictor, max_halvings=0)
+    assert not message, message
+    counters = sim.integrator.counters
+    assert sim.t == pytest.approx(1.6) and counters["shortened"] == 0
+    assert counters["rejected"] == (1 if predictor == "linear" else 0), counters
+    errors = _errors(rows, reference)
+    assert errors["rod_midpoint_deflection"] < 0.02 and errors["crank_angle"] < 1e-3, errors
+
+
+def _four_ms_across_the_cut(**options):
+    system = MECHANISMS["slider-crank"](model="D", crank_damping=1e-4, rod_damping=1e-4)
+    return Simulation(system, h_max=4e-3, rho_inf=0.9, predictor="constant", **options)
+
+
+def test_a_failed_fixed_step_is_halved_and_grows_back():
+    """4 ms steps are too large for the step after the torque cut only: there Newton fails, the step is
+    halved, and after four successes it is back at 4 ms; the run completes with the shortened steps
+    counted. Without halving the same run stops there."""
+    sim = _four_ms_across_the_cut()
+    result = sim.run(1.6, dt_out=4e-3)
+    counters = sim.integrator.counters
+    assert counters["rejected"] >= 1 and 4 <= counters["shortened"] <= 8 * counters["rejected"], counters
+    assert counters["steps"] <= 400 + 2 * counters["shortened"]
+    assert np.all(np.isfinite(result["rod_midpoint_deflection"])) and np.all(np.diff(result["crank_angle"]) > 0)
+    with pytest.raises(RuntimeError, match="Newton iteration"):
+        _four_ms_across_the_cut(max_halvings=0).run(1.6, dt_out=4e-3)
+
+
+def test_a_halved_step_carries_over_and_restores_with_the_state():
+    """The halved step carries over to the next communication step and is part of the state: a state saved
+    while it is halved continues bit-identically after a restore."""
+    sim = _four_ms_across_the_cut()
+    k = 0
+    while sim.integrator.counters["rejected"] == 0 and k < 200:
+        k += 1
+        assert sim.advance_to(k * 4e-3).success
+    assert 0 < sim.state.extra["h_halved"] < 4e-3
+    saved = sim.get_state()
+
+    def go():
+        out = []
+        for j in range(k + 1, k + 7):
+            assert sim.advance_to(j * 4e-3).success
+            out.append(list(sim.outputs().values()))
+        return np.array(out)
+    first = go()
+    assert sim.state.extra["h_halved"] == 0.0                   # back at h_max
+    sim.set_state(saved)
+    assert np.array_equal(go(), first)
+
+
+def test_a_true_failure_says_the_model_tears_apart():
+    """A hundred times the paper's torque: no step, however short, keeps the rod together. The run stops
+    with that reason (the strain and the element, in the rod) at the floor of the step, its last state
+    finite and plausible."""
+    system = MECHANISMS["slider-crank"](model="D", crank_torque=crank_torque_law(amplitude=2.0))
+    sim = Simulation(system, h_max=1e-3)
+    with pytest.raises(RuntimeError, match="the model tears apart: an axial strain of") as failure:
+        sim.run(1.6, dt_out=5e-3)
+    rod = system.body("rod")
+    element = int(str(failure.value).split("in element ")[1].split()[0])
+    assert 3 <= element < 3 + rod.n_elements                    # crank elements first, then the rod's
+    assert "(h=1.56e-05)" in str(failure.value)                  # h_max / 2^6
+    assert 0.0 < sim.t < 1.6 and np.all(np.isfinite(sim.state.z))
+    strain = float(str(failure.value).split("axial strain of ")[1].split()[0])
+    assert strain > PLAUSIBLE_STRAIN
+
