@@ -115,6 +115,11 @@ class TimeLaw:
     def params(self) -> np.ndarray:
         raise NotImplementedError
 
+    def breakpoints(self):
+        """The times where the law's value or a derivative jumps (the integrator lands a step on each and
+        restarts there)."""
+        return ()
+
     def _eval(self, t, deriv):
         p = np.zeros(LAW_PARAMS)
         values = self.params()
@@ -180,6 +185,9 @@ class CrankTorqueLaw(TimeLaw):
     def params(self):
         return [self.amplitude, self.tau, self.t_off]
 
+    def breakpoints(self):
+        return (self.t_off,)
+
 
 class CosineRamp(TimeLaw):
     """Eq. 57: F = F0/2 (1 - cos(pi t / T)) for t < T, F0 after (T = 1 s in the paper)."""
@@ -195,6 +203,9 @@ class CosineRamp(TimeLaw):
     def params(self):
         return [self.F0, self.T]
 
+    def breakpoints(self):
+        return (self.T,)
+
 
 class SpinUpProfile(TimeLaw):
     """Eq. 56: theta = ws/Ts (t^2/2 + (Ts/2pi)^2 (cos(2 pi t/Ts) - 1)) for t < Ts, ws (t - Ts/2) after."""
@@ -209,6 +220,9 @@ class SpinUpProfile(TimeLaw):
 
     def params(self):
         return [self.omega_s, self.T_s]
+
+    def breakpoints(self):
+        return (self.T_s,)
 
 
 class RampStep(TimeLaw):
@@ -229,6 +243,9 @@ class RampStep(TimeLaw):
 
     def params(self):
         return [self.level_1, self.ramp_time, self.level_2, self.step_time]
+
+    def breakpoints(self):
+        return (self.ramp_time, self.step_time)
 
 
 class SpinUpSpeed(SpinUpProfile):

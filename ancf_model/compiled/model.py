@@ -15,7 +15,7 @@ from .layout import (BODY_W, CON_W, CTRL_W, DRIVE_W, EL_W, H_BODY, H_CTRL, H_NCT
                      H_EL, H_GW, H_INPUTS, H_KA, H_KB, H_KL, H_KU, H_LAW, H_LOAD, H_MASS, H_MCOL, H_MPTR, H_MVAL,
                      H_N1, H_N2, H_NBODY, H_NCON, H_ND, H_NDMAX, H_NDRIVE, H_NEL, H_NGMAX, H_NIN, H_NLAW,
                      H_NLOAD, H_NM, H_NQ, H_NVMAX, H_NZ, H_OPTS, H_OUT, H_OUTF, H_PERM, H_QFIX, H_SCALE,
-                     H_UNWRAP, H_ZIDX, LAW_W, LOAD_W, Layout)
+                     H_UNWRAP, H_ZIDX, H_NBRK, H_BRK, LAW_W, LOAD_W, Layout)
 from .linalg import bandwidths, reverse_cuthill_mckee
 
 
@@ -103,6 +103,8 @@ class CompiledModel:
                 off = L.floats(p)
             law_rows.append([law.code, off, int(law.mutable)])
         header[H_NLAW] = len(law_rows)
+        breaks = sorted({float(t) for law in self.laws for t in law.breakpoints() if t > 0.0})
+        header[H_NBRK], header[H_BRK] = len(breaks), L.floats(breaks or [0.0])
         header[H_LAW] = L.ints(np.array(law_rows, dtype=np.int64).reshape(-1, LAW_W)) if law_rows else 0
         ctrl_rows = []
         for control in self.controllers:

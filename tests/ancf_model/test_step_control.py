@@ -124,3 +124,21 @@ def test_a_true_failure_says_the_model_tears_apart():
     strain = float(str(failure.value).split("axial strain of ")[1].split()[0])
     assert strain > PLAUSIBLE_STRAIN
 
+
+def test_the_run_across_the_torque_cut_is_second_order_with_breakpoints():
+    """The paper's slider-crank (model D) through its torque cut at 0.7 s, with Rayleigh damping (beta
+    1e-4 s: undamped, the modes the steps do not resolve leave no clean order): the step lands on the cut,
+    holds the left limit there and restarts from the right one, and the error of the whole run at its end
+    falls as h^2 against a fine reference; stepping over the cut, as h."""
+    def run(h, breakpoints=True):
+        system = MECHANISMS["slider-crank"](model="D", crank_damping=1e-4, rod_damping=1e-4)
+        sim = Simulation(system, h_max=h, newton_tol=1e-10, breakpoints=breakpoints)
+        result = sim.run(1.6, dt_out=0.1)
+        assert sim.integrator.counters["breakpoints"] == (1 if breakpoints else 0)
+        return np.array([result["crank_angle"][-1], result["slider_position"][-1]])
+    reference = run(3.125e-5)
+    for breakpoints, order in ((True, 2.0), (False, 1.0)):
+        errors = np.array([np.abs(run(h, breakpoints) - reference) for h in (2e-3, 1e-3, 5e-4)])
+        orders = np.log2(errors[:-1] / errors[1:])
+        assert np.all(np.abs(orders - order) < 0.15), (breakpoints, orders)
+
