@@ -78,7 +78,7 @@ def add_run_arguments(r):
     r.add_argument("--dt-out", type=positive, default=None, help="output interval [s]")
     r.add_argument("--method", choices=METHODS, default="generalized_alpha")
     r.add_argument("--h-max", type=positive, default=None, help="(maximum) step [s]")
-    r.add_argument("--rho-inf", type=rho, default=0.9, help="generalized-alpha spectral radius at infinity")
+    r.add_argument("--rho-inf", type=rho, default=0.7, help="generalized-alpha spectral radius at infinity")
     r.add_argument("--tol", type=positive, default=1e-6, help="tolerance of the adaptive scipy methods")
     r.add_argument("--elements", type=count, default=None, help="elements of the flexible body")
     r.add_argument("--modes", type=count, default=None, help="CMS modes per element of the flexible body")

@@ -1,6 +1,6 @@
 """One object that runs a ``System``: the command line, the studies, the figures and the FMUs all use it.
 
-    sim = Simulation(system, method="generalized_alpha", rho_inf=0.9, h_max=1e-3, tol=1e-6)
+    sim = Simulation(system, method="generalized_alpha", rho_inf=0.7, h_max=1e-3, tol=1e-6)
     sim.set_input("crank_torque", 0.01)
     result = sim.advance_to(0.1)      # sub-steps (<= h_max) and lands exactly on 0.1 s
     sim.outputs()                     # {"rod_midpoint_deflection": ..., ...}
@@ -35,7 +35,7 @@ TWO_PI = 2.0 * math.pi
 
 
 class Simulation:
-    def __init__(self, system, method="generalized_alpha", rho_inf=0.9, h_max=1e-3, tol=1e-6, t0=0.0, **options):
+    def __init__(self, system, method="generalized_alpha", rho_inf=0.7, h_max=1e-3, tol=1e-6, t0=0.0, **options):
         if method not in METHODS:
             raise ValueError(f"method must be one of {list(METHODS)}, got {method!r}")
         self.system = system.finalize()

@@ -142,3 +142,18 @@ def test_the_run_across_the_torque_cut_is_second_order_with_breakpoints():
         orders = np.log2(errors[:-1] / errors[1:])
         assert np.all(np.abs(orders - order) < 0.15), (breakpoints, orders)
 
+
+def test_the_hub_drive_torque_converges_as_the_deflection_does():
+    """The spin-up (Simo & Vu-Quoc, model D, 8 elements, 3 modes) over its first 7.5 s at h = 1 ms and
+    0.5 ms: the drive torque of the prescribed hub (a multiplier) agrees within 0.1 % of its peak, as the
+    tip deflection does (the noise near the step frequency that rho_inf = 0.9 lets grow is damped)."""
+    def run(h, **options):
+        system = MECHANISMS["spin-up-simo"](model="D", elements=8, modes=3)
+        return Simulation(system, h_max=h, **options).run(7.5, dt_out=0.01)
+
+    def difference(a, b, name):
+        return np.max(np.abs(a[name] - b[name])) / np.max(np.abs(b[name]))
+    coarse, fine = run(1e-3), run(5e-4)
+    assert difference(coarse, fine, "tip_transverse_deflection") < 1e-3
+    assert difference(coarse, fine, "hub_drive_torque") < 1e-3
+    assert difference(run(1e-3, rho_inf=0.9), run(5e-4, rho_inf=0.9), "hub_drive_torque") > 1e-3

@@ -18,7 +18,7 @@ from .report import ga_report
 class GeneralizedAlpha(PythonDriver, Integrator):
     name = "generalized_alpha"
 
-    def __init__(self, system, rho_inf=0.9, h_max=1e-3, h_min=1e-10, tol=1e-6, adaptive=False,
+    def __init__(self, system, rho_inf=0.7, h_max=1e-3, h_min=1e-10, tol=1e-6, adaptive=False,
                  newton_tol=1e-7, max_iterations=15, jacobian="modified", refresh_rate=0.25, predictor="linear",
                  max_halvings=6, breakpoints=True):
         super().__init__(system, h_max, h_min)
