@@ -16,7 +16,8 @@ slots to u (slope du) at t0, computes the consistent accelerations and multiplie
     the integrator restarts from consistent accelerations;
  3. otherwise, if h > 0 and the inputs' value at t changed, the accelerations jump with the applied loads
     (``ga_load_jump``: a held input acts from t, not half a step late);
- 4. sub-steps of at most h_max (or adaptive) land exactly on t + h (``ga_advance_with``);
+ 4. sub-steps of at most h_max (or adaptive) land exactly on t + h and on the laws' breakpoints, a failed
+    one retried and halved (``ga_advance_with``);
  5. the outputs y at t + h, the angles that the table marks unwrapped continued from the last outputs.
 On failure (status > 0) S and SI are as before the call (the counters excepted: they count the work
 done), info holds the reason, y is unchanged. h = 0 does 1, 2 and 5 (the outputs with the new inputs).

@@ -28,9 +28,15 @@ more than 2x), does not converge in ``max_iterations``, or meets a singular matr
 ``jacobian="newton"`` refreshes every iteration. The factors belong to the state (``extra["lu"]``), so a
 restored state continues bit-identically.
 
-Fixed step: ``advance`` uses steps of h_max (the last one shortened). Adaptive (``adaptive=True``): the
-local error estimate err = h^2 |beta - 1/6| |a1 - a0| (Zienkiewicz & Xie), weighted by atol + rtol |z|,
-controls the step; a failed Newton iteration cuts the step by 4.
+Fixed step: ``advance`` uses equal steps of at most h_max that land on the target. Adaptive
+(``adaptive=True``): the local error estimate err = h^2 |beta - 1/6| |a1 - a0| (Zienkiewicz & Xie),
+weighted by atol + rtol |z|, controls the step; a failed Newton iteration cuts the step by 4.
+
+Step control (``drivers.ga_advance_with``): a step that fails from the linear predictor is tried again
+from a1 = a0; a fixed step that still fails is halved (down to h_max / 2^max_halvings) and grows back
+after 4 successes; a converged step with an axial strain beyond 10 % fails (the model tears apart); a
+step lands on each breakpoint of the laws, holds their left limit there and restarts from the right one
+(``ga_load_jump``).
 
 The method is written once, as compiled pieces (``newton``: predictor, iteration matrix, Newton correction,
 the convergence verdict, the step-size control; ``step``: one step of them). ``drivers.ga_advance`` strings
