@@ -48,6 +48,7 @@ struct Instance {
     int prebuilt_read;
     Native nat;    /* the model in use: its plan (one of the two above) and buffers */
     FmuState *states; /* the FMU states handed out, freed with the instance */
+    int get_in_instantiated; /* the FMI 3.0 layer: a get in instantiated reads the start values */
 };
 
 /* messages: ``category`` NULL means the status's own (logStatusError, ...) */

@@ -90,7 +90,7 @@ static int check_refs(Instance *c, const char *fname, const uint32_t vr[], size_
 
 /* the checks of a get: phase, references; in initialization mode the model behind outputs */
 static int begin_get(Instance *c, const char *fname, const uint32_t vr[], size_t n, int type, const void *out) {
-    if (!allowed(c, fname, P_GET)) return ST_ERROR;
+    if (!allowed(c, fname, P_GET | (c->get_in_instantiated ? P_INSTANTIATED : 0))) return ST_ERROR;
     if (n && (!vr || !out)) return core_error(c, "%s: vr or value is NULL", fname);
     if (check_refs(c, fname, vr, n, type, 0) != ST_OK) return ST_ERROR;
     if (c->run.phase != P_INIT) return ST_OK;
