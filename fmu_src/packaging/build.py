@@ -89,10 +89,12 @@ def build_one(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path
 def build(names: Sequence[str] = tuple(FMUS), dest: Path = DIST, library_dir: Path = LIBRARY_DIR,
           overrides: Optional[Dict[str, Dict[str, object]]] = None, cross_check: bool = True,
           ref_stop_time: Optional[float] = None, verbose: bool = True, runtime: str = "host",
-          native: Optional[Path] = None, use_zig: Optional[bool] = None, ssp: bool = True) -> Dict[str, Path]:
+          native: Optional[Path] = None, use_zig: Optional[bool] = None, ssp: bool = True,
+          fmi3: bool = True) -> Dict[str, Path]:
     """Build the FMUs ``names`` into ``dest`` with one binary; for each whose slave declares them, its
     cross-check files (``cross_check``; the reference up to ``ref_stop_time``, default the slave's); then
-    every SSP system the built slaves declare whose components were all built (``ssp``).
+    every SSP system the built slaves declare whose components were all built (``ssp``); with ``fmi3`` the
+    FMI 3.0 FMUs of the mechanisms into dest/fmi3/ (build_fmi3.py).
     ``runtime``: "host" (the light flavour: a python3 of the host builds the model for non-default
     parameters). ``native``: a compiled object of the native entries (default: built ahead of time).
     Returns {name: .fmu path}."""
@@ -111,6 +113,9 @@ def build(names: Sequence[str] = tuple(FMUS), dest: Path = DIST, library_dir: Pa
                 paths = write_cross_check(name, dest, library_dir, stop_time=ref_stop_time,
                                           overrides=overrides.get(name))
                 say("wrote " + ", ".join(str(p) for p in paths.values()))
+    if fmi3:
+        from .build_fmi3 import build_fmi3
+        build_fmi3(list(out), dest, library_dir, overrides, native, use_zig, say)
     systems = systems_of(slave_class(name, library_dir) for name in out) if ssp else []
     for system in systems:
         if all(comp in out for comp in system.components):

@@ -1,0 +1,134 @@
+"""The FMI 3.0 co-simulation FMUs (dist/fmi3/<Name>.fmu) of the mechanisms, from the same slaves, sources,
+core and native entries as the FMI 2.0 ones (build.py); only the layer (fmu_src/c/fmi3.c over core3.c), the
+modelDescription.xml (model_description_fmi3.py) and the instantiationToken differ.
+
+    binaries/x86_64-linux/<Name>.so  the C core with its FMI 3.0 layer and the native model (exports fmi3*)
+    resources/                   as for FMI 2.0: model.bin (its GUID is the instantiationToken), plan.bin,
+                                 the renamed sources of the builder
+    documentation/index.html     the FMI 2.0 page with an FMI 3.0 section
+"""
+from __future__ import annotations
+
+import os
+import subprocess
+import tempfile
+import uuid
+import zipfile
+from pathlib import Path
+from typing import Dict, Optional, Sequence, Tuple
+
+from .binary import C_DIR, CORE_SOURCES, glibc_floor, link_command, native_object
+from .build import _GUID_NAMESPACE, _guid
+from .documentation import documentation
+from .model_description import package_version
+from .model_description_fmi3 import model_description_fmi3
+from .model_table import model_table
+from .prebuilt import build_prebuilt_plan
+from .slaves import FMUS, build_defaults, check_against_library, configured, slave_class
+from .sources import LIBRARY, LIBRARY_DIR, bytecode, stage_sources
+
+#: the FMUs with an FMI 3.0 build, and where they go (below the FMI 2.0 ones' directory)
+FMI3_FMUS = ("SliderCrank", "SpinUp")
+SUBDIR = "fmi3"
+FMI3_SOURCES = ("core3.c", "fmi3.c")
+HEADERS = C_DIR / "fmi3"  # the standard's FMI 3.0 headers (v3.0.2, BSD-2-Clause)
+PLATFORM = "x86_64-linux"  # FMI 3.0's platform tuple (2.5.1.1); FMI 2.0 says linux64
+
+_DOC = """<h2>FMI 3.0</h2>
+<p>This FMU is the FMI 3.0 co-simulation build of the model: the same model, the same C core and native
+entries as the FMI 2.0 build, through an FMI 3.0 layer. Differences for a master:</p>
+<ul>
+<li>Tolerance, start and stop time come with fmi3EnterInitializationMode (there is no fmi3SetupExperiment);
+there are no input derivatives: inputs are held over each communication step.</li>
+<li>Every fmi3Error, a wrong call included, moves the instance to Terminated (FMI 3.0, 2.3.1): outputs and
+FMU states can still be read; fmi3Reset starts again.</li>
+<li>A step that cannot be taken (the Newton iteration does not converge even with shortened internal steps)
+returns fmi3Error with terminateSimulation = true and lastSuccessfulTime = the time of the last converged
+state, which the FMU keeps; the reason is logged whatever loggingOn says.</li>
+<li>The independent variable is <code>time</code>; FMU states serialize in the core's code-free format.</li>
+</ul>
+"""
+
+
+def compile_binary_fmi3(dest: Path, native: Path, use_zig: Optional[bool] = None) -> Path:
+    """The core and the FMI 3.0 layer linked with the native object ``native`` into ``dest`` (a .so that
+    exports the fmi3* functions only). RuntimeError with the compiler's output."""
+    dest = Path(dest)
+    cc = link_command(use_zig)
+    exports = dest.with_suffix(".map")
+    exports.write_text("{ global: fmi3*; local: *; };\n")
+    sources = [str(C_DIR / s) for s in CORE_SOURCES + FMI3_SOURCES]
+    cmd = cc + ["-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", f"-I{HEADERS}",
+                f"-I{C_DIR}", *sources, str(native), "-o", str(dest), "-lm", "-pthread",
+                f"-Wl,--version-script={exports}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True)
+    exports.unlink()
+    if proc.returncode != 0:
+        raise RuntimeError(f"compiling the FMI 3.0 binary failed ({' '.join(cmd)}):\n{proc.stderr}")
+    return dest
+
+
+def prepare_binary_fmi3(workdir: Path, native: Optional[Path] = None,
+                        use_zig: Optional[bool] = None) -> Tuple[Path, str]:
+    """(path of the FMI 3.0 binary, its glibc floor), as build.prepare_binary for FMI 2.0."""
+    workdir = Path(workdir)
+    obj = Path(native) if native is not None else native_object(workdir)
+    so = compile_binary_fmi3(workdir / "fmi3_cs.so", obj, use_zig)
+    return so, glibc_floor(so)
+
+
+def instantiation_token(guid: str) -> str:
+    """The FMI 3.0 build's token: derived from the FMI 2.0 GUID of the same sources, and different from it
+    (resources of the two builds are never mixed up)."""
+    return "{" + str(uuid.uuid5(_GUID_NAMESPACE, "fmi3" + guid)) + "}"
+
+
+def build_one_fmi3(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path = LIBRARY_DIR,
+                   overrides: Optional[Dict[str, object]] = None) -> Path:
+    """Build the FMI 3.0 FMU of ``name`` into ``dest``/<name>.fmu with ``binary`` (prepare_binary_fmi3)."""
+    library_dir = Path(library_dir)
+    if not (library_dir / "__init__.py").is_file():
+        raise FileNotFoundError(f"{library_dir} is not the {LIBRARY} package")
+    defaults = build_defaults(name, overrides, library_dir)
+    check_against_library(slave_class(name, library_dir), defaults)
+    cls = configured(slave_class(name, library_dir), defaults)
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=f"build3_{name}_") as tmp:
+        staged = stage_sources(FMUS[name].path, Path(tmp), library_dir, defaults)
+        token = instantiation_token(_guid(staged.files, defaults))
+        plan = build_prebuilt_plan(cls, staged)
+    table = model_table(cls, token, staged.runtime_module, staged.script_module)
+    md = model_description_fmi3(cls, token, f"cms-ancf-fmu build_fmu.py {package_version()} (FMI 3.0, runtime host)")
+    doc = documentation(cls, binary[1]).replace(b"</body>", _DOC.encode() + b"</body>", 1)
+    fmu = dest / f"{name}.fmu"
+    tmp_fmu = fmu.with_suffix(".fmu.tmp")
+    with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("modelDescription.xml", md)
+        z.write(binary[0], f"binaries/{PLATFORM}/{name}.so")
+        z.writestr("resources/model.bin", table)
+        z.writestr("resources/plan.bin", plan)
+        for rel, data in sorted(staged.files.items()):
+            z.writestr(f"resources/{rel}", data)
+        for rel, data in sorted(bytecode(staged.files).items()):
+            z.writestr(f"resources/{rel}", data)
+        z.writestr("documentation/index.html", doc)
+    os.replace(tmp_fmu, fmu)
+    return fmu
+
+
+def build_fmi3(names: Sequence[str], dest: Path, library_dir: Path = LIBRARY_DIR,
+               overrides: Optional[Dict[str, Dict[str, object]]] = None, native: Optional[Path] = None,
+               use_zig: Optional[bool] = None, say=lambda *a: None) -> Dict[str, Path]:
+    """The FMI 3.0 FMUs of those of ``names`` that have one, into ``dest``/fmi3/. {name: .fmu path}."""
+    names = [n for n in names if n in FMI3_FMUS]
+    out: Dict[str, Path] = {}
+    if not names:
+        return out
+    overrides = overrides or {}
+    with tempfile.TemporaryDirectory(prefix="fmi3_cs_") as work:
+        binary = prepare_binary_fmi3(Path(work), native, use_zig)
+        for name in names:
+            out[name] = build_one_fmi3(name, Path(dest) / SUBDIR, binary, library_dir, overrides.get(name))
+            say(f"built {out[name]}")
+    return out
