@@ -192,3 +192,12 @@ class Magnitude(Output):
 
     def compiled(self, system):
         return MAGNITUDE, np.zeros(0, dtype=np.int64), np.zeros(0)
+
+
+def shape_points(length, n):
+    """The arc lengths of ``n`` >= 2 material points equally spaced along an undeformed beam of ``length``,
+    both ends included: length * (k / (n - 1)), so that the middle point of an odd n is exactly 0.5 * length
+    (the midpoint outputs') and the last is exactly ``length``."""
+    if not (isinstance(n, (int, np.integer)) and n >= 2):
+        raise ValueError(f"shape_points must be an integer >= 2, got {n!r}")
+    return [length * (k / (n - 1)) for k in range(n)]

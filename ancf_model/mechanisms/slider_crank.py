@@ -14,6 +14,7 @@ from ..drives import as_law, crank_torque_law
 from ..joints import HubClamp, Pin, Revolute, Slider
 from ..loads import HubTorque, NodalTorque
 from ..outputs import ChordDeflection, Coordinate, Magnitude, SlopeAngle, SlopeRate, Velocity
+from ..outputs import shape_points as shape_points_of
 from ..system import System
 from .models import beam, bind_slices, check_positive, resolve
 from .record import (FigureSettings, FmuDefaults, HistoryFigure, LoadLaw, MechanismRecord, ReferenceSettings,
@@ -38,7 +39,7 @@ SNAPSHOT_TIMES = (0.0, 0.2, 0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6)
 def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_modes=None, rod_elements=None,
                  rod_modes=None, crank_length=0.1524, rod_length=0.304, area=7.854e-5, second_moment=4.909e-10,
                  density=2770.0, E_crank=1e9, E_rod=5e7, crank_torque=None, motor_inertia=0.0, crank_damping=0.0,
-                 rod_damping=0.0, speed_control=None):
+                 rod_damping=0.0, speed_control=None, shape_points=0):
     """The flexible slider-crank as a ``System``.
 
     ``crank_torque``: None for the paper's torque law, a number or a function of t, or "input" for an
@@ -53,7 +54,9 @@ def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_mode
     step: the monolithic form of a co-simulated speed loop); ``setpoint`` is a number, a time law, or "input"
     for an input ``speed_setpoint`` [rad/s].
     Outputs: rod_midpoint_deflection, crank_angle, crank_speed, slider_position, slider_velocity, and with
-    ``speed_control`` control_torque (the controller's command).
+    ``speed_control`` control_torque (the controller's command); with ``shape_points`` = n >= 2 the rod's
+    shape, rod_deflection[0] .. rod_deflection[n-1]: the deflection from the chord (as the midpoint's, Fig. 8)
+    at n points equally spaced along the rod (``outputs.shape_points``), crank pin first.
     """
     check_positive(crank_length=crank_length, rod_length=rod_length, area=area, second_moment=second_moment,
                    density=density, E_crank=E_crank, E_rod=E_rod)
@@ -88,6 +91,9 @@ def slider_crank(model="B", *, formulation=None, crank_elements=None, crank_mode
     bind_slices(s)
     s.add_output("rod_midpoint_deflection", ChordDeflection(rod, 0.5 * rod.length), "m",
                  "Transverse deflection of the rod midpoint from the rod's chord (Fig. 8)")
+    for k, x in enumerate(shape_points_of(rod.length, shape_points) if shape_points else ()):
+        s.add_output(f"rod_deflection[{k}]", ChordDeflection(rod, x), "m",
+                     f"Deflection of the rod from its chord at x = {x:g} m (Fig. 8)")
     s.add_output("crank_angle", Coordinate(motor, 0) if motor is not None else SlopeAngle(crank, 0), "rad",
                  "Crank angle: direction of the crank slope at the ground pin", unwrap=True)
     s.add_output("crank_speed", speed, "rad/s", "Crank angular speed")

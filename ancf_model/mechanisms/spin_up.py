@@ -22,6 +22,7 @@ from ..joints import HubClamp, PrescribedRotation
 from ..loads import HubTorque
 from ..system import System
 from ..outputs import Coordinate, HubFrame, Magnitude, Multiplier, Velocity
+from ..outputs import shape_points as shape_points_of
 from .models import beam, bind_slices, check_positive, resolve
 from .record import (FigureSettings, FmuDefaults, HistoryFigure, LoadLaw, MechanismRecord, ReferenceSettings,
                      RunDefaults, SelectionGrid, SelectionSettings, StudySweep)
@@ -44,9 +45,11 @@ DRIVES = ("profile", "speed", "torque")
 
 def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elements=None, modes=None, length=None,
             density=None, area=None, E=None, second_moment=None, omega_s=None, T_s=None, hub_inertia=1.0,
-            damping=0.0, speed_control=None):
+            damping=0.0, speed_control=None, shape_points=0):
     """The spin-up beam as a ``System``. Outputs: tip_transverse_deflection, tip_longitudinal_deflection,
-    midpoint_transverse_deflection (hub frame), hub_angle, hub_speed, hub_drive_torque.
+    midpoint_transverse_deflection (hub frame), hub_angle, hub_speed, hub_drive_torque; with ``shape_points``
+    = n >= 2 the beam's shape, beam_deflection[0] .. beam_deflection[n-1]: the transverse deflection in the
+    hub frame (as the tip's) at n points equally spaced along the beam (``outputs.shape_points``), root first.
 
     ``damping`` [s]: stiffness-proportional (Rayleigh) damping coefficient beta of the beam (0: the paper's).
     ``speed_control`` (with drive = "torque"): None, or dict(kp=, ki=, t_filter=, filter_order=, limit=, setpoint=): a PI
@@ -99,6 +102,9 @@ def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elemen
                  "Tip displacement along the hub axis, in the hub frame (Fig. 5)")
     s.add_output("midpoint_transverse_deflection", HubFrame(hub, b, 0.5 * L, "transverse"), "m",
                  "Midpoint deflection normal to the hub axis, in the hub frame")
+    for k, x in enumerate(shape_points_of(L, shape_points) if shape_points else ()):
+        s.add_output(f"beam_deflection[{k}]", HubFrame(hub, b, x, "transverse"), "m",
+                     f"Transverse deflection in the hub frame at x = {x:g} m")
     s.add_output("hub_angle", Coordinate(hub, 0), "rad", "Hub angle")
     s.add_output("hub_speed", Velocity(hub, 0), "rad/s", "Hub angular speed")
     torque = Multiplier(driver, scale=-1.0) if driver is not None else \
