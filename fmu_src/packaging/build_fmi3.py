@@ -97,8 +97,8 @@ def build_one_fmi3(name: str, dest: Path, binary: Tuple[Path, str], library_dir:
     with tempfile.TemporaryDirectory(prefix=f"build3_{name}_") as tmp:
         staged = stage_sources(FMUS[name].path, Path(tmp), library_dir, defaults)
         token = instantiation_token(_guid(staged.files, defaults))
-        plan = build_prebuilt_plan(cls, staged)
-    table = model_table(cls, token, staged.runtime_module, staged.script_module)
+        plan = build_prebuilt_plan(cls, staged, fmi3=True)
+    table = model_table(cls, token, staged.runtime_module, staged.script_module, fmi3=True)
     md = model_description_fmi3(cls, token, f"cms-ancf-fmu build_fmu.py {package_version()} (FMI 3.0, runtime host)")
     doc = documentation(cls, binary[1]).replace(b"</body>", _DOC.encode() + b"</body>", 1)
     fmu = dest / f"{name}.fmu"

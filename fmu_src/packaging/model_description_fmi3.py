@@ -1,7 +1,9 @@
 """modelDescription.xml (FMI 3.0 co-simulation) from a slave's declarations, beside the FMI 2.0 one
 (model_description.py): the same variables with the same value references (one table for the core), typed
 as FMI 3.0 types (Real -> Float64, Integer -> Int32, String -> String with a <Start> child) with units,
-display units, min, max and nominal; the independent variable ``time`` last (its value reference is the
+display units, min, max and nominal; after them the FMI 3.0-only variables (the slave's FMI3_VARIABLES: a
+structural parameter n_points, UInt64, and the deflected shape, a Float64 array of n_points elements); the
+independent variable ``time`` last (its value reference is the
 number of the core's variables, core3.h); the capabilities of the FMI 3.0 layer (fmi3.c); ModelStructure by
 value reference.
 """
@@ -45,7 +47,8 @@ DEFAULT_DISPLAY = {"rad": "deg", "rad/s": "rpm", "m": "mm", "m2": "mm2", "m4": "
 #: lengths that are not small deflections keep m (slider position, link lengths)
 _KEEP_UNIT = ("position", "length")
 _TYPE = {float: "Float64", int: "Int32", str: "String"}
-_CAUSALITY = {"parameter": "parameter", "calculated": "calculatedParameter", "input": "input", "output": "output"}
+_CAUSALITY = {"parameter": "parameter", "calculated": "calculatedParameter", "input": "input", "output": "output",
+              "structural": "structuralParameter"}
 _DESCRIPTIONS = {
     "logEvents": "Debug messages: the plan and the builder, the native initialization, FMU states",
     "logStatusWarning": "Messages of calls that return fmi3Warning (always delivered)",
@@ -72,9 +75,13 @@ def _display_unit(var) -> str:
     return DEFAULT_DISPLAY[var.unit]
 
 
-def _variable(parent, vr: int, var) -> ET.Element:
+def _variable(parent, vr: int, var, vrs) -> ET.Element:
     attrs = {"name": var.name, "valueReference": str(vr), "description": _text(var.description),
              "causality": _CAUSALITY[var.kind]}
+    if var.kind == "structural":    # UInt64 (2.4.7.2), fixed: set in configuration mode only
+        attrs.update(variability="fixed", start=str(int(var.start)))
+        attrs.update({k: str(int(v)) for k, v in (("min", var.min), ("max", var.max)) if v is not None})
+        return ET.SubElement(parent, "UInt64", attrs)
     if var.kind in ("parameter", "calculated"):
         attrs["variability"] = "fixed"
         if var.kind == "calculated":
@@ -96,6 +103,8 @@ def _variable(parent, vr: int, var) -> ET.Element:
         if var.kind in ("parameter", "input"):
             attrs["start"] = _number(var.start, var.type)
     node = ET.SubElement(parent, _TYPE[var.type], attrs)
+    if var.dimension:
+        ET.SubElement(node, "Dimension", valueReference=str(vrs[var.dimension]))
     if var.type is str and var.kind == "parameter":
         ET.SubElement(node, "Start", value=str(var.start))
     return node
@@ -121,7 +130,7 @@ def _model_structure(root, variables, initial_dependencies) -> None:
     on an input; initial outputs and calculated parameters depend on the parameters and, where the slave
     declares it, on an input."""
     vr = {v.name: k for k, v in enumerate(variables)}
-    parameters = [vr[v.name] for v in variables if v.kind == "parameter"]
+    parameters = [vr[v.name] for v in variables if v.kind in ("parameter", "structural")]
     structure = ET.SubElement(root, "ModelStructure")
     for v in variables:
         if v.kind == "output":
@@ -137,7 +146,7 @@ def _model_structure(root, variables, initial_dependencies) -> None:
 def model_description_fmi3(cls, token: str, generation_tool: str) -> bytes:
     """The FMI 3.0 modelDescription.xml of slave class ``cls``; ``token``: the instantiationToken (the
     model table's GUID)."""
-    variables = cls.declared()
+    variables = cls.declared(fmi3=True)
     problems = [v.name for v in variables if not v.description]
     if problems:
         raise RuntimeError(f"{cls.__name__}: variables without a description: {problems}")
@@ -156,8 +165,9 @@ def model_description_fmi3(cls, token: str, generation_tool: str) -> bytes:
                   "stepSize": ex.step_size}
     ET.SubElement(root, "DefaultExperiment", {k: repr(float(v)) for k, v in experiment.items() if v is not None})
     node = ET.SubElement(root, "ModelVariables")
+    vrs = {v.name: vr for vr, v in enumerate(variables)}
     for vr, var in enumerate(variables):
-        _variable(node, vr, var)
+        _variable(node, vr, var, vrs)
     ET.SubElement(node, "Float64", name="time", valueReference=str(len(variables)), causality="independent",
                   variability="continuous", unit="s", description="Simulation time")
     _model_structure(root, variables, cls.INITIAL_DEPENDENCIES)

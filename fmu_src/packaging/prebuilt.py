@@ -17,7 +17,7 @@ from pathlib import Path
 from fmu_src.runtime.builder import BOOTSTRAP, encode_request
 from fmu_src.runtime.native_model import ENV_STANDIN
 from fmu_src.runtime.plan_format import decode
-from fmu_src.runtime.records import TYPES
+from fmu_src.runtime.records import type_code
 
 from .sources import LIBRARY, PYTHONFMU, RUNTIME, Staged
 
@@ -31,13 +31,15 @@ sys.meta_path.insert(0, _Block())
 TIMEOUT = 900.0
 
 
-def start_request(cls, t0: float) -> bytes:
-    """The request of the FMU's start values (what the core sends with every parameter at its start)."""
-    params = [(vr, TYPES[v.type], v.name, v.start) for vr, v in enumerate(cls.declared()) if v.kind == "parameter"]
+def start_request(cls, t0: float, fmi3: bool = False) -> bytes:
+    """The request of the FMU's start values (what the core sends with every parameter at its start; the
+    FMI 3.0 build's structural parameters too)."""
+    params = [(vr, type_code(v), v.name, v.start) for vr, v in enumerate(cls.declared(fmi3))
+              if v.kind in ("parameter", "structural")]
     return encode_request(params, t0=t0, instance="build")
 
 
-def build_prebuilt_plan(cls, staged: Staged, python: str = sys.executable) -> bytes:
+def build_prebuilt_plan(cls, staged: Staged, python: str = sys.executable, fmi3: bool = False) -> bytes:
     """The plan bytes of ``cls`` (the slave class with the build's start values) at its DefaultExperiment's
     start time, from the builder on the staged sources. RuntimeError with the builder's reason."""
     originals = (LIBRARY, RUNTIME.split(".")[0], PYTHONFMU)
@@ -55,7 +57,7 @@ def build_prebuilt_plan(cls, staged: Staged, python: str = sys.executable) -> by
         timer = threading.Timer(TIMEOUT, proc.kill)
         timer.start()
         try:
-            proc.stdin.write(start_request(cls, t0))
+            proc.stdin.write(start_request(cls, t0, fmi3))
             proc.stdin.flush()
             data = proc.stdout.read()
             proc.stdin.close()

@@ -19,8 +19,9 @@ library (``ancf_model_<hash>``) and of pythonfmu's Python side (``pythonfmu_<has
 from .build_data import CrossCheck, SspSystem
 from .slave import AncfSlaveBase
 from .status import FmiError
-from .variables import (POSITIVE, Var, calculated, chosen, int_param, integrator_variables, real_input,
-                        real_output, real_param, str_param)
+from .variables import (POSITIVE, Var, array_output, calculated, chosen, int_param, integrator_variables,
+                        real_input, real_output, real_param, str_param, structural_param)
 
 __all__ = ["AncfSlaveBase", "CrossCheck", "FmiError", "POSITIVE", "SspSystem", "Var", "calculated", "chosen",
-           "int_param", "integrator_variables", "real_input", "real_output", "real_param", "str_param"]
+           "int_param", "integrator_variables", "real_input", "real_output", "real_param", "str_param",
+           "array_output", "structural_param"]

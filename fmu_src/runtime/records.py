@@ -21,6 +21,15 @@ FNV_PRIME = 0x100000001b3
 #: FMI variable types as the core numbers them (fmu_src/c/model.h)
 TYPES = {float: 1, int: 2, bool: 3, str: 4}
 REAL, INTEGER, BOOLEAN, STRING = 1, 2, 3, 4
+#: FMI 3.0 only: a structural parameter (UInt64, read and written as an i64) and a Float64 array
+UINT64, REAL_ARRAY = 5, 6
+
+
+def type_code(var) -> int:
+    """The core's type of a declared variable (``variables.Var``)."""
+    if var.kind == "structural":
+        return UINT64
+    return REAL_ARRAY if var.dimension else TYPES[var.type]
 
 
 def fnv1a(data: bytes, h: int = FNV_OFFSET) -> int:

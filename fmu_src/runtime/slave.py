@@ -58,34 +58,43 @@ class AncfSlaveBase(Fmi2Slave):
     SSP_SYSTEMS: Tuple[SspSystem, ...] = ()
     #: initial outputs that depend on an input besides the parameters (modelDescription's InitialUnknowns)
     INITIAL_DEPENDENCIES: Dict[str, Tuple[str, ...]] = {}
+    #: the variables only the FMI 3.0 build has (structural parameters, array outputs), after VARIABLES
+    FMI3_VARIABLES: Tuple[Var, ...] = ()
 
     license = "MIT"
     copyright = "Copyright (c) the cms-ancf-fmu authors"
 
     # ----------------------------------------------------------------- declarations
     @classmethod
-    def declared(cls) -> Tuple[Var, ...]:
-        """The variables in value-reference order, with the build's start values."""
+    def declared(cls, fmi3: bool = False) -> Tuple[Var, ...]:
+        """The variables in value-reference order, with the build's start values; with ``fmi3`` the FMI 3.0
+        build's (FMI3_VARIABLES after VARIABLES: the shared ones keep their value references)."""
         out = []
-        for v in cls.VARIABLES:
+        for v in cls.VARIABLES + (cls.FMI3_VARIABLES if fmi3 else ()):
             if v.name in cls.BUILD_DEFAULTS and v.kind in ("parameter", "input"):
                 v = replace(v, start=v.type(cls.BUILD_DEFAULTS[v.name]))     # its "chosen" value still means it
             out.append(v)
         return tuple(out)
 
     @classmethod
-    def start_values(cls) -> Dict[str, Any]:
-        return {v.name: v.start for v in cls.declared() if v.kind == "parameter"}
+    def start_values(cls, fmi3: bool = False) -> Dict[str, Any]:
+        return {v.name: v.start for v in cls.declared(fmi3) if v.kind in ("parameter", "structural")}
 
     @classmethod
-    def value_references(cls) -> Dict[str, int]:
-        return {v.name: vr for vr, v in enumerate(cls.declared())}
+    def value_references(cls, fmi3: bool = False) -> Dict[str, int]:
+        return {v.name: vr for vr, v in enumerate(cls.declared(fmi3))}
+
+    @classmethod
+    def is_fmi3(cls, values: Dict[str, Any]) -> bool:
+        """Whether ``values`` come from an FMI 3.0 build (they hold its structural parameters)."""
+        return any(v.kind == "structural" and v.name in values for v in cls.FMI3_VARIABLES)
 
     # ----------------------------------------------------------------- parameters -> library
     @classmethod
     def check(cls, values: Dict[str, Any]):
         """Each parameter within its range or choices (FmiError naming every bad one)."""
-        problems = [p for v in cls.declared() if v.kind == "parameter" for p in [v.check(values[v.name])] if p]
+        problems = [p for v in cls.declared(cls.is_fmi3(values)) if v.kind in ("parameter", "structural")
+                    for p in [v.check(values[v.name])] if p]
         if problems:
             raise FmiError(f"{cls.__name__}: invalid parameter{'s' if len(problems) > 1 else ''}: "
                            + "; ".join(problems))
@@ -96,8 +105,8 @@ class AncfSlaveBase(Fmi2Slave):
         chooses); with model = "auto" the selection for ``accuracy`` chooses the model letter, the formulation,
         the mesh and the integrator settings that are not set."""
         mech, integ = {}, {}
-        for v in cls.declared():
-            if v.kind != "parameter" or v.kwarg is None:
+        for v in cls.declared(cls.is_fmi3(values)):
+            if v.kind not in ("parameter", "structural") or v.kwarg is None:
                 continue
             value = None if v.is_auto(values[v.name]) else values[v.name]
             if v.kwarg == "":
@@ -147,7 +156,8 @@ class AncfSlaveBase(Fmi2Slave):
     @classmethod
     def build_plan(cls, values: Dict[str, Any], t0: float, digest: int) -> Plan:
         """The plan for parameter ``values`` (by FMU name) at start time ``t0``. Raises FmiError."""
-        values = {**cls.start_values(), **values}
+        fmi3 = cls.is_fmi3(values)
+        values = {**cls.start_values(fmi3), **values}
         cls.check(values)
         messages: List[Tuple[int, str]] = []
         mech, integ = cls.configuration(values, messages)
@@ -158,10 +168,13 @@ class AncfSlaveBase(Fmi2Slave):
             raise FmiError(f"{cls.__name__}: invalid parameters: {exc} (parameters changed from their start "
                            f"values: {cls._changed(values)})") from None
         native = native_model(cls.__name__, cls.FAMILY, system, mech, integ, t0)
-        vr = cls.value_references()
-        declared = cls.declared()
+        vr = cls.value_references(fmi3)
+        declared = cls.declared(fmi3)
         inputs = {v.library_name: v.name for v in declared if v.kind == "input"}
-        outputs = {v.library_name: v.name for v in declared if v.kind == "output"}
+        outputs = {v.library_name: v.name for v in declared if v.kind == "output" and not v.dimension}
+        for v in declared:              # an array's elements, in the order of y: the same value reference
+            if v.dimension:
+                outputs.update({f"{v.library_name}[{k}]": v.name for k in range(int(values[v.dimension]))})
         missing = [n for n in native.inputs if n not in inputs]
         if missing:
             raise FmiError(f"{cls.__name__}: the library model needs inputs {missing} that this FMU does not declare")

@@ -21,7 +21,8 @@ POSITIVE = sys.float_info.min
 class Var:
     """Declaration of one FMI variable of a slave.
 
-    kind:      "parameter", "calculated" (a calculated parameter: the value in use), "input" or "output"
+    kind:      "parameter", "calculated" (a calculated parameter: the value in use), "input", "output" or
+               "structural" (FMI 3.0: a structural parameter, an array's size; type int, FMI UInt64)
     type:      float, int or str (FMI Real, Integer, String)
     kwarg:     keyword of the mechanism function (parameters only; "" = an integrator setting; None: passed
                to neither, read by the slave)
@@ -31,6 +32,8 @@ class Var:
     choices:   valid values (String)
     auto:      parameters: the start value that means "chosen by the model" (None: a plain parameter)
     in_use:    calculated parameters: the value in use, from the build's context (``Context``)
+    dimension: outputs (FMI 3.0): the name of the structural parameter that is this array's size; its
+               elements are the library's outputs ``<library name>[k]``
     """
 
     name: str
@@ -47,6 +50,7 @@ class Var:
     choices: Tuple[str, ...] = ()
     auto: Any = None
     in_use: Optional[Callable[[Any], Any]] = None
+    dimension: Optional[str] = None
 
     @property
     def library_name(self) -> str:
@@ -110,6 +114,18 @@ def real_input(name, unit, description, start=0.0, lib_name=None, nominal=None):
 
 def real_output(name, unit, description, lib_name=None, nominal=None):
     return Var(name, "output", float, 0.0, unit, description, lib_name=lib_name, nominal=nominal)
+
+
+def structural_param(name, start, description, *, kwarg=..., min=None, max=None):
+    """An FMI 3.0 structural parameter (UInt64): the size of an array, set in configuration mode only."""
+    return Var(name, "structural", int, int(start), "", description, name if kwarg is ... else kwarg,
+               min=min, max=max)
+
+
+def array_output(name, unit, description, dimension, lib_name=None, nominal=None):
+    """An FMI 3.0 array output (Float64) of the size of the structural parameter ``dimension``."""
+    return Var(name, "output", float, 0.0, unit, description, lib_name=lib_name, nominal=nominal,
+               dimension=dimension)
 
 
 def calculated(param: Var, in_use: Callable[[Any], Any], chooser: str) -> Var:
