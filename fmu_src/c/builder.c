@@ -99,7 +99,7 @@ static int request(const Instance *c, Buf *b) {
     container_begin(b, "ANCFRQST", 1);
     for (uint32_t vr = 0; vr < c->model.n_vars; vr++) {
         const Variable *v = &c->model.vars[vr];
-        if (v->causality != C_PARAMETER) continue;
+        if (v->causality != C_PARAMETER && v->causality != C_STRUCTURAL) continue;
         at = record_begin(b, 1);
         buf_u32(b, vr);
         buf_u8(b, v->type);

@@ -95,13 +95,14 @@ const char *phase_name(int phase) {
     case P_FAILED: return "step failed";
     case P_TERMINATED: return "terminated";
     case P_ERROR: return "error";
+    case P_CONFIG: return "configuration mode";
     default: return "fatal";
     }
 }
 
 int refuse(Instance *c, const char *fname, int mask) {
     char list[200] = "";
-    for (int bit = P_INSTANTIATED; bit <= P_ERROR; bit <<= 1) {
+    for (int bit = P_INSTANTIATED; bit <= P_CONFIG; bit <<= 1) {
         if (!(mask & bit)) continue;
         if (*list) strncat(list, ", ", sizeof list - strlen(list) - 1);
         strncat(list, phase_name(bit), sizeof list - strlen(list) - 1);

@@ -18,11 +18,12 @@ enum {
     P_FAILED = 8,       /* the last step failed (stepFailed; fmi2Terminated is true) */
     P_TERMINATED = 16,
     P_ERROR = 32,
-    P_FATAL = 64
+    P_FATAL = 64,
+    P_CONFIG = 128      /* FMI 3.0: configuration mode (structural parameters) */
 };
 #define P_GET (P_INIT | P_STEP | P_FAILED | P_TERMINATED | P_ERROR)
 #define P_SET (P_INSTANTIATED | P_INIT | P_STEP)
-#define P_ANY (P_INSTANTIATED | P_INIT | P_STEP | P_FAILED | P_TERMINATED | P_ERROR)
+#define P_ANY (P_INSTANTIATED | P_INIT | P_STEP | P_FAILED | P_TERMINATED | P_ERROR | P_CONFIG)
 
 /* |currentCommunicationPoint - FMU time| <= TIME_TOLERANCE * max(1, |time|); the same for stopTime */
 #define TIME_TOLERANCE 1e-9

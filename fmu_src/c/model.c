@@ -56,6 +56,12 @@ int value_copy(Value *dst, const Value *src, int type) {
     dst->r = src->r;
     dst->i = src->i;
     dst->s = NULL;
+    dst->a = NULL;
+    if (type == T_REAL_ARRAY) {
+        size_t n = dst->i > 0 ? (size_t)dst->i : 0;
+        if (!(dst->a = calloc(n + 1, sizeof *dst->a))) return 0;
+        if (src->a) memcpy(dst->a, src->a, n * sizeof *dst->a);
+    }
     if (type == T_STRING) {
         const char *s = src->s ? src->s : "";
         size_t n = strlen(s) + 1;
@@ -67,24 +73,27 @@ int value_copy(Value *dst, const Value *src, int type) {
 
 void value_free(Value *v, int type) {
     if (type == T_STRING) free(v->s);
+    if (type == T_REAL_ARRAY) free(v->a);
     v->s = NULL;
+    v->a = NULL;
 }
 
 const char *type_name(int type) {
-    static const char *names[] = {"?", "Real", "Integer", "Boolean", "String"};
-    return names[type >= T_REAL && type <= T_STRING ? type : 0];
+    static const char *names[] = {"?", "Real", "Integer", "Boolean", "String", "UInt64", "Float64 array"};
+    return names[type >= T_REAL && type <= T_REAL_ARRAY ? type : 0];
 }
 
 const char *causality_name(int causality) {
-    static const char *names[] = {"?", "parameter", "calculated parameter", "input", "output"};
-    return names[causality >= C_PARAMETER && causality <= C_OUTPUT ? causality : 0];
+    static const char *names[] = {"?", "parameter", "calculated parameter", "input", "output",
+                                  "structural parameter"};
+    return names[causality >= C_PARAMETER && causality <= C_STRUCTURAL ? causality : 0];
 }
 
 uint64_t params_digest(const Model *m, const Value *values) {
     uint64_t h = FNV_OFFSET;
     for (uint32_t vr = 0; vr < m->n_vars; vr++) {
         const Variable *v = &m->vars[vr];
-        if (v->causality != C_PARAMETER) continue;
+        if (v->causality != C_PARAMETER && v->causality != C_STRUCTURAL) continue;
         uint8_t type = v->type;
         h = fnv1a(h, &vr, 4);
         h = fnv1a(h, &type, 1);
@@ -112,7 +121,18 @@ static int read_value(Cursor *c, int type, Value *v) {
     memset(v, 0, sizeof *v);
     if (type == T_REAL) return cur_f64(c, &v->r);
     if (type == T_STRING) return cur_str(c, &v->s);
+    if (type == T_REAL_ARRAY) return 1; /* its size: read_variable */
     return cur_i64(c, &v->i);
+}
+
+/* an array's size is a structural parameter declared before it; its start value holds the start size */
+static int read_dimension(Model *m, Cursor *p, Variable *v) {
+    if (v->type != T_REAL_ARRAY) return v->type != T_UINT64 || (v->causality == C_STRUCTURAL && v->start.i >= 0);
+    if (!cur_u32(p, &v->dim) || v->dim >= m->n_vars || m->vars[v->dim].type != T_UINT64 ||
+        v->causality != C_OUTPUT)
+        return 0;
+    v->start.i = m->vars[v->dim].start.i;
+    return 1;
 }
 
 static int read_variable(Model *m, Cursor *p, char *err, size_t n_err) {
@@ -120,9 +140,12 @@ static int read_variable(Model *m, Cursor *p, char *err, size_t n_err) {
     uint8_t type, causality;
     Variable v;
     memset(&v, 0, sizeof v);
-    if (!cur_u32(p, &vr) || !cur_u8(p, &type) || !cur_u8(p, &causality) || !cur_str(p, &v.name) ||
-        type < T_REAL || type > T_STRING || causality < C_PARAMETER || causality > C_OUTPUT ||
-        !read_value(p, type, &v.start) || vr != m->n_vars) {
+    int ok = cur_u32(p, &vr) && cur_u8(p, &type) && cur_u8(p, &causality) && cur_str(p, &v.name) &&
+             type >= T_REAL && type <= T_REAL_ARRAY && causality >= C_PARAMETER && causality <= C_STRUCTURAL &&
+             read_value(p, type, &v.start) && vr == m->n_vars;
+    v.type = type;
+    v.causality = causality;
+    if (!ok || !read_dimension(m, p, &v)) {
         free(v.name);
         snprintf(err, n_err, "variable record %u is corrupt", m->n_vars);
         return 0;

@@ -20,19 +20,23 @@
 #define MODEL_FILE "model.bin"
 #define PLAN_FILE "plan.bin"
 
-enum { T_REAL = 1, T_INTEGER = 2, T_BOOLEAN = 3, T_STRING = 4 };
-enum { C_PARAMETER = 1, C_CALCULATED = 2, C_INPUT = 3, C_OUTPUT = 4 };
+/* FMI 3.0 only: T_UINT64 (a structural parameter, C_STRUCTURAL), T_REAL_ARRAY (its start value in model.bin
+ * is the u32 value reference of the structural parameter that is its size) */
+enum { T_REAL = 1, T_INTEGER = 2, T_BOOLEAN = 3, T_STRING = 4, T_UINT64 = 5, T_REAL_ARRAY = 6 };
+enum { C_PARAMETER = 1, C_CALCULATED = 2, C_INPUT = 3, C_OUTPUT = 4, C_STRUCTURAL = 5 };
 
 typedef struct {
     double r;  /* T_REAL */
-    int64_t i; /* T_INTEGER, T_BOOLEAN */
+    int64_t i; /* T_INTEGER, T_BOOLEAN, T_UINT64; T_REAL_ARRAY: the number of elements */
     char *s;   /* T_STRING (owned, never NULL once set) */
+    double *a; /* T_REAL_ARRAY: the elements (owned; NULL in a start value: zeros) */
 } Value;
 
 typedef struct {
     char *name;
     uint8_t type, causality;
     Value start;
+    uint32_t dim; /* T_REAL_ARRAY: the value reference of its size */
 } Variable;
 
 typedef struct {

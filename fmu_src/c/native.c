@@ -187,8 +187,15 @@ static void log_plan_messages(Instance *c, Plan *p) {
 
 void publish_outputs(Instance *c) {
     const Plan *p = c->nat.plan;
-    for (uint32_t k = 0; k < p->n_out; k++)
-        if (p->out_vr[k] != NO_VARIABLE) c->values[p->out_vr[k]].r = c->nat.y[k];
+    int64_t element = 0; /* an array's elements are consecutive outputs of the same value reference */
+    for (uint32_t k = 0; k < p->n_out; k++) {
+        uint32_t vr = p->out_vr[k];
+        if (vr == NO_VARIABLE) continue;
+        element = (k > 0 && p->out_vr[k - 1] == vr) ? element + 1 : 0;
+        Value *v = &c->values[vr];
+        if (c->model.vars[vr].type != T_REAL_ARRAY) v->r = c->nat.y[k];
+        else if (element < v->i) v->a[element] = c->nat.y[k];
+    }
 }
 
 static int set_calculated(Instance *c, const Plan *p) {

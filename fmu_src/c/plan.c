@@ -198,7 +198,8 @@ static int check_against(const Plan *p, const Model *m, char *err, size_t n_err)
     for (uint32_t k = 0; k < p->n_out; k++) {
         uint32_t vr = p->out_vr[k];
         if (vr == NO_VARIABLE) continue;
-        if (vr >= m->n_vars || m->vars[vr].causality != C_OUTPUT || m->vars[vr].type != T_REAL) {
+        if (vr >= m->n_vars || m->vars[vr].causality != C_OUTPUT ||
+            (m->vars[vr].type != T_REAL && m->vars[vr].type != T_REAL_ARRAY)) {
             snprintf(err, n_err, "output %u of the plan (value reference %u) is not a Real output of %s", k, vr,
                      m->name);
             return 0;

@@ -6,7 +6,8 @@
  *   str FMU name  str GUID  u64 digest of the parameters  u32 variables  u32 Real inputs  u64 nS  u64 nSI
  *   u32 phase  u32 flags (1 model, 2 terminated, 4 stopTime defined, 8 tolerance defined)
  *   f64 time, start time, last successful time, stopTime, tolerance
- *   per variable, in value-reference order: u8 type, value (f64 | i64 | str)
+ *   per variable, in value-reference order: u8 type, value (f64 | i64 | str | FMI 3.0's Float64 array:
+ *   i64 count, f64[count]; UInt64 as i64)
  *   f64 input derivatives[Real inputs]   f64 S[nS]   i64 SI[nSI]
  *
  * Reading checks everything before anything is taken: the size, the magic and version, the FMU name and
@@ -25,7 +26,7 @@
 #define STATE_MAGIC "ANCFSTAT"
 #define STATE_VERSION 1
 enum { F_MODEL = 1, F_TERMINATED = 2, F_STOP = 4, F_TOL = 8 };
-#define PHASES (P_INSTANTIATED | P_INIT | P_STEP | P_FAILED | P_TERMINATED | P_ERROR)
+#define PHASES (P_INSTANTIATED | P_INIT | P_STEP | P_FAILED | P_TERMINATED | P_ERROR | P_CONFIG)
 
 static void write_all(const Instance *c, const FmuState *s, Buf *b) {
     const Model *m = &c->model;
@@ -50,6 +51,7 @@ static void write_all(const Instance *c, const FmuState *s, Buf *b) {
         buf_u8(b, (uint8_t)type);
         if (type == T_REAL) buf_f64(b, s->values[vr].r);
         else if (type == T_STRING) buf_str(b, s->values[vr].s);
+        else if (type == T_REAL_ARRAY) buf_i64(b, s->values[vr].i), buf_raw(b, s->values[vr].a, (size_t)s->values[vr].i * 8);
         else buf_i64(b, s->values[vr].i);
     }
     buf_raw(b, s->du, m->n_inputs * 8);
@@ -65,7 +67,8 @@ size_t state_bytes_size(const Instance *c, const FmuState *s) {
     const Model *m = &c->model;
     size_t n = 8 + 4 + 4 + 8 + 4 + strlen(m->name) + 4 + strlen(m->guid) + 8 + 4 + 4 + 8 + 8 + 4 + 4 + 5 * 8;
     for (uint32_t vr = 0; vr < m->n_vars; vr++)
-        n += 1 + (m->vars[vr].type == T_STRING ? 4 + strlen(s->values[vr].s) : 8);
+        n += 1 + (m->vars[vr].type == T_STRING ? 4 + strlen(s->values[vr].s) : 8) +
+             (m->vars[vr].type == T_REAL_ARRAY ? (size_t)s->values[vr].i * 8 : 0);
     return n + m->n_inputs * 8 + (size_t)(s->nS + s->nSI) * 8;
 }
 
@@ -148,6 +151,8 @@ static int read_values(const Instance *c, Cursor *k, FmuState *s, char *err, siz
         Value *x = &s->values[vr];
         if (!cur_u8(k, &type) || type != v->type) FAIL("value %u (%s) is not a %s", vr, v->name, type_name(v->type));
         int ok = type == T_REAL ? cur_f64(k, &x->r) : type == T_STRING ? cur_str(k, &x->s) : cur_i64(k, &x->i);
+        if (ok && type == T_REAL_ARRAY) /* its size is the value of its structural parameter, read before */
+            ok = x->i == s->values[v->dim].i && cur_f64s(k, (uint64_t)x->i, &x->a);
         if (!ok) FAIL("value %u (%s) is truncated or corrupt", vr, v->name);
         if (type == T_REAL && v->causality != C_INPUT && !isfinite(x->r) && (s->has_model || v->causality != C_PARAMETER))
             FAIL("%s = %g: not a finite number", v->name, x->r);
