@@ -5,8 +5,9 @@ script with the imports below rewritten to per-FMU module names.
 """
 from pythonfmu import DefaultExperiment
 
-from fmu_src.runtime import (AncfSlaveBase, CrossCheck, FmiError, calculated, chosen, int_param,
-                             integrator_variables, real_input, real_output, real_param, str_param)
+from fmu_src.runtime import (AncfSlaveBase, CrossCheck, FmiError, array_output, calculated, chosen, int_param,
+                             integrator_variables, real_input, real_output, real_param, str_param,
+                             structural_param)
 from fmu_src.runtime.status import WARNING
 from ancf_model import checks
 from ancf_model.drives import crank_torque_law
@@ -97,6 +98,18 @@ class SliderCrank(AncfSlaveBase):
         real_output("crank_speed", "rad/s", "Crank angular speed", nominal=5.0),
         real_output("slider_position", "m", "Slider position along the slide", nominal=0.4),
         real_output("slider_velocity", "m/s", "Slider velocity", nominal=0.5),
+    )
+    #: the FMI 3.0 build's: the deflected shape as an array of n_points elements (the library's outputs
+    #: rod_deflection[k] with shape_points = n_points)
+    FMI3_VARIABLES = (
+        structural_param("n_points", 11, "Number of points of rod_deflection, the ends "
+                         "included (2..1001); set it in "
+                         "configuration mode", kwarg="shape_points", min=2, max=1001),
+        array_output("rod_deflection", "m",
+                     "Deflection of the connecting rod from its chord (the line through its two pins; as "
+                     "rod_midpoint_deflection, paper Fig. 8) at n_points points equally spaced along the undeformed "
+                     "rod, crank pin first: the ends are 0, the middle element of an odd n_points is "
+                     "rod_midpoint_deflection", "n_points", nominal=1e-3),
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
     CROSS_CHECK = CrossCheck(inputs=lambda t: {"crank_torque": _TORQUE(t)}, events=(_TORQUE.t_off,))

@@ -9,8 +9,9 @@ value in use.
 """
 from pythonfmu import DefaultExperiment
 
-from fmu_src.runtime import (AncfSlaveBase, CrossCheck, FmiError, calculated, chosen, int_param,
-                             integrator_variables, real_input, real_output, real_param, str_param)
+from fmu_src.runtime import (AncfSlaveBase, CrossCheck, FmiError, array_output, calculated, chosen, int_param,
+                             integrator_variables, real_input, real_output, real_param, str_param,
+                             structural_param)
 from ancf_model import checks
 from ancf_model.forces import FORMULATIONS
 from ancf_model.mechanisms import SPIN_UP_CASES, SPIN_UP_MODELS, spin_up
@@ -97,6 +98,18 @@ class SpinUp(AncfSlaveBase):
         real_output("hub_speed", "rad/s", "Hub angular speed", nominal=5.0),
         real_output("hub_drive_torque", "N.m", "Torque the prescribed hub motion needs (for a motor controller)",
                     nominal=300.0),
+    )
+    #: the FMI 3.0 build's: the deflected shape as an array of n_points elements (the library's outputs
+    #: beam_deflection[k] with shape_points = n_points)
+    FMI3_VARIABLES = (
+        structural_param("n_points", 11, "Number of points of beam_deflection, the ends "
+                         "included (2..1001); set it in "
+                         "configuration mode", kwarg="shape_points", min=2, max=1001),
+        array_output("beam_deflection", "m",
+                     "Transverse deflection of the beam in the hub frame (as tip_transverse_deflection) at n_points "
+                     "points equally spaced along the undeformed beam, root first: the first is 0 (the clamp), the "
+                     "last is tip_transverse_deflection, the middle element of an odd n_points is "
+                     "midpoint_transverse_deflection", "n_points", nominal=0.1),
     )
     BUILD_DEFAULTS = BUILD_DEFAULTS
     #: the default drive is the built-in profile: the inputs are unused (zero)
