@@ -89,6 +89,12 @@ class AncfSlaveBase(Fmi2Slave):
         """Whether ``values`` come from an FMI 3.0 build (they hold its structural parameters)."""
         return any(v.kind == "structural" and v.name in values for v in cls.FMI3_VARIABLES)
 
+    @classmethod
+    def fmu_description(cls) -> str:
+        """The description of the FMU: the slave's, then what the runtime needs (one text for every FMU)."""
+        from .builder import RUNTIME_NOTE
+        return f"{cls.description} {RUNTIME_NOTE}"
+
     # ----------------------------------------------------------------- parameters -> library
     @classmethod
     def check(cls, values: Dict[str, Any]):
