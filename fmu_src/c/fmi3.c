@@ -22,12 +22,19 @@
 typedef struct {
     fmi3InstanceEnvironment env;
     fmi3LogMessageCallback log;
+    int stepping;  /* in fmi3DoStep: a discard's message waits for the step's status (held) */
+    char *held;
 } Layer;
 
 static void log_fmi3(void *env, const char *instance, int status, const char *category, const char *text) {
     (void)instance;
-    const Layer *L = env;
+    Layer *L = env;
     if (!L->log) return;
+    if (L->stepping && status == ST_DISCARD && !L->held) {
+        size_t n = strlen(text) + 1;
+        if ((L->held = malloc(n))) memcpy(L->held, text, n);
+        if (L->held) return;
+    }
     size_t n = 0;
     for (const char *p = text; *p; p++) n += (*p == '#') ? 2 : 1;
     char *msg = malloc(n + 1), *q = msg;
@@ -128,8 +135,9 @@ fmi3Instance fmi3InstantiateScheduledExecution(fmi3String instanceName, fmi3Stri
 void fmi3FreeInstance(fmi3Instance instance) {
     Instance *c = (Instance *)instance;
     if (!c) return;
-    void *layer = core_log_env(c);
+    Layer *layer = core_log_env(c);
     core_free(c);
+    free(layer->held);
     free(layer);
 }
 
@@ -292,7 +300,10 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
         return FAIL("%s: an output argument (eventHandlingNeeded, terminateSimulation, earlyReturn, "
                     "lastSuccessfulTime) is NULL", fname);
     *eventHandlingNeeded = *terminateSimulation = *earlyReturn = fmi3False;
+    Layer *L = core_log_env(c);
+    L->stepping = 1;
     int st = core_do_step(c, fname, currentCommunicationPoint, communicationStepSize);
+    L->stepping = 0;
     int terminated = 0;
     double t = currentCommunicationPoint;
     if (st <= ST_DISCARD) {
@@ -303,6 +314,12 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
     if (st == ST_DISCARD && terminated) { /* the step failed: the last converged state is kept */
         *terminateSimulation = fmi3True;
         st = ST_ERROR;
+    }
+    if (L->held) { /* the reason, with the status the step returns */
+        char *text = L->held;
+        L->held = NULL;
+        log_fmi3(L, "", st, st == ST_ERROR ? "logStatusError" : "logStatusDiscard", text);
+        free(text);
     }
     return finish(c, st); /* a discard that changed nothing (an input not finite) stays a discard */
 }
