@@ -21,16 +21,17 @@ def fmus3(tmp_path_factory):
     if "fmus" in fmu_support._BUILT:
         dest, paths = fmu_support._BUILT["fmus"]
     else:
-        if c_compiler() is None:
-            pytest.skip("no C compiler (cc, gcc, clang) on PATH: the FMU binary cannot be built")
+        try:
+            fmu_support.link_command()
+        except RuntimeError as exc:
+            pytest.skip(f"the FMU binary cannot be built: {exc}")
         dest = tmp_path_factory.mktemp("fmus3")
-        paths = fmu_support.build(FMI3, dest=dest, cross_check=False, ssp=False, verbose=False,
-                                  native=fmu_support.native_object(tmp_path_factory))
+        paths = fmu_support.build(FMI3, dest=dest, cross_check=False, ssp=False, verbose=False)
     return {name: paths[name] for name in FMI3}, fmi3_paths(dest)
 
 
 @pytest.fixture(scope="session")
 def fmi3_host(tmp_path_factory):
     if c_compiler() is None:
-        pytest.skip("no C compiler (cc, gcc, clang) on PATH")
+        pytest.skip("no C compiler (cc, gcc, clang, zig) for the C host")
     return compile_fmi3_host(tmp_path_factory.mktemp("fmi3_host"))

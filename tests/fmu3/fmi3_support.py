@@ -90,7 +90,7 @@ def torque_input(stop, n=2001):
 
 def compile_fmi3_host(dest):
     exe = Path(dest) / "fmi3_host"
-    proc = subprocess.run([c_compiler(), "-O1", "-g", "-Wall", "-Wextra", "-Werror",
+    proc = subprocess.run(c_compiler() + ["-O1", "-g", "-Wall", "-Wextra", "-Werror",
                            f"-I{ROOT / 'fmu_src' / 'c' / 'fmi3'}", "-o", str(exe),
                            str(ROOT / "tests" / "c_host" / "fmi3_host.c"), "-ldl", "-lm"],
                           capture_output=True, text=True)
