@@ -5,10 +5,11 @@ modelDescription.xml (model_description_fmi3.py) and the instantiationToken diff
     binaries/x86_64-linux/<Name>.so  the C core with its FMI 3.0 layer and the native model (exports fmi3*)
     resources/                   as for FMI 2.0: model.bin (its GUID is the instantiationToken), plan.bin,
                                  the renamed sources of the builder
-    documentation/index.html     the FMI 2.0 page with an FMI 3.0 section
+    documentation/index.html     the FMI 2.0 page, edited for FMI 3.0 (documentation_fmi3)
 """
 from __future__ import annotations
 
+import html
 import os
 import subprocess
 import tempfile
@@ -42,12 +43,49 @@ entries as the FMI 2.0 build, through an FMI 3.0 layer. Differences for a master
 there are no input derivatives: inputs are held over each communication step.</li>
 <li>Every fmi3Error, a wrong call included, moves the instance to Terminated (FMI 3.0, 2.3.1): outputs and
 FMU states can still be read; fmi3Reset starts again.</li>
-<li>A step that cannot be taken (the Newton iteration does not converge even with shortened internal steps)
-returns fmi3Error with terminateSimulation = true and lastSuccessfulTime = the time of the last converged
-state, which the FMU keeps; the reason is logged whatever loggingOn says.</li>
+<li>The structural parameter n_points (the size of the shape array) can be set only in Configuration Mode
+(fmi3EnterConfigurationMode from Instantiated); another value than its start needs the Python builder, as
+any parameter other than the start values.</li>
 <li>The independent variable is <code>time</code>; FMU states serialize in the core's code-free format.</li>
 </ul>
 """
+_FAILED_STEP = ("<p>A step the integrator cannot complete (its step halving fails at its floor) is fmi3Error with "
+                "terminateSimulation = true and lastSuccessfulTime = the time of the last good state, which the FMU "
+                "keeps (its outputs and FMU state can be read in Terminated); the reason is logged whatever "
+                "loggingOn says. Restore an earlier FMU state to retry with a shorter step.</p>")
+_KIND = {"structural": ("structural parameter", "UInt64"), "output": ("output", "Float64 array")}
+
+
+def _fmi3_rows(cls) -> str:
+    rows = []
+    for v in cls.FMI3_VARIABLES:
+        kind, type_ = _KIND[v.kind]
+        size = f"{v.min:g}..{v.max:g}" if v.kind == "structural" else f"[{v.dimension}]"
+        start = f"{v.start:g}" if v.kind == "structural" else ""
+        rows.append("<tr>" + "".join(f"<td>{c}</td>" for c in (
+            f"<code>{v.name}</code>", kind, type_, start, html.escape(v.unit), size, html.escape(v.description)))
+            + "</tr>")
+    rows.append("<tr><td><code>time</code></td><td>independent</td><td>Float64</td><td></td><td>s</td><td></td>"
+                "<td>Simulation time</td></tr>")
+    return "\n".join(rows)
+
+
+def documentation_fmi3(cls, glibc: str) -> bytes:
+    """The FMI 2.0 page (documentation.py) for the FMI 3.0 build: its title, the FMI 3.0-only variables, the
+    answer to a failed step, and a section on what differs. RuntimeError if the page changed shape."""
+    page = documentation(cls, glibc).decode("utf-8")
+    edits = (("(FMI 2.0 co-simulation)", "(FMI 3.0 co-simulation)"),
+             ("</table>", _fmi3_rows(cls) + "\n</table>"),
+             ("<h2>Licence</h2>", _DOC + "\n<h2>Licence</h2>"))
+    for old, new in edits:
+        if old not in page:
+            raise RuntimeError(f"documentation_fmi3: the FMI 2.0 page has no {old!r} any more")
+        page = page.replace(old, new, 1)
+    start = page.find("<p>A step the integrator cannot complete")
+    end = page.find("</p>", start)
+    if start < 0 or end < 0:
+        raise RuntimeError("documentation_fmi3: the FMI 2.0 page has no paragraph on a failed step any more")
+    return (page[:start] + _FAILED_STEP + page[end + 4:]).encode("utf-8")
 
 
 def compile_binary_fmi3(dest: Path, native: Path, use_zig: Optional[bool] = None) -> Path:
@@ -100,7 +138,7 @@ def build_one_fmi3(name: str, dest: Path, binary: Tuple[Path, str], library_dir:
         plan = build_prebuilt_plan(cls, staged, fmi3=True)
     table = model_table(cls, token, staged.runtime_module, staged.script_module, fmi3=True)
     md = model_description_fmi3(cls, token, f"cms-ancf-fmu build_fmu.py {package_version()} (FMI 3.0, runtime host)")
-    doc = documentation(cls, binary[1]).replace(b"</body>", _DOC.encode() + b"</body>", 1)
+    doc = documentation_fmi3(cls, binary[1])
     fmu = dest / f"{name}.fmu"
     tmp_fmu = fmu.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
