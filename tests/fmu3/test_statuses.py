@@ -111,3 +111,15 @@ def test_debug_messages_only_with_logging_on(slider):
     quiet, loud = slider(logging_on=False), slider(logging_on=True)
     assert not [m for m in quiet.messages if m[0] == OK]
     assert [m for m in loud.messages if m[0] == OK and "initialised" in m[2]]
+
+
+def test_n_points_out_of_range_is_refused_with_its_range(slider):
+    """0 is no array size: refused at the set. 1 is one, but not a shape: the builder refuses it at the end of
+    initialization, naming the parameter and its range."""
+    inst = slider(init=False)
+    inst.fmu.enterConfigurationMode()
+    _refused_then_terminated(inst, inst.fmu.setUInt64, [inst.vr["n_points"]], [0], text="n_points = 0")
+    inst.configure(1)
+    inst.fmu.enterInitializationMode(startTime=0.0)
+    assert status_of(inst.fmu.exitInitializationMode) == ERROR
+    assert "n_points = 1 is invalid: it must be an integer in [2, 1001]" in inst.errors()[-1], inst.errors()[-1]
