@@ -178,9 +178,14 @@ class AncfSlaveBase(Fmi2Slave):
         declared = cls.declared(fmi3)
         inputs = {v.library_name: v.name for v in declared if v.kind == "input"}
         outputs = {v.library_name: v.name for v in declared if v.kind == "output" and not v.dimension}
-        for v in declared:              # an array's elements, in the order of y: the same value reference
+        for v in declared:              # an array's elements: consecutive outputs of y, one value reference
             if v.dimension:
-                outputs.update({f"{v.library_name}[{k}]": v.name for k in range(int(values[v.dimension]))})
+                names = [f"{v.library_name}[{k}]" for k in range(int(values[v.dimension]))]
+                at = native.outputs.index(names[0]) if names[0] in native.outputs else -1
+                if at < 0 or tuple(native.outputs[at:at + len(names)]) != tuple(names):
+                    raise FmiError(f"{cls.__name__}: the library model does not give {names[0]} .. {names[-1]} "
+                                   f"in order, the elements of {v.name}")
+                outputs.update({n: v.name for n in names})
         missing = [n for n in native.inputs if n not in inputs]
         if missing:
             raise FmiError(f"{cls.__name__}: the library model needs inputs {missing} that this FMU does not declare")
