@@ -1,9 +1,10 @@
-"""modelDescription.xml of the FMI 3.0 FMUs: fmpy validate (its FMI 3.0 schema included) finds nothing, and
-what fmpy does not check: every array's <Dimension> names a UInt64 structural parameter with a start > 0,
+"""modelDescription.xml of the FMI 3.0 FMUs: valid against the standard's v3.0.2 schema (tests/fmu3/schema),
+fmpy validate finds nothing, and what fmpy does not check: every array's <Dimension> names a UInt64 structural parameter with a start > 0,
 every displayUnit is a <DisplayUnit> of the variable's unit, and the variables shared with the FMI 2.0 build
 keep their value references."""
 import xml.etree.ElementTree as ET
 import zipfile
+from pathlib import Path
 
 import pytest
 from fmpy.validation import validate_fmu
@@ -14,6 +15,22 @@ from fmi3_support import FMI3, SHAPE
 def _xml(path):
     with zipfile.ZipFile(path) as z:
         return ET.fromstring(z.read("modelDescription.xml"))
+
+
+SCHEMA = Path(__file__).resolve().parent / "schema" / "fmi3ModelDescription.xsd"
+
+
+def test_valid_against_the_fmi3_schema(fmus3):
+    etree = pytest.importorskip("lxml.etree")
+    schema = etree.XMLSchema(etree.parse(str(SCHEMA)))
+    for name in FMI3:
+        with zipfile.ZipFile(fmus3[1][name]) as z:
+            doc = etree.fromstring(z.read("modelDescription.xml"))
+        assert schema.validate(doc), (name, [str(e) for e in schema.error_log][:5])
+    # the schema check itself can fail: a String with a start attribute (FMI 3.0 wants a <Start> child)
+    string = doc.find("ModelVariables/String")
+    string.set("start", "auto")
+    assert not schema.validate(doc)
 
 
 @pytest.mark.parametrize("name", FMI3)
