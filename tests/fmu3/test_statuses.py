@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from fmpy.fmi3 import fmi3Boolean, fmi3Float64
 
-from fmi3_support import ERROR, OK, SHAPE, Instance3, status_of
+from fmi3_support import DISCARD, ERROR, OK, SHAPE, Instance3, status_of
 
 
 @pytest.fixture
@@ -123,3 +123,14 @@ def test_n_points_out_of_range_is_refused_with_its_range(slider):
     inst.fmu.enterInitializationMode(startTime=0.0)
     assert status_of(inst.fmu.exitInitializationMode) == ERROR
     assert "n_points = 1 is invalid: it must be an integer in [2, 1001]" in inst.errors()[-1], inst.errors()[-1]
+
+
+def test_an_input_that_is_not_finite_is_a_discard_that_changes_nothing(slider):
+    inst = slider()
+    inst.set(crank_torque=float("nan"))
+    assert status_of(inst.fmu.doStep, 0.0, 5e-3) == DISCARD
+    assert [s for s, _, m in inst.messages if "crank_torque is nan" in m] == [DISCARD]
+    assert inst.get(["time"]) == [0.0]
+    inst.set(crank_torque=0.01)                                         # still in Step Mode: it goes on
+    inst.step(5e-3)
+    assert inst.get(["time"]) == [5e-3]
