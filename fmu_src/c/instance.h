@@ -18,11 +18,12 @@ enum {
     P_FAILED = 8,       /* the last step failed (stepFailed; fmi2Terminated is true) */
     P_TERMINATED = 16,
     P_ERROR = 32,
-    P_FATAL = 64
+    P_FATAL = 64,
+    P_CONFIG = 128      /* FMI 3.0: configuration mode (structural parameters) */
 };
 #define P_GET (P_INIT | P_STEP | P_FAILED | P_TERMINATED | P_ERROR)
 #define P_SET (P_INSTANTIATED | P_INIT | P_STEP)
-#define P_ANY (P_INSTANTIATED | P_INIT | P_STEP | P_FAILED | P_TERMINATED | P_ERROR)
+#define P_ANY (P_INSTANTIATED | P_INIT | P_STEP | P_FAILED | P_TERMINATED | P_ERROR | P_CONFIG)
 
 /* |currentCommunicationPoint - FMU time| <= TIME_TOLERANCE * max(1, |time|); the same for stopTime */
 #define TIME_TOLERANCE 1e-9
@@ -48,6 +49,7 @@ struct Instance {
     int prebuilt_read;
     Native nat;    /* the model in use: its plan (one of the two above) and buffers */
     FmuState *states; /* the FMU states handed out, freed with the instance */
+    int get_in_instantiated; /* the FMI 3.0 layer: a get in instantiated reads the start values */
 };
 
 /* messages: ``category`` NULL means the status's own (logStatusError, ...) */
