@@ -14,13 +14,20 @@ unpacked; any change of any file starts a new one. If that directory cannot be w
 locators apply (which may mean compiling again in each process).
 
 ``NUMBA_DISABLE_JIT=1`` turns every kernel into plain Python (slow, but a debugger can step through it).
+Without numba installed, ``njit`` returns the plain Python function (``HAVE_NUMBA`` is False): what builds
+a model (systems, layouts, the native plan) runs as it is; the kernels run, very slowly, if called. The
+FMUs' frozen builder ships without numba: it builds plans and never steps.
 """
 import hashlib
 import os
 from pathlib import Path
 
-import numba
-from numba.core import caching as _caching
+try:
+    import numba
+    from numba.core import caching as _caching
+except ImportError:         # numba absent: plain Python kernels
+    numba = _caching = None
+HAVE_NUMBA = numba is not None
 
 PACKAGE_DIR = Path(__file__).resolve().parent.parent
 PACKAGE_NAME = PACKAGE_DIR.name
@@ -49,7 +56,7 @@ def cache_root() -> Path:
 
 CACHE_DIR = cache_root() / PACKAGE_NAME / SOURCE_HASH
 
-_Locator = getattr(_caching, "_CacheLocator")
+_Locator = getattr(_caching, "_CacheLocator") if HAVE_NUMBA else object
 
 
 class PackageCacheLocator(_Locator):
@@ -83,14 +90,17 @@ class PackageCacheLocator(_Locator):
         return self
 
 
-_impl = getattr(_caching, "CacheImpl", None) or getattr(_caching, "_CacheImpl")
-if not any(c.__name__ == "PackageCacheLocator" and getattr(c, "__module__", "") == __name__
-           for c in _impl._locator_classes):
-    _impl._locator_classes.insert(0, PackageCacheLocator)
+if HAVE_NUMBA:
+    _impl = getattr(_caching, "CacheImpl", None) or getattr(_caching, "_CacheImpl")
+    if not any(c.__name__ == "PackageCacheLocator" and getattr(c, "__module__", "") == __name__
+               for c in _impl._locator_classes):
+        _impl._locator_classes.insert(0, PackageCacheLocator)
 
 
 def njit(*args, **kwargs):
     """``numba.njit`` with ``cache=True, nogil=True`` (usable bare or with options)."""
+    if not HAVE_NUMBA:
+        return args[0] if args and callable(args[0]) and not kwargs else (lambda function: function)
     options = dict(cache=True, nogil=True)
     if args and callable(args[0]) and not kwargs:
         return numba.njit(**options)(args[0])
