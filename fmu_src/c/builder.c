@@ -3,7 +3,12 @@
  * values into a plan, run when no plan fits (the parameters differ from the start values of the prebuilt
  * one).
  *
- * The Python: ANCF_FMU_PYTHON (a python executable) if set, else the first python3 on PATH. It runs
+ * A self-contained FMU carries its builder, frozen (resources/builder/ancf_builder/ancf_builder, from
+ * fmu_src/packaging/freeze.py): when it is there, it is used, made executable first if the host's unzip lost
+ * the mode bits, and it runs
+ *     ancf_builder <resources> <runtime builder module> <slave module> <slave class> <host pid>
+ * Otherwise (the light flavour) the Python: ANCF_FMU_PYTHON (a python executable) if set, else the first
+ * python3 on PATH. It runs
  *     python -I -B -c BOOTSTRAP <resources> <runtime builder module> <slave module> <slave class> <host pid>
  * with NUMBA_DISABLE_JIT=1 added to the environment (the builder never runs a compiled kernel: the native
  * init computes the state), stdin and stdout on pipes (O_CLOEXEC: no other process inherits them), stderr
@@ -23,6 +28,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <time.h>
 #include <unistd.h>
@@ -36,6 +42,7 @@ extern char **environ;
 #define ENV_TIMEOUT "ANCF_FMU_BUILDER_TIMEOUT"
 #define BUILDER_TIMEOUT 120.0 /* seconds */
 #define MAX_PLAN ((uint64_t)1 << 34)
+#define BUNDLED_BUILDER "builder/ancf_builder/ancf_builder" /* in resources/ (fmu_src/packaging/freeze.py) */
 static const char BOOTSTRAP[] =
     "import sys, importlib\nsys.path.insert(0, sys.argv[1])\nimportlib.import_module(sys.argv[2]).main(sys.argv[1:])\n";
 
@@ -43,6 +50,7 @@ typedef struct {
     pid_t pid;
     int to_child, from_child; /* our ends of the pipes, non-blocking */
     double deadline;
+    int bundled; /* python is the FMU's frozen builder */
     char python[4096], tried[4400];
 } Child;
 
@@ -60,6 +68,18 @@ static double timeout_seconds(void) {
 }
 
 /* ------------------------------------------------------------------ which Python */
+/* the FMU's own frozen builder, if it has one (1: use it; 0: none, or it cannot be made executable) */
+static int find_bundled(Child *ch, const char *resources) {
+    int n = snprintf(ch->python, sizeof ch->python, "%s/%s", resources, BUNDLED_BUILDER);
+    struct stat st;
+    if (n <= 0 || (size_t)n >= sizeof ch->python || stat(ch->python, &st) != 0 || !S_ISREG(st.st_mode)) return 0;
+    if (access(ch->python, X_OK) != 0) /* an unzip that dropped the mode bits (Python's zipfile does) */
+        chmod(ch->python, st.st_mode | S_IXUSR | S_IRUSR);
+    if (access(ch->python, X_OK) != 0) return 0;
+    snprintf(ch->tried, sizeof ch->tried, "the FMU's bundled builder %s", ch->python);
+    return ch->bundled = 1;
+}
+
 static int find_python(Child *ch, const char *requires, char *err, size_t n_err) {
     const char *env = getenv(ENV_PYTHON);
     if (env && *env) {
@@ -168,8 +188,10 @@ static int spawn(Child *ch, const Instance *c, char *err, size_t n_err) {
     snprintf(pid, sizeof pid, "%ld", (long)getpid());
     char *argv[] = {ch->python, "-I", "-B", "-c", (char *)BOOTSTRAP, c->resources, c->model.runtime_module,
                     c->model.slave_module, c->model.slave_class, pid, NULL};
+    char **args = ch->bundled ? argv + 4 : argv; /* the frozen builder: no interpreter options */
+    if (ch->bundled) argv[4] = ch->python;
     char **env = child_env();
-    int rc = env ? posix_spawn(&ch->pid, ch->python, &fa, &attr, argv, env) : ENOMEM;
+    int rc = env ? posix_spawn(&ch->pid, ch->python, &fa, &attr, args, env) : ENOMEM;
     free(env);
     posix_spawn_file_actions_destroy(&fa);
     posix_spawnattr_destroy(&attr);
@@ -294,7 +316,7 @@ int builder_run(Instance *c, uint8_t **plan, size_t *n, char *tried, size_t n_tr
     memset(&ch, 0, sizeof ch);
     const char *requires = c->model.requires ? c->model.requires : "python3 with numpy";
     snprintf(tried, n_tried, "no Python");
-    if (!find_python(&ch, requires, err, n_err)) return 0;
+    if (!find_bundled(&ch, c->resources) && !find_python(&ch, requires, err, n_err)) return 0;
     snprintf(tried, n_tried, "%s", ch.tried);
     Buf req = {0};
     if (!request(c, &req)) {
@@ -311,7 +333,10 @@ int builder_run(Instance *c, uint8_t **plan, size_t *n, char *tried, size_t n_tr
         close(ch.to_child); /* end of its stdin: the builder exits */
         close(ch.from_child);
         reap(&ch, how, sizeof how);
-        if (!ok) snprintf(err, n_err, "the builder (%s) %s; %s. It needs %s", ch.tried, detail, how, requires);
+        if (!ok && ch.bundled) /* its needs: documentation/index.html (glibc, libstdc++) */
+            snprintf(err, n_err, "the builder (%s) %s; %s. See the FMU's documentation/index.html for what it needs "
+                     "from the system", ch.tried, detail, how);
+        else if (!ok) snprintf(err, n_err, "the builder (%s) %s; %s. It needs %s", ch.tried, detail, how, requires);
     }
     buf_free(&req);
     if (ok) core_log(c, ST_OK, "logEvents", "the builder answered in %.2f s (%zu bytes; %s)", now() - start, *n, how);
