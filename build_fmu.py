@@ -38,9 +38,11 @@ def parser() -> argparse.ArgumentParser:
                         "SliderCrank.model=C, SpinUp.case=wu, SpinUp.drive=torque (repeatable)")
     p.add_argument("--library", default=str(LIBRARY_DIR),
                    help=f"path of the {LIBRARY} package to bundle (default: ./{LIBRARY})")
-    p.add_argument("--runtime", choices=RUNTIMES, default="host",
-                   help="host (the light flavour: the FMU runs natively; parameters other than the start "
-                        "values are built by the host's python3 with numpy)")
+    p.add_argument("--runtime", choices=RUNTIMES, default="auto",
+                   help="self-contained (the FMU carries its builder, frozen with PyInstaller: parameters other "
+                        "than the start values need no Python on the host), host (the light flavour: they are "
+                        "built by the host's python3 with numpy), or auto (default: self-contained when "
+                        "PyInstaller is installed, else host). Both step natively.")
     p.add_argument("--native-object", default=None, metavar="PATH",
                    help="a compiled object of the library's native entries to link (default: compile them "
                         "ahead of time)")

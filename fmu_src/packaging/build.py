@@ -9,6 +9,9 @@ An FMU (the light flavour, ``--runtime host``) holds
   resources/<script>_<h>.py, ancf_fmu_runtime_<h>/, ancf_model_<h>/, pythonfmu_<h>/ and their
   __pycache__                        the renamed sources the builder process runs (sources.py)
   documentation/index.html           (documentation.py)
+The self-contained flavour (``--runtime self-contained``; the command line's default when PyInstaller is
+installed) adds
+  resources/builder/ancf_builder/    the builder process frozen with numpy (freeze.py): no Python needed
 """
 from __future__ import annotations
 
@@ -23,6 +26,7 @@ from typing import Dict, Optional, Sequence, Tuple
 from .binary import PLATFORM, compile_binary, glibc_floor, native_object
 from .cross_check import write_cross_check
 from .documentation import documentation
+from . import freeze
 from .model_description import model_description, package_version
 from .model_table import model_table
 from .prebuilt import build_prebuilt_plan
@@ -31,7 +35,7 @@ from .sources import LIBRARY, LIBRARY_DIR, REPO, bytecode, stage_sources
 from .ssp import build_ssp, systems_of
 
 DIST = REPO / "dist"
-RUNTIMES = ("host",)
+RUNTIMES = ("auto", "self-contained", "host")
 _GUID_NAMESPACE = uuid.UUID("8f0f4d2e-63a5-4c0e-9a47-0d5c2b8f7a11")
 
 
@@ -52,9 +56,10 @@ def _guid(files: Dict[str, bytes], defaults: Dict[str, object]) -> str:
 
 
 def build_one(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path = LIBRARY_DIR,
-              overrides: Optional[Dict[str, object]] = None) -> Path:
+              overrides: Optional[Dict[str, object]] = None, builder_app: Optional[Path] = None) -> Path:
     """Build FMU ``name`` (a key of fmu_src.SLAVES) into ``dest`` with ``binary`` (from prepare_binary());
-    returns the .fmu path."""
+    ``builder_app``: the frozen builder (freeze.frozen_builder()) for a self-contained FMU, None for the light
+    flavour. Returns the .fmu path."""
     spec = FMUS[name]
     library_dir = Path(library_dir)
     if not (library_dir / "__init__.py").is_file():
@@ -69,7 +74,9 @@ def build_one(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path
         guid = _guid(staged.files, defaults)
         plan = build_prebuilt_plan(cls, staged)
     table = model_table(cls, guid, staged.runtime_module, staged.script_module)
-    md = model_description(cls, guid, f"cms-ancf-fmu build_fmu.py {package_version()} (runtime host)")
+    runtime = "self-contained" if builder_app else "host"
+    described = freeze.flavoured(cls, runtime)
+    md = model_description(described, guid, f"cms-ancf-fmu build_fmu.py {package_version()} (runtime {runtime})")
     fmu = dest / f"{name}.fmu"
     tmp_fmu = fmu.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
@@ -81,7 +88,11 @@ def build_one(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path
             z.writestr(f"resources/{rel}", data)
         for rel, data in sorted(bytecode(staged.files).items()):
             z.writestr(f"resources/{rel}", data)
-        z.writestr("documentation/index.html", documentation(cls, binary[1]))
+        if builder_app:
+            for rel, path in freeze.app_files(builder_app).items():
+                z.write(path, rel)                      # with its mode bits (the C core restores lost ones)
+        bundled = freeze.app_floor(builder_app) if builder_app else None
+        z.writestr("documentation/index.html", documentation(described, binary[1], bundled))
     os.replace(tmp_fmu, fmu)
     return fmu
 
@@ -94,18 +105,24 @@ def build(names: Sequence[str] = tuple(FMUS), dest: Path = DIST, library_dir: Pa
     cross-check files (``cross_check``; the reference up to ``ref_stop_time``, default the slave's); then
     every SSP system the built slaves declare whose components were all built (``ssp``).
     ``runtime``: "host" (the light flavour: a python3 of the host builds the model for non-default
-    parameters). ``native``: a compiled object of the native entries (default: built ahead of time).
+    parameters), "self-contained" (the FMUs carry their builder, frozen: PyInstaller needed) or "auto"
+    (self-contained where PyInstaller is installed, else host). ``native``: a compiled object of the native entries (default: built ahead of time).
     Returns {name: .fmu path}."""
     if runtime not in RUNTIMES:
         raise ValueError(f"runtime must be one of {RUNTIMES}, got {runtime!r}")
     overrides = overrides or {}
     out = {}
     say = print if verbose else (lambda *args: None)
+    if runtime == "auto":
+        runtime = "self-contained" if freeze.have_pyinstaller() else "host"
+        if runtime == "host":
+            say("PyInstaller is not installed: building the light flavour (--runtime host)")
+    app = freeze.frozen_builder(verbose=verbose) if runtime == "self-contained" else None
     with tempfile.TemporaryDirectory(prefix="fmi2_cs_") as work:
         binary = prepare_binary(Path(work), native, use_zig)
         say(f"binary: fmu_src/c with the native entries, glibc >= {binary[1]}")
         for name in names:
-            out[name] = build_one(name, dest, binary, library_dir, overrides.get(name))
+            out[name] = build_one(name, dest, binary, library_dir, overrides.get(name), app)
             say(f"built {out[name]}")
             if cross_check and with_cross_check([name], library_dir):
                 paths = write_cross_check(name, dest, library_dir, stop_time=ref_stop_time,
