@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from fmu_support import ROOT, c_compiler, native_object, scrubbed_env  # noqa: E402
+from fmu_support import ROOT, c_compiler, scrubbed_env  # noqa: E402
 from fmpy import read_model_description  # noqa: E402
 from fmu_src.packaging import freeze  # noqa: E402
 from fmu_src.runtime.builder import BOOTSTRAP, encode_request  # noqa: E402
@@ -40,10 +40,9 @@ def portable(tmp_path_factory):
         pytest.skip("no C compiler (cc, gcc, clang) on PATH: the FMU binary cannot be built")
     if "fmus" not in _SESSION:
         from fmu_src.packaging.build import build
-        native = native_object(tmp_path_factory)
         dest = tmp_path_factory.mktemp("portable")
         paths = build(list(CASES), dest=dest, cross_check=False, verbose=False, runtime="self-contained",
-                      native=native, ssp=False)
+                      ssp=False)
         out = {}
         for name, path in paths.items():
             unzip = dest / f"{name}_unzipped"
