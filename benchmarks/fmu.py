@@ -1,248 +1,213 @@
-"""FMU costs, measured side by side in one run.
+"""The FMUs' two flavours side by side in one run: self-contained (the builder frozen inside the FMU) and
+light (``--runtime host``: the host's python3 builds changed parameters). Writes docs/benchmarks/fmu.md.
 
-    python benchmarks/fmu.py [--repeat 3] [--steps 20000] [--stop-sc 1.6] [--stop-su 30]
+    python benchmarks/fmu.py [--repeat 3] [--steps 1500] [--out docs/benchmarks/fmu.md]
 
-1. The FMI path alone: a trivial slave (benchmarks/trivial_slave.py, y = u) built twice, with pythonfmu
-   0.7's binary and with ours (fmu_src/c). Per call through fmpy's FMU2Slave: fmi2DoStep alone, and
-   a setReal + doStep + getReal cycle; each binary in its own process (pythonfmu's may crash at exit),
-   alternating, best of --repeat.
-2. Loading: fmi2Instantiate, initialization and a first doStep of SliderCrank and SpinUp in a fresh process
-   (imports numpy, numba and the bundled library, loads its compiled kernels) and of a second instance in
-   the same process; and SliderCrank with an empty kernel cache (the first run on a machine: compiling).
-3. The whole default experiment of each FMU (SliderCrank 0 to 1.6 s, SpinUp 0 to 30 s, at the
-   DefaultExperiment step, default parameters; SliderCrank with the paper's torque law as input) through
-   fmpy's FMU2Slave, and the same stepping done directly with the library; interleaved, best of --repeat.
-   The real-time factor is simulated time / wall time.
+For SliderCrank and SpinUp, each flavour, through a plain C host (tests/c_host/portable_host.c):
+1. Size: the .fmu file, and the frozen builder unpacked.
+2. Start with a changed parameter (the builder runs): time from fmi2Instantiate to the end of the first
+   doStep, first start on empty caches (a fresh unzip, and the page cache of the FMU's files and of the
+   builder's Python dropped with posix_fadvise), then a second start on the same unzip; and the start at
+   the default parameters (the prebuilt plan, no builder).
+3. Per doStep at a 1 ms communication step (set the input + fmi2DoStep), against a trivial C FMU (y = u,
+   benchmarks/trivial_fmu.c) through the same host: the step is native in both flavours, so the
+   difference to the trivial FMU is the model's own cost.
+4. The glibc floor (objdump -T: the newest GLIBC_ symbol version) of the binary and of the frozen builder.
+Starts: medians of --repeat runs; per doStep: the best of them (the least disturbed by other processes);
+flavours alternating.
 """
 import argparse
-import json
+import datetime
+import os
+import platform
+import shutil
 import statistics
 import subprocess
 import sys
 import tempfile
-import time
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
 
-_TRIVIAL_WORKER = r"""
-import json, sys, time
-from fmpy import read_model_description, extract
-from fmpy.fmi2 import FMU2Slave
-path, n = sys.argv[1], int(sys.argv[2])
-md = read_model_description(path)
-vr = {v.name: v.valueReference for v in md.modelVariables}
-fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=md.coSimulation.modelIdentifier,
-                instanceName="bench")
-t0 = time.perf_counter()
-fmu.instantiate()
-t_inst = time.perf_counter() - t0
-fmu.setupExperiment(startTime=0.0)
-fmu.enterInitializationMode()
-fmu.exitInitializationMode()
-u, y = [vr["u"]], [vr["y"]]
-h = 1e-3
-t0 = time.perf_counter()
-for k in range(n):
-    fmu.doStep(k * h, h)
-step = (time.perf_counter() - t0) / n
-t0 = time.perf_counter()
-for k in range(n, 2 * n):
-    fmu.setReal(u, [1.0])
-    fmu.doStep(k * h, h)
-    fmu.getReal(y)
-cycle = (time.perf_counter() - t0) / n
-fmu.terminate()
-fmu.freeInstance()
-print(json.dumps({"doStep": step, "cycle": cycle, "instantiate": t_inst}), flush=True)
-"""
-
-_LOAD_WORKER = r"""
-import json, sys, time
-from fmpy import read_model_description, extract
-from fmpy.fmi2 import FMU2Slave
-path = sys.argv[1]
-md = read_model_description(path)
-unzip = extract(path)
-times = []
-for k in range(2):
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName=f"load{k}")
-    t0 = time.perf_counter()
-    fmu.instantiate()
-    t1 = time.perf_counter()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    t2 = time.perf_counter()
-    fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=1e-3)
-    times.append([t1 - t0, t2 - t1, time.perf_counter() - t2])
-    fmu.terminate()
-    fmu.freeInstance()
-print(json.dumps(times), flush=True)
-"""
+FLAVOURS = ("self-contained", "host")
+#: a changed parameter per FMU (the builder runs), the held input, the outputs
+CASES = {"SliderCrank": ({"E_rod": 6e7}, ("crank_torque", 0.01), ("crank_angle",)),
+         "SpinUp": ({"E": 8e10}, None, ("hub_angle",))}
 
 
-def run_worker(code, *args, env=None):
-    proc = subprocess.run([sys.executable, "-c", code, *map(str, args)], capture_output=True, text=True, timeout=600,
-                          env=env)
-    lines = [line for line in proc.stdout.splitlines() if line.startswith(("{", "["))]
-    if not lines:
-        raise RuntimeError(f"worker failed (exit {proc.returncode}):\n{proc.stderr[-2000:]}")
-    return json.loads(lines[-1]), proc.returncode
+def cc():
+    from fmu_src.packaging.binary import find_c_compiler
+    found = find_c_compiler()
+    if found is None:
+        raise SystemExit("benchmarks/fmu.py needs a C compiler (cc, gcc or clang)")
+    return found
 
 
-def fmu_run(path, step, stop, inputs):
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
+def compile_tools(tmp: Path):
+    host, trivial = tmp / "portable_host", tmp / "trivial.so"
+    subprocess.run([cc(), "-O2", "-o", str(host), str(ROOT / "tests" / "c_host" / "portable_host.c"), "-ldl"],
+                   check=True)
+    subprocess.run([cc(), "-O2", "-shared", "-fPIC", "-o", str(trivial), str(ROOT / "benchmarks" / "trivial_fmu.c")],
+                   check=True)
+    return host, trivial
+
+
+def evict(paths):
+    """Drop the page cache of every file under ``paths`` (what a cold start on another machine reads)."""
+    for base in paths:
+        for dirpath, _, files in os.walk(base):
+            for f in files:
+                try:
+                    fd = os.open(os.path.join(dirpath, f), os.O_RDONLY)
+                except OSError:
+                    continue
+                try:
+                    os.fdatasync(fd)            # a fresh unzip's pages are dirty: written back, then dropped
+                    os.posix_fadvise(fd, 0, 0, os.POSIX_FADV_DONTNEED)
+                finally:
+                    os.close(fd)
+
+
+def host_args(path, unzip, name, params, stop, step):
+    from fmpy import read_model_description
+    _, held, outputs = CASES[name]
     md = read_model_description(str(path))
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    outs = [vr[v.name] for v in md.modelVariables if v.causality == "output"]
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(path)), modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="bench")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    n = int(round(stop / step))
-    in_vrs = [vr[k] for k in inputs]
-    t0 = time.perf_counter()
-    for k in range(n):
-        t = k * step
-        if in_vrs:
-            fmu.setReal(in_vrs, [f(t) for f in inputs.values()])
-        fmu.doStep(currentCommunicationPoint=t, communicationStepSize=step)
-        fmu.getReal(outs)
-    wall = time.perf_counter() - t0
-    fmu.terminate()
-    fmu.freeInstance()
-    return wall, n
+    args = [str(unzip / "binaries" / "linux64" / f"{name}.so"), md.guid, (unzip / "resources").as_uri(), repr(stop),
+            repr(step), str(vr[held[0]] if held else -1), repr(held[1] if held else 0.0)]
+    args += [str(vr[o]) for o in outputs]
+    for p, value in params.items():
+        args += ["-p", f"{vr[p]}={value!r}"]
+    return args
 
 
-def library_run(name, step, stop, inputs):
-    from fmu_src.packaging.slaves import fmu_parameters, slave_class
-    cls = slave_class(name)
-    mech, integ = fmu_parameters(name)
-    sim = cls.Simulation(cls.make_system(**mech), **integ)
-    lib_inputs = {next(v.library_name for v in cls.VARIABLES if v.name == k): f for k, f in inputs.items()}
-    n = int(round(stop / step))
-    t0 = time.perf_counter()
-    for k in range(n):
-        t = k * step
-        for inp, f in lib_inputs.items():
-            sim.set_input(inp, f(t))
-        res = sim.advance_to(t + step)
-        if not res.success:
-            raise RuntimeError(res.message)
-        sim.outputs()
-    return time.perf_counter() - t0, n
+def run_host(host, args, env):
+    proc = subprocess.run([str(host)] + args, capture_output=True, text=True, env=env, timeout=600)
+    if proc.returncode != 0:
+        raise RuntimeError(f"portable_host failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
+    out = dict(line.split(" ", 1) for line in proc.stdout.splitlines())
+    return float(out["first_step"]), float(out.get("per_step", "nan"))
+
+
+def environment():
+    """The C host's environment: no Python variables; the light flavour's builder is this Python."""
+    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV", "LD_"))}
+    env["ANCF_FMU_PYTHON"] = sys.executable
+    return env
+
+
+def python_dirs():
+    import numpy
+    return [Path(sys.base_prefix) / "lib", Path(numpy.__file__).resolve().parents[1]]
+
+
+def machine() -> str:
+    cpu = "unknown CPU"
+    try:
+        cpu = next(line.split(":", 1)[1].strip() for line in Path("/proc/cpuinfo").read_text().splitlines()
+                   if line.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    return f"{platform.node()}, {cpu}, {os.cpu_count()} cores, Linux {platform.release()}, load {os.getloadavg()}"
+
+
+def commit() -> str:
+    proc = subprocess.run(["git", "-C", str(ROOT), "describe", "--always", "--dirty"], capture_output=True, text=True)
+    return proc.stdout.strip() or "unknown"
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--repeat", type=int, default=3, help="repetitions, best is reported (default 3)")
-    ap.add_argument("--steps", type=int, default=20000, help="calls per trivial-FMU measurement (default 20000)")
-    ap.add_argument("--stop-sc", type=float, default=None, help="SliderCrank horizon [s] (default: its "
-                    "DefaultExperiment, 1.6)")
-    ap.add_argument("--stop-su", type=float, default=None, help="SpinUp horizon [s] (default: its "
-                    "DefaultExperiment, 30)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs per figure, the median is reported (default 3)")
+    ap.add_argument("--steps", type=int, default=1500,
+                    help="1 ms steps of the per-doStep runs (default 1500: SliderCrank's held torque spins the "
+                         "crank up beyond what its step resolves after a few seconds)")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks" / "fmu.md"), help="the generated page")
     args = ap.parse_args(argv)
 
-    from fmu_src.packaging.binary import compile_binary
-    from fmu_src.packaging.build import build, package
-    from fmu_src.packaging.slaves import slave_class
-    from ancf_model.drives import crank_torque_law
-    from pythonfmu import FmuBuilder
-
-    with tempfile.TemporaryDirectory() as tmp:
+    from fmu_src.packaging import freeze
+    from fmu_src.packaging.binary import glibc_floor
+    from fmu_src.packaging.build import build
+    if not freeze.have_pyinstaller():
+        raise SystemExit(freeze.NO_PYINSTALLER)
+    env = environment()
+    rows, floors = {}, {}
+    with tempfile.TemporaryDirectory(prefix="bench_fmu_") as tmp:
         tmp = Path(tmp)
-        paths = build(dest=tmp / "fmus", cross_check=False, verbose=False, binary="ours")
-        trivial = {
-            "pythonfmu 0.7": Path(FmuBuilder.build_FMU(ROOT / "benchmarks" / "trivial_slave.py",
-                                                       dest=tmp / "pythonfmu" / "Trivial.fmu")),
-            "ours": package(ROOT / "benchmarks" / "trivial_slave.py", "Trivial", tmp / "ours",
-                                      binary=("ours", compile_binary(tmp / "fmi2_cs.so"))),
-        }
-        # 1. the FMI path alone
-        best = {k: {"doStep": float("inf"), "cycle": float("inf"), "instantiate": float("inf")} for k in trivial}
-        exits = {k: [] for k in trivial}
-        for _ in range(args.repeat):
-            for label, path in trivial.items():
-                result, rc = run_worker(_TRIVIAL_WORKER, path, args.steps)
-                exits[label].append(rc)
-                for key in best[label]:
-                    best[label][key] = min(best[label][key], result[key])
-        print(f"Trivial FMU (y = u) through fmpy's FMU2Slave, {args.steps} calls, best of {args.repeat} "
-              f"processes each, alternating:")
-        print(f"  {'binary':<14} {'doStep':>9} {'setReal+doStep+getReal':>23} {'instantiate':>12}  exit codes")
-        for label, b in best.items():
-            print(f"  {label:<14} {b['doStep'] * 1e6:>6.2f} us {b['cycle'] * 1e6:>20.2f} us "
-                  f"{b['instantiate'] * 1e3:>9.1f} ms  {exits[label]}")
+        host, trivial = compile_tools(tmp)
+        paths = {fl: build(list(CASES), dest=tmp / fl, cross_check=False, verbose=False, runtime=fl, ssp=False)
+                 for fl in FLAVOURS}
+        app = freeze.frozen_builder(verbose=False)
+        floors["binary"] = None
+        for name in CASES:
+            for fl in FLAVOURS:
+                rows[(name, fl)] = {"size": paths[fl][name].stat().st_size, "cold": [], "warm": [], "default": [],
+                                    "step": []}
+        for k in range(args.repeat):
+            for name, (params, _, _) in CASES.items():
+                for fl in FLAVOURS:
+                    r, path = rows[(name, fl)], paths[fl][name]
+                    unzip = tmp / f"unzip_{name}_{fl}_{k}"
+                    with zipfile.ZipFile(path) as z:
+                        z.extractall(unzip)
+                    if floors["binary"] is None:
+                        floors["binary"] = glibc_floor(unzip / "binaries" / "linux64" / f"{name}.so")
+                    evict([unzip] + (python_dirs() if fl == "host" else []))
+                    r["cold"].append(run_host(host, host_args(path, unzip, name, params, 0.002, 1e-3), env)[0])
+                    r["warm"].append(run_host(host, host_args(path, unzip, name, params, 0.002, 1e-3), env)[0])
+                    r["default"].append(run_host(host, host_args(path, unzip, name, {}, 0.002, 1e-3), env)[0])
+                    r["step"].append(run_host(host, host_args(path, unzip, name, {}, args.steps * 1e-3, 1e-3),
+                                              env)[1])
+                    shutil.rmtree(unzip)
+        trivial_step = min(
+            run_host(host, [str(trivial), "g", (tmp).as_uri(), repr(args.steps * 1e-3), "1e-3", "0", "1.0", "1"],
+                     env)[1] for _ in range(args.repeat))
+        floors["builder"] = freeze.app_floor(app)
+        app_bytes = freeze.app_size(app)
+    page = render(rows, floors, app_bytes, trivial_step, args)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(page)
+    print(page)
 
-        # 2. loading
-        print("\nLoading (fmi2Instantiate; then setup + enter/exit initialization, which builds the model), "
-              "median of the processes:")
-        for name, path in paths.items():
-            runs = [run_worker(_LOAD_WORKER, path)[0] for _ in range(args.repeat)]
-            first = statistics.median(r[0][0] for r in runs)
-            init = statistics.median(r[0][1] for r in runs)
-            second = statistics.median(r[1][0] for r in runs)
-            step = statistics.median(r[0][2] for r in runs)
-            print(f"  {name:<12} first instance in a fresh process {first * 1e3:7.1f} ms (+ {init * 1e3:5.1f} ms "
-                  f"initialization, + {step * 1e3:5.1f} ms first doStep), second instance {second * 1e3:6.1f} ms")
 
-        # the same with an empty kernel cache (an FMU copied to a machine where it never ran)
-        import os
-        with tempfile.TemporaryDirectory() as cache:
-            cold = run_worker(_LOAD_WORKER, paths["SliderCrank"], env=dict(os.environ, ANCF_MODEL_CACHE_DIR=cache))[0]
-        print(f"  SliderCrank  with an empty kernel cache: first instance {cold[0][0] * 1e3:7.1f} ms "
-              f"(+ {cold[0][1]:.1f} s initialization, + {cold[0][2]:.1f} s first doStep: compiling), second "
-              f"instance {cold[1][0] * 1e3:6.1f} ms (+ {cold[1][1] * 1e3:.1f} ms, + {cold[1][2] * 1e3:.1f} ms)")
-
-        # 3. the whole default experiment
-        cases = [("SliderCrank", args.stop_sc, {"crank_torque": crank_torque_law()}),
-                 ("SpinUp", args.stop_su, {})]
-        print(f"\nWhole default experiment at the DefaultExperiment step, best of {args.repeat} (interleaved):")
-        print(f"  {'FMU':<12} {'span':>10} {'comm step':>9} {'steps':>6} {'fmpy/doStep':>12} {'library/step':>13} "
-              f"{'overhead':>9} {'RTF (FMU)':>10} {'RTF (lib)':>10}")
-        for name, stop, inputs in cases:
-            experiment = slave_class(name).default_experiment
-            step = experiment.step_size
-            stop = experiment.stop_time if stop is None else stop
-            fmu_best = lib_best = float("inf")
-            for _ in range(args.repeat):      # interleaved, so that both see the same machine state
-                wall_f, n = fmu_run(paths[name], step, stop, inputs)
-                wall_l, _ = library_run(name, step, stop, inputs)
-                fmu_best, lib_best = min(fmu_best, wall_f), min(lib_best, wall_l)
-            per_f, per_l = fmu_best / n, lib_best / n
-            span = f"0-{stop:g} s"
-            print(f"  {name:<12} {span:>10} {step:>9.3g} {n:>6d} {per_f * 1e6:>9.1f} us {per_l * 1e6:>10.1f} us "
-                  f"{(per_f / per_l - 1) * 100:>8.1f}% {stop / fmu_best:>10.2f} {stop / lib_best:>10.2f}")
-        print("RTF = simulated time / wall-clock time (> 1: faster than real time). Default parameters: model = auto, "
-              "accuracy = 0.03 (README: the selection's configuration of each FMU).")
-
-        # 4. SliderCrank at a 1 ms communication step (one internal step per doStep), against the floor
-        best_1ms = float("inf")
-        for _ in range(args.repeat):
-            wall, n = fmu_run(paths["SliderCrank"], 1e-3, 1.6, {"crank_torque": crank_torque_law()})
-            best_1ms = min(best_1ms, wall / n)
-        floor = best["ours"]["cycle"]
-        print(f"\nSliderCrank at a 1 ms communication step, 0-1.6 s, best of {args.repeat}: set crank_torque + doStep + "
-              f"get all 5 outputs = {best_1ms * 1e6:.1f} us per step (target <= 50 us); the trivial FMU's "
-              f"setReal + doStep + getReal floor in this run: {floor * 1e6:.1f} us; ratio {best_1ms / floor:.1f}")
-
-        # 5. loading through the command line: a second `fmpy simulate` in a new process
-        fmpy_exe = Path(sys.executable).with_name("fmpy")
-        if fmpy_exe.exists():
-            walls = []
-            for k in range(1 + args.repeat):
-                t0 = time.perf_counter()
-                subprocess.run([str(fmpy_exe), "simulate", str(paths["SliderCrank"]), "--stop-time", "0.05",
-                                "--output-file", str(tmp / "sim.csv")], capture_output=True, check=True)
-                walls.append(time.perf_counter() - t0)
-            print(f"\n`fmpy simulate SliderCrank.fmu --stop-time 0.05` in a new process: first {walls[0]:.2f} s, then "
-                  f"median {statistics.median(walls[1:]):.2f} s of wall time (target for a second run: <= 2 s)")
+def render(rows, floors, app_bytes, trivial_step, args) -> str:
+    med = statistics.median
+    lines = [
+        "# FMU flavours: size, start, per-doStep cost (generated)",
+        "",
+        f"Generated by `python benchmarks/fmu.py --repeat {args.repeat} --steps {args.steps}` on "
+        f"{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, commit `{commit()}`.",
+        f"Machine: {machine()}.",
+        "",
+        "Start = from fmi2Instantiate to the end of the first doStep in a plain C host (tests/c_host/"
+        "portable_host.c), median of the runs. *Cold*: a fresh unzip with the page cache of the FMU's files (and, "
+        "for the light flavour, of its Python's) dropped; *warm*: the same unzip again; *default*: the start "
+        "values (the prebuilt plan, no builder). Per doStep: set the input + fmi2DoStep at a 1 ms step, at the "
+        "default parameters, the best of the runs; both flavours step with the same native code, so a difference "
+        "between them is the machine's noise.",
+        "",
+        "| FMU | flavour | .fmu size | start, changed parameter, cold | warm | start, default parameters "
+        "| per doStep | per doStep, trivial FMU |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (name, fl), r in rows.items():
+        lines.append(f"| {name} | {fl} | {r['size'] / 1e6:.1f} MB | {med(r['cold']):.2f} s | {med(r['warm']):.2f} s "
+                     f"| {med(r['default']) * 1e3:.1f} ms | {min(r['step']) * 1e6:.2f} us | "
+                     f"{trivial_step * 1e6:.3f} us |")
+    b = floors["builder"]
+    lines += [
+        "",
+        f"Frozen builder unpacked: {app_bytes / 1e6:.1f} MB.",
+        "",
+        "glibc floor (objdump -T, the newest GLIBC_ symbol version): the FMU binary "
+        f"{floors['binary']}; the frozen builder {b['glibc']} (and libstdc++ with GLIBCXX_{b['glibcxx']}).",
+        "",
+    ]
+    return "\n".join(lines)
 
 
 if __name__ == "__main__":
