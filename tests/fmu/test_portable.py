@@ -295,3 +295,20 @@ def test_fmpy_in_a_venv_with_only_fmpy(portable, tmp_path):
                              capture_output=True, text=True, env=scrubbed_env(), timeout=300)
         assert ref.returncode == 0, ref.stderr
         assert [float(x) for x in got.stdout.split()] == [float(x) for x in ref.stdout.split()]
+
+
+def test_a_bundled_builder_that_fails_is_an_error_with_its_reason(portable, host, tmp_path):
+    """A bundled builder that exits without a plan (here a stand-in script in its place): fmi2Error at the end
+    of initialization, and one message that names the bundled builder, how it ended and where its needs are
+    written; no fallback to a Python that is not what the FMU was built with."""
+    path, unzip = portable["SliderCrank"]
+    copy = Path(shutil.copytree(unzip, tmp_path / "fmu"))
+    app = copy / "resources" / freeze.BUNDLE_DIR / freeze.APP_NAME / freeze.APP_NAME
+    app.write_text("#!/bin/sh\nexit 3\n")
+    app.chmod(0o755)
+    proc = subprocess.run([str(host)] + host_args(path, copy, "SliderCrank"), capture_output=True, text=True,
+                          env=scrubbed_env(ANCF_FMU_PYTHON=sys.executable), timeout=120)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if "status=3" in line or "status=4" in line]
+    assert any(f"the FMU's bundled builder {app}" in e and "it exited with status 3" in e and
+               "documentation/index.html" in e for e in errors), proc.stderr
