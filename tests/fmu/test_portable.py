@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-from fmu_support import ROOT, c_compiler, scrubbed_env  # noqa: E402
+from fmu_support import ROOT, c_compiler, c_host_args, compile_c_host, scrubbed_env  # noqa: E402
 from fmpy import read_model_description  # noqa: E402
 from fmu_src.packaging import freeze  # noqa: E402
 from fmu_src.runtime.builder import BOOTSTRAP, encode_request  # noqa: E402
@@ -312,3 +312,29 @@ def test_a_bundled_builder_that_fails_is_an_error_with_its_reason(portable, host
     errors = [line for line in proc.stderr.splitlines() if "status=3" in line or "status=4" in line]
     assert any(f"the FMU's bundled builder {app}" in e and "it exited with status 3" in e and
                "documentation/index.html" in e for e in errors), proc.stderr
+
+
+def test_sixteen_threads_build_and_step_both_fmus(portable, tmp_path):
+    """16 threads of one C host start at one barrier, half on each FMU, each with a changed parameter: 16
+    bundled builders at once; every thread of one FMU ends with the same outputs, each FMU's equal to a
+    single instance's (no instance sees another's plan or state)."""
+    exe = compile_c_host(tmp_path)
+    args = []
+    for name, (params, _, outputs) in CASES.items():
+        (param, value), = params.items()
+        args += (["--"] if args else []) + c_host_args(portable[name][0], param, value, outputs, portable[name][1])
+    env = scrubbed_env()
+    proc = subprocess.run([str(exe), "-threads", "16", "0.01", "0.001"] + args, capture_output=True, text=True,
+                          timeout=600, env=env)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    by_fmu = {}
+    for row in (line.split() for line in proc.stdout.splitlines()):
+        by_fmu.setdefault(row[2], set()).add(tuple(row[3:]))
+    assert sorted(by_fmu) == ["0", "1"] and all(len(v) == 1 for v in by_fmu.values()), by_fmu
+    for index, name in enumerate(CASES):
+        single = subprocess.run([str(exe), "0.01", "0.001"] + c_host_args(
+            portable[name][0], *next(iter(CASES[name][0].items())), CASES[name][2], portable[name][1]),
+            capture_output=True, text=True, timeout=300, env=env)
+        assert single.returncode == 0, single.stderr[-2000:]
+        last = single.stdout.splitlines()[-1].split()
+        assert next(iter(by_fmu[str(index)])) == tuple(last[2:]), (name, by_fmu, last)
