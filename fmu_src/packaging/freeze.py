@@ -198,14 +198,19 @@ def app_floor(app: Path) -> Dict[str, str]:
     return {"glibc": _newest(found["GLIBC"]), "glibcxx": _newest(found["GLIBCXX"])}
 
 
-_LIGHT = re.compile(r"parameters other than\s+the start values need python3 with numpy to build\s+the model")
+#: the sentence a self-contained FMU's description ends with (the light flavour's: builder.RUNTIME_NOTE)
+SELF_CONTAINED_NOTE = ("Runs natively; parameters other than the start values are built by the FMU's own frozen "
+                       "builder, with no Python needed (documentation/index.html).")
 
 
 def flavoured(cls, runtime: str):
-    """``cls`` as the FMU of ``runtime`` describes it: a self-contained FMU's description says that its own
-    builder builds other parameter values (the slaves' descriptions are written for the light flavour)."""
-    if runtime != "self-contained" or not _LIGHT.search(cls.description or ""):
+    """``cls`` as the FMU of ``runtime`` describes itself: a self-contained FMU's description ends with
+    SELF_CONTAINED_NOTE instead of what the light flavour's builder needs."""
+    if runtime != "self-contained":
         return cls
-    text = _LIGHT.sub("parameters other than the start values are built by the FMU's own frozen builder (no "
-                      "Python needed)", cls.description)
-    return type(cls.__name__, (cls,), {"description": text, "__doc__": cls.__doc__, "__module__": cls.__module__})
+
+    def fmu_description(klass) -> str:
+        return f"{klass.description} {SELF_CONTAINED_NOTE}"
+
+    return type(cls.__name__, (cls,), {"fmu_description": classmethod(fmu_description), "__doc__": cls.__doc__,
+                                       "__module__": cls.__module__})

@@ -56,8 +56,9 @@ def portable(tmp_path_factory):
 @pytest.fixture(scope="session")
 def host(tmp_path_factory):
     exe = tmp_path_factory.mktemp("portable_host") / "portable_host"
-    proc = subprocess.run([c_compiler(), "-O1", "-Wall", "-Werror", "-o", str(exe),
-                           str(ROOT / "tests" / "c_host" / "portable_host.c"), "-ldl"], capture_output=True, text=True)
+    proc = subprocess.run(c_compiler() + ["-O1", "-Wall", "-Werror", "-o", str(exe),
+                                          str(ROOT / "tests" / "c_host" / "portable_host.c"), "-ldl"],
+                          capture_output=True, text=True)
     assert proc.returncode == 0, proc.stderr
     return exe
 
@@ -338,3 +339,16 @@ def test_sixteen_threads_build_and_step_both_fmus(portable, tmp_path):
         assert single.returncode == 0, single.stderr[-2000:]
         last = single.stdout.splitlines()[-1].split()
         assert next(iter(by_fmu[str(index)])) == tuple(last[2:]), (name, by_fmu, last)
+
+
+def test_a_self_contained_fmu_says_what_it_needs(portable):
+    """modelDescription.xml and documentation/index.html of a self-contained FMU name its own builder and
+    the frozen app's glibc floor (read from the app with objdump), not the light flavour's python3."""
+    from fmu_src.runtime.builder import REQUIREMENTS
+    path, unzip = portable["SliderCrank"]
+    md = read_model_description(str(path))
+    assert md.description.endswith(freeze.SELF_CONTAINED_NOTE) and REQUIREMENTS not in md.description
+    page = (Path(unzip) / "documentation" / "index.html").read_text()
+    floor = freeze.app_floor(Path(unzip) / "resources" / freeze.BUNDLE_DIR / freeze.APP_NAME)
+    assert floor["glibc"] != "unknown" and f"It needs glibc {floor['glibc']} or newer" in page
+    assert "ANCF_FMU_PYTHON" not in page
