@@ -161,8 +161,13 @@ def frozen_builder(cache: Optional[Path] = None, verbose: bool = True) -> Path:
     with tempfile.TemporaryDirectory(prefix="freeze_", dir=final.parent) as tmp:
         freeze(Path(tmp), modules)
         (Path(tmp) / "modules.json").write_text(json.dumps(modules, indent=0))
-        shutil.rmtree(final, ignore_errors=True)
-        os.replace(tmp, final)
+        if final.exists() and not (final / "modules.json").is_file():
+            shutil.rmtree(final, ignore_errors=True)    # an interrupted copy of an older run
+        try:
+            os.replace(tmp, final)
+        except OSError:                         # another build froze the same app meanwhile: keep theirs
+            if not (app / APP_NAME).is_file():
+                raise
         os.makedirs(tmp, exist_ok=True)         # TemporaryDirectory removes what it made
     return app
 
