@@ -106,7 +106,8 @@ def build(names: Sequence[str] = tuple(FMUS), dest: Path = DIST, library_dir: Pa
     every SSP system the built slaves declare whose components were all built (``ssp``).
     ``runtime``: "host" (the light flavour: a python3 of the host builds the model for non-default
     parameters), "self-contained" (the FMUs carry their builder, frozen: PyInstaller needed) or "auto"
-    (self-contained where PyInstaller is installed, else host). ``native``: a compiled object of the native entries (default: built ahead of time).
+    (self-contained where PyInstaller is installed, else host). ``native``: a compiled object of the native
+    entries (default: built ahead of time).
     Returns {name: .fmu path}."""
     if runtime not in RUNTIMES:
         raise ValueError(f"runtime must be one of {RUNTIMES}, got {runtime!r}")

@@ -13,11 +13,14 @@ imported (a build fails here if the builder needs one of the blocked packages). 
 hidden imports. The app is cached under the library's cache root, ``frozen/<key>``, where the key hashes
 this file, the entry script, the Python, numpy's and PyInstaller's versions and the module list.
 
-After the freeze: SYSTEM_LIBRARIES are removed; libpython and the standard library's extension modules are
+After the freeze: SYSTEM_LIBRARIES are removed, and so are the symbolic links PyInstaller makes to numpy's
+libraries (numpy's extension modules find them through their RPATH; a zip would store each twice);
+libpython and the standard library's extension modules are
 stripped (numpy's wheel libraries are not: strip breaks their patched ELF headers).
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -139,6 +142,8 @@ def freeze(dest: Path, modules: List[str], verbose: bool = False) -> Path:
     shutil.rmtree(dest / "work", ignore_errors=True)
     for lib in SYSTEM_LIBRARIES:
         (app / "_internal" / lib).unlink(missing_ok=True)
+    for link in [p for p in app.rglob("*") if p.is_symlink()]:
+        link.unlink()
     _strip(app)
     return app
 
@@ -173,14 +178,14 @@ def frozen_builder(cache: Optional[Path] = None, verbose: bool = True) -> Path:
 
 
 def app_files(app: Path) -> Dict[str, Path]:
-    """{path in the FMU (resources/...): file} of the app (symbolic links resolved to their file)."""
+    """{path in the FMU (resources/...): file} of the app."""
     app = Path(app)
     return {f"resources/{BUNDLE_DIR}/{APP_NAME}/{p.relative_to(app).as_posix()}": p
             for p in sorted(app.rglob("*")) if p.is_file()}
 
 
 def app_size(app: Path) -> int:
-    return sum(p.stat().st_size for p in Path(app).rglob("*") if p.is_file() and not p.is_symlink())
+    return sum(p.stat().st_size for p in Path(app).rglob("*") if p.is_file())
 
 
 def _newest(versions) -> str:
@@ -188,6 +193,7 @@ def _newest(versions) -> str:
     return ".".join(map(str, max(parsed))) if parsed else "unknown"
 
 
+@functools.lru_cache(maxsize=None)
 def app_floor(app: Path) -> Dict[str, str]:
     """What the app needs from the system, from its ELF files (objdump -T): {"glibc": the newest GLIBC_
     symbol version, "glibcxx": the newest GLIBCXX_ one (of the system's libstdc++.so.6)}."""
@@ -196,7 +202,7 @@ def app_floor(app: Path) -> Dict[str, str]:
         return {"glibc": "unknown", "glibcxx": "unknown"}
     found: Dict[str, set] = {"GLIBC": set(), "GLIBCXX": set()}
     for p in Path(app).rglob("*"):
-        if p.is_file() and not p.is_symlink() and p.read_bytes()[:4] == b"\x7fELF":
+        if p.is_file() and p.read_bytes()[:4] == b"\x7fELF":
             out = subprocess.run([objdump, "-T", str(p)], capture_output=True, text=True).stdout
             for kind, version in re.findall(r"\b(GLIBC|GLIBCXX)_([0-9]+(?:\.[0-9]+)+)", out):
                 found[kind].add(version)
