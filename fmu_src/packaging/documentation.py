@@ -53,7 +53,7 @@ def _rows(cls) -> str:
     return "\n".join(rows)
 
 
-def _builder_items(ex, bundled) -> str:
+def _builder_items(bundled) -> str:
     """The host requirements of building other parameter values: the bundled builder's (``bundled``: its
     floor, freeze.app_floor) or the light flavour's python3."""
     if bundled:
@@ -62,7 +62,7 @@ own builder, a separate process frozen with its Python and numpy (resources/buil
 is needed. It needs glibc {html.escape(bundled["glibc"])} or newer, and the system's libgcc_s.so.1 and libstdc++.so.6
 (GLIBCXX_{html.escape(bundled["glibcxx"])} or newer), which every desktop or server Linux has. It is stopped after
 <code>ANCF_FMU_BUILDER_TIMEOUT</code> seconds (default 120), never runs in the host's own interpreter, dies with the
-host and leaves no file behind. Its first start reads about 50 MB from disk.</li>"""
+host and leaves no file behind.</li>"""
     return f"""<li>Other parameter values (or another start time) are built at the end of initialization by a separate Python
 process: {html.escape(REQUIREMENTS)}. The FMU uses the python executable named by <code>ANCF_FMU_PYTHON</code>, else
 the first <code>python3</code> on PATH, and stops it after <code>ANCF_FMU_BUILDER_TIMEOUT</code> seconds (default
@@ -108,7 +108,7 @@ Restore an earlier FMU state to retry with a shorter step.</p>
 <li>Linux x86-64, glibc {html.escape(glibc)} or newer (the newest glibc symbol version the binary uses).</li>
 <li>With every parameter at its start value (and the start time {ex.start_time:g} s) the FMU runs without Python: the
 model for these values is prebuilt in resources/plan.bin.</li>
-{_builder_items(ex, bundled)}
+{_builder_items(bundled)}
 <li>FMU states can be serialized (a versioned, code-free binary format); fmi2Reset, several instances, and instances in
 parallel threads are supported.</li>
 </ul>
