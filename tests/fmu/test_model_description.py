@@ -61,12 +61,13 @@ def test_model_description_tells_the_truth(fmus, name):
     for p in positive:
         assert 0.0 < float(var[p].min) <= 1e-300 and var[p].max is None, p
     assert all(v.nominal is not None and float(v.nominal) > 0 for v in outputs)
-    # the defaults are the mechanism record's (DefaultExperiment, accuracy), the paper's 3 %
+    # the defaults are the mechanism record's (DefaultExperiment, accuracy: the paper's 3 %, the outputs)
     record = fmu_record(name).fmu
     experiment = md.defaultExperiment
     assert (float(experiment.startTime), float(experiment.stopTime), float(experiment.stepSize)) == \
         (0.0, record.stop_time, record.step)
     assert float(var["accuracy"].start) == record.accuracy == 0.03
+    assert tuple(v.name for v in outputs) == record.outputs
     assert 0.0 < float(var["accuracy"].min) <= 1e-300 and float(var["accuracy"].max) == 1.0
 
 
