@@ -56,10 +56,12 @@ def _guid(files: Dict[str, bytes], defaults: Dict[str, object]) -> str:
 
 
 def build_one(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path = LIBRARY_DIR,
-              overrides: Optional[Dict[str, object]] = None, builder_app: Optional[Path] = None) -> Path:
-    """Build FMU ``name`` (a key of fmu_src.SLAVES) into ``dest`` with ``binary`` (from prepare_binary());
-    ``builder_app``: the frozen builder (freeze.frozen_builder()) for a self-contained FMU, None for the light
-    flavour. Returns the .fmu path."""
+              overrides: Optional[Dict[str, object]] = None, builder_app: Optional[Path] = None,
+              fmi3: bool = False) -> Path:
+    """Build FMU ``name`` (a key of fmu_src.SLAVES) into ``dest`` with ``binary`` (from prepare_binary(), or
+    build_fmi3.prepare_binary_fmi3() with ``fmi3``); ``builder_app``: the frozen builder
+    (freeze.frozen_builder()) for a self-contained FMU, None for the light flavour; ``fmi3``: the FMI 3.0
+    build (its layer, modelDescription, token and page; the rest is the FMI 2.0 build's). Returns the .fmu."""
     spec = FMUS[name]
     library_dir = Path(library_dir)
     if not (library_dir / "__init__.py").is_file():
@@ -72,16 +74,27 @@ def build_one(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path
     with tempfile.TemporaryDirectory(prefix=f"build_{name}_") as tmp:
         staged = stage_sources(spec.path, Path(tmp), library_dir, defaults)
         guid = _guid(staged.files, defaults)
-        plan = build_prebuilt_plan(cls, staged)
-    table = model_table(cls, guid, staged.runtime_module, staged.script_module)
+        plan = build_prebuilt_plan(cls, staged, fmi3=fmi3)
     runtime = "self-contained" if builder_app else "host"
     described = freeze.flavoured(cls, runtime)
-    md = model_description(described, guid, f"cms-ancf-fmu build_fmu.py {package_version()} (runtime {runtime})")
+    bundled = freeze.app_floor(builder_app) if builder_app else None
+    generator = f"cms-ancf-fmu build_fmu.py {package_version()}"
+    if fmi3:
+        from .build_fmi3 import PLATFORM as platform, documentation_fmi3, instantiation_token
+        from .model_description_fmi3 import model_description_fmi3
+        guid = instantiation_token(guid)
+        md = model_description_fmi3(described, guid, f"{generator} (FMI 3.0, runtime {runtime})")
+        page = documentation_fmi3(described, binary[1], bundled)
+    else:
+        platform = PLATFORM
+        md = model_description(described, guid, f"{generator} (runtime {runtime})")
+        page = documentation(described, binary[1], bundled)
+    table = model_table(cls, guid, staged.runtime_module, staged.script_module, fmi3=fmi3)
     fmu = dest / f"{name}.fmu"
     tmp_fmu = fmu.with_suffix(".fmu.tmp")
     with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("modelDescription.xml", md)
-        z.write(binary[0], f"binaries/{PLATFORM}/{name}.so")
+        z.write(binary[0], f"binaries/{platform}/{name}.so")
         z.writestr("resources/model.bin", table)
         z.writestr("resources/plan.bin", plan)
         for rel, data in sorted(staged.files.items()):
@@ -91,8 +104,7 @@ def build_one(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path
         if builder_app:
             for rel, path in freeze.app_files(builder_app).items():
                 z.write(path, rel)                      # with its mode bits (the C core restores lost ones)
-        bundled = freeze.app_floor(builder_app) if builder_app else None
-        z.writestr("documentation/index.html", documentation(described, binary[1], bundled))
+        z.writestr("documentation/index.html", page)
     os.replace(tmp_fmu, fmu)
     return fmu
 
@@ -133,7 +145,7 @@ def build(names: Sequence[str] = tuple(FMUS), dest: Path = DIST, library_dir: Pa
                 say("wrote " + ", ".join(str(p) for p in paths.values()))
     if fmi3:
         from .build_fmi3 import build_fmi3
-        build_fmi3(list(out), dest, library_dir, overrides, native, use_zig, say)
+        build_fmi3(list(out), dest, library_dir, overrides, native, use_zig, say, app)
     systems = systems_of(slave_class(name, library_dir) for name in out) if ssp else []
     for system in systems:
         if all(comp in out for comp in system.components):

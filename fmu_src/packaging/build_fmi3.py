@@ -10,23 +10,16 @@ modelDescription.xml (model_description_fmi3.py) and the instantiationToken diff
 from __future__ import annotations
 
 import html
-import os
 import subprocess
 import tempfile
 import uuid
-import zipfile
 from pathlib import Path
 from typing import Dict, Optional, Sequence, Tuple
 
 from .binary import C_DIR, CORE_SOURCES, glibc_floor, link_command, native_object
-from .build import _GUID_NAMESPACE, _guid
+from .build import _GUID_NAMESPACE, build_one
 from .documentation import documentation
-from .model_description import package_version
-from .model_description_fmi3 import model_description_fmi3
-from .model_table import model_table
-from .prebuilt import build_prebuilt_plan
-from .slaves import FMUS, build_defaults, check_against_library, configured, slave_class
-from .sources import LIBRARY, LIBRARY_DIR, bytecode, stage_sources
+from .sources import LIBRARY_DIR
 
 #: the FMUs with an FMI 3.0 build, and where they go (below the FMI 2.0 ones' directory)
 FMI3_FMUS = ("SliderCrank", "SpinUp")
@@ -70,10 +63,10 @@ def _fmi3_rows(cls) -> str:
     return "\n".join(rows)
 
 
-def documentation_fmi3(cls, glibc: str) -> bytes:
+def documentation_fmi3(cls, glibc: str, bundled=None) -> bytes:
     """The FMI 2.0 page (documentation.py) for the FMI 3.0 build: its title, the FMI 3.0-only variables, the
     answer to a failed step, and a section on what differs. RuntimeError if the page changed shape."""
-    page = documentation(cls, glibc).decode("utf-8")
+    page = documentation(cls, glibc, bundled).decode("utf-8")
     edits = (("(FMI 2.0 co-simulation)", "(FMI 3.0 co-simulation)"),
              ("</table>", _fmi3_rows(cls) + "\n</table>"),
              ("<h2>Licence</h2>", _DOC + "\n<h2>Licence</h2>"))
@@ -121,44 +114,12 @@ def instantiation_token(guid: str) -> str:
     return "{" + str(uuid.uuid5(_GUID_NAMESPACE, "fmi3" + guid)) + "}"
 
 
-def build_one_fmi3(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path = LIBRARY_DIR,
-                   overrides: Optional[Dict[str, object]] = None) -> Path:
-    """Build the FMI 3.0 FMU of ``name`` into ``dest``/<name>.fmu with ``binary`` (prepare_binary_fmi3)."""
-    library_dir = Path(library_dir)
-    if not (library_dir / "__init__.py").is_file():
-        raise FileNotFoundError(f"{library_dir} is not the {LIBRARY} package")
-    defaults = build_defaults(name, overrides, library_dir)
-    check_against_library(slave_class(name, library_dir), defaults)
-    cls = configured(slave_class(name, library_dir), defaults)
-    dest = Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=f"build3_{name}_") as tmp:
-        staged = stage_sources(FMUS[name].path, Path(tmp), library_dir, defaults)
-        token = instantiation_token(_guid(staged.files, defaults))
-        plan = build_prebuilt_plan(cls, staged, fmi3=True)
-    table = model_table(cls, token, staged.runtime_module, staged.script_module, fmi3=True)
-    md = model_description_fmi3(cls, token, f"cms-ancf-fmu build_fmu.py {package_version()} (FMI 3.0, runtime host)")
-    doc = documentation_fmi3(cls, binary[1])
-    fmu = dest / f"{name}.fmu"
-    tmp_fmu = fmu.with_suffix(".fmu.tmp")
-    with zipfile.ZipFile(tmp_fmu, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("modelDescription.xml", md)
-        z.write(binary[0], f"binaries/{PLATFORM}/{name}.so")
-        z.writestr("resources/model.bin", table)
-        z.writestr("resources/plan.bin", plan)
-        for rel, data in sorted(staged.files.items()):
-            z.writestr(f"resources/{rel}", data)
-        for rel, data in sorted(bytecode(staged.files).items()):
-            z.writestr(f"resources/{rel}", data)
-        z.writestr("documentation/index.html", doc)
-    os.replace(tmp_fmu, fmu)
-    return fmu
-
-
 def build_fmi3(names: Sequence[str], dest: Path, library_dir: Path = LIBRARY_DIR,
                overrides: Optional[Dict[str, Dict[str, object]]] = None, native: Optional[Path] = None,
-               use_zig: Optional[bool] = None, say=lambda *a: None) -> Dict[str, Path]:
-    """The FMI 3.0 FMUs of those of ``names`` that have one, into ``dest``/fmi3/. {name: .fmu path}."""
+               use_zig: Optional[bool] = None, say=lambda *a: None,
+               builder_app: Optional[Path] = None) -> Dict[str, Path]:
+    """The FMI 3.0 FMUs of those of ``names`` that have one, into ``dest``/fmi3/ (self-contained with
+    ``builder_app``, as build.build_one). {name: .fmu path}."""
     names = [n for n in names if n in FMI3_FMUS]
     out: Dict[str, Path] = {}
     if not names:
@@ -167,6 +128,7 @@ def build_fmi3(names: Sequence[str], dest: Path, library_dir: Path = LIBRARY_DIR
     with tempfile.TemporaryDirectory(prefix="fmi3_cs_") as work:
         binary = prepare_binary_fmi3(Path(work), native, use_zig)
         for name in names:
-            out[name] = build_one_fmi3(name, Path(dest) / SUBDIR, binary, library_dir, overrides.get(name))
+            out[name] = build_one(name, Path(dest) / SUBDIR, binary, library_dir, overrides.get(name),
+                                  builder_app, fmi3=True)
             say(f"built {out[name]}")
     return out
