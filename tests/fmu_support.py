@@ -3,7 +3,8 @@ an fmpy FMU2Slave wrapper that captures the log, the C host, and library runs to
 
 The build is fmu_src.packaging (imported from the repository's root, which this module puts on sys.path).
 The FMUs' builder process (the python3 that builds the model for parameters other than the start values)
-is this Python (``ANCF_FMU_PYTHON``, set for the whole session: it has numpy, scipy and numba). The FMUs link
+is the FMU's frozen builder when PyInstaller is installed (the default build), else this Python
+(``ANCF_FMU_PYTHON``, set for the whole session: it has numpy, scipy and numba). The FMUs link
 the library's native entries (ancf_model.native.cfuncs), compiled ahead of time by the build (cached)."""
 import math
 import os
@@ -41,23 +42,25 @@ SU_OUT = ("tip_transverse_deflection", "tip_longitudinal_deflection", "midpoint_
 _BUILT = {}
 
 
-def built_fmus(tmp_path_factory):
+def built_fmus(tmp_path_factory, runtime="auto"):
     """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) and short cross-check files of the
-    mechanisms, built once per session."""
-    if "fmus" not in _BUILT:
+    mechanisms, built once per session. ``runtime`` "auto" is the command line's default (self-contained where
+    PyInstaller is installed, as the FMUs a user builds): every FMU test runs on the FMUs users get; "host"
+    is the light flavour, for the tests of its python3 builder."""
+    if runtime not in _BUILT:
         try:
             link_command()
         except RuntimeError as exc:
             import pytest
             pytest.skip(f"the FMU binary cannot be built: {exc}")
-        dest = tmp_path_factory.mktemp("fmus")
-        paths = build(dest=dest, cross_check=False, verbose=False)
+        dest = tmp_path_factory.mktemp(f"fmus_{runtime}")
+        paths = build(dest=dest, cross_check=False, verbose=False, runtime=runtime, fmi3=runtime == "auto")
         mechanisms = with_cross_check()
         for name in mechanisms:
             write_cross_check(name, dest, stop_time=SHORT[name])
         # the mechanisms; the SpeedController FMU and the SSP are in dest too (tests/test_cosim.py)
-        _BUILT["fmus"] = (dest, {name: paths[name] for name in mechanisms})
-    return _BUILT["fmus"]
+        _BUILT[runtime] = (dest, {name: paths[name] for name in mechanisms})
+    return _BUILT[runtime]
 
 
 def unzipped(path):

@@ -15,6 +15,12 @@ def fmus(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
+def light_fmus(tmp_path_factory):
+    """The light flavour (``--runtime host``): its builder is the python3 of ANCF_FMU_PYTHON or PATH."""
+    return built_fmus(tmp_path_factory, runtime="host")
+
+
+@pytest.fixture(scope="session")
 def c_host(tmp_path_factory):
     if c_compiler() is None:
         pytest.skip("no C compiler (cc, gcc, clang) on PATH")

@@ -42,11 +42,11 @@ def _script(tmp_path, name, text):
     return p
 
 
-def test_the_start_values_need_no_python(fmus, c_host):
+def test_the_start_values_need_no_python(light_fmus, c_host):
     """Both FMUs at their start values in a C host with no python3 on PATH and no ANCF_FMU_PYTHON: they run
     (the prebuilt plans); a changed parameter then fails at fmi2ExitInitializationMode with the message that
     says what it needs."""
-    _, paths = fmus
+    _, paths = light_fmus
     env = scrubbed_env(PATH="/nonexistent")
     cmd = [str(c_host), "0.002", "0.001"] + c_host_args(paths["SliderCrank"], "crank_torque", 0.01, SC_OUT)
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=60)
@@ -57,10 +57,10 @@ def test_the_start_values_need_no_python(fmus, c_host):
             f"model ({REQUIREMENTS}); set {ENV_PYTHON} to one") in proc.stderr, proc.stderr
 
 
-def test_one_message_names_what_was_tried_and_what_is_missing(fmus, c_host, tmp_path):
+def test_one_message_names_what_was_tried_and_what_is_missing(light_fmus, c_host, tmp_path):
     """python3 on PATH without numpy; ANCF_FMU_PYTHON naming no executable: fmi2Error, and one message with
     the Python tried and what it lacks."""
-    _, paths = fmus
+    _, paths = light_fmus
     bare = _python_without_numpy(tmp_path)
     cases = [({"PATH": f"{bare}:/usr/bin:/bin"},
               [f"{ENV_PYTHON} not set; python3 on PATH: {bare}/python3: import numpy failed: No module named "
@@ -75,12 +75,13 @@ def test_one_message_names_what_was_tried_and_what_is_missing(fmus, c_host, tmp_
         assert len(errors) == 1 and all(w in errors[0] for w in words), (words, proc.stderr)
 
 
-def test_a_builder_that_does_not_answer_is_killed_at_its_timeout(fmus, c_host, tmp_path):
+def test_a_builder_that_does_not_answer_is_killed_at_its_timeout(light_fmus, c_host, tmp_path):
     sleeper = f"sleep 60.{os.getpid()}"      # this test's own (other test sessions may run on the machine)
     hang = _script(tmp_path, "python3", f"exec {sleeper}")
     env = scrubbed_env(**{ENV_PYTHON: str(hang), ENV_TIMEOUT: "1"})
     start = time.monotonic()
-    proc = subprocess.run(_host(c_host, fmus[1]["SliderCrank"]), capture_output=True, text=True, env=env, timeout=60)
+    proc = subprocess.run(_host(c_host, light_fmus[1]["SliderCrank"]), capture_output=True, text=True, env=env,
+                          timeout=60)
     took = time.monotonic() - start
     assert proc.returncode == 2 and 1.0 <= took < 20, (took, proc.stderr)
     assert f"did not answer within 1 s ({ENV_TIMEOUT}); it did not end; killed" in proc.stderr, proc.stderr
@@ -102,10 +103,10 @@ _SLOW_BUILDER = ("#!/bin/sh\nexec {python} -I -B -c 'import importlib, sys, time
                  "\"$7\" \"$8\" \"$9\"\n")
 
 
-def test_the_builder_dies_with_its_host(fmus, c_host, tmp_path):
+def test_the_builder_dies_with_its_host(light_fmus, c_host, tmp_path):
     """A host killed (SIGKILL) while its builder works: the builder goes too (PR_SET_PDEATHSIG, and the end of
     its stdin)."""
-    path = fmus[1]["SliderCrank"]
+    path = light_fmus[1]["SliderCrank"]
     resources = unzipped(path) / "resources"
     slow = tmp_path / "python3"
     slow.write_text(_SLOW_BUILDER.format(python=sys.executable))
@@ -133,10 +134,10 @@ def _listing(root):
     return sorted(str(p.relative_to(root)) for p in Path(root).rglob("*"))
 
 
-def test_the_builder_leaves_no_file_behind(fmus, c_host, tmp_path):
+def test_the_builder_leaves_no_file_behind(light_fmus, c_host, tmp_path):
     """A parameter change (a builder run) with HOME, the caches and TMPDIR in empty directories: afterwards
     they are still empty and the unzipped FMU holds the same files (no bytecode, no kernel cache)."""
-    path = fmus[1]["SliderCrank"]
+    path = light_fmus[1]["SliderCrank"]
     unzip = unzipped(path)
     before = _listing(unzip)
     home = tmp_path / "home"
@@ -151,11 +152,11 @@ def test_the_builder_leaves_no_file_behind(fmus, c_host, tmp_path):
         assert _listing(tmp_path / d) == [], d
 
 
-def test_plans_are_kept_across_reset(fmus):
+def test_plans_are_kept_across_reset(light_fmus):
     """The builder runs once per set of parameters: fmi2Reset and the same parameters again reuse its plan; the
     start values use the prebuilt plan (no builder); a parameter changed after an output was read in
     initialization mode builds again."""
-    _, paths = fmus
+    _, paths = light_fmus
     inst = Instance(paths["SliderCrank"], init=False, logging_on=True)
     try:
         for params in ({"E_rod": 1e8}, {"E_rod": 1e8}, {}, {"E_rod": 1e8}):
@@ -178,13 +179,13 @@ def test_plans_are_kept_across_reset(fmus):
         inst.close()
 
 
-def test_every_text_names_the_same_requirements(fmus):
+def test_every_text_names_the_same_requirements(light_fmus):
     """What a host needs for other parameters is one text: the builder's errors (above), each FMU's
     modelDescription and documentation, and the C core's fallback name it alike, and nothing else names numpy."""
     import html
     import zipfile
     from fmpy import read_model_description
-    dest, _ = fmus
+    dest, _ = light_fmus
     c_source = (Path(__file__).resolve().parents[2] / "fmu_src" / "c" / "builder.c").read_text()
     texts = {"builder.c": c_source[c_source.index("c->model.requires ?"):][:200]}
     for name in ("SliderCrank", "SpinUp", "SpeedController"):

@@ -39,10 +39,8 @@ def portable(tmp_path_factory):
     if c_compiler() is None:
         pytest.skip("no C compiler (cc, gcc, clang) on PATH: the FMU binary cannot be built")
     if "fmus" not in _SESSION:
-        from fmu_src.packaging.build import build
-        dest = tmp_path_factory.mktemp("portable")
-        paths = build(list(CASES), dest=dest, cross_check=False, verbose=False, runtime="self-contained",
-                      ssp=False)
+        from fmu_support import built_fmus
+        dest, paths = built_fmus(tmp_path_factory)     # the session's FMUs: self-contained with PyInstaller
         out = {}
         for name, path in paths.items():
             unzip = dest / f"{name}_unzipped"

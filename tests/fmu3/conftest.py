@@ -18,8 +18,8 @@ from fmu_support import c_compiler  # noqa: E402
 def fmus3(tmp_path_factory):
     """({name: FMI 2.0 .fmu}, {name: FMI 3.0 .fmu}) of SliderCrank and SpinUp: tests/fmu's build when it ran in
     this session (it writes the FMI 3.0 FMUs too), else a build of these two alone (no cross-check files)."""
-    if "fmus" in fmu_support._BUILT:
-        dest, paths = fmu_support._BUILT["fmus"]
+    if "auto" in fmu_support._BUILT:
+        dest, paths = fmu_support._BUILT["auto"]
     else:
         try:
             fmu_support.link_command()
