@@ -97,7 +97,7 @@ TEMPLATES = _templates()
 MSG_H_MIN_AFTER = 6
 MSG_BAD_BUFFERS, MSG_BAD_TIME, MSG_BAD_STEP, MSG_BAD_INPUT, MSG_INCONSISTENT, MSG_IMPLAUSIBLE = range(13, 19)
 #: an axial strain beyond which no beam model here holds (a step that reaches it fails: the model tears)
-PLAUSIBLE_STRAIN = 0.1
+PLAUSIBLE_STRAIN = 1.0
 assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 19
 
 

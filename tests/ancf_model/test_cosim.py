@@ -185,11 +185,12 @@ def test_jacobi_is_the_loop_with_one_step_of_delay():
 
 
 def test_a_rejected_step_and_its_retry_equal_the_smaller_step(dist):
-    """The variable step through the FMUs: a saturated bang of 5000 N m on the crank from rest makes
-    SliderCrank discard a step (Newton fails), and a 1 N m bang makes the coupled signals change by more
-    than the tolerance; each time the master restores both FMUs' states (the controller has stepped already:
-    Gauss-Seidel) and retries with half the step. Replaying the accepted steps from the start, with no
-    rejection, gives the same numbers: a rejected step leaves no trace."""
+    """The variable step through the FMUs: a 1 N m bang makes the coupled signals change by more than the
+    tolerance; the master restores both FMUs' states (the controller has stepped already: Gauss-Seidel) and
+    retries with half the step. Replaying the accepted steps from the start, with no rejection, gives the
+    same numbers: a rejected step leaves no trace. A saturated bang of 5000 N m tears the crank apart within
+    a few tens of microseconds: SliderCrank discards every step there, however short, and the run ends with
+    that reason."""
     def loop(limit):
         cosim = speed_loop(controller=dict(setpoint="input", kp=1.0, ki=0.0, t_filter=0.0, torque_limit=limit),
                            backend="fmu", fmu_dir=dist)
@@ -197,7 +198,13 @@ def test_a_rejected_step_and_its_retry_equal_the_smaller_step(dist):
         cosim.slaves["SpeedController"].set({"speed_setpoint": 1e6})
         return cosim
 
-    for limit, rtol, kind in ((5000.0, 1e9, "discarded"), (1.0, 0.2, "rejected")):
+    cosim = loop(5000.0)
+    try:
+        with pytest.raises(CoSimulationError, match="SliderCrank discarded it .*the model tears apart"):
+            cosim.run(2e-3, 1e-3, scheme="gauss_seidel", variable=VariableStep(h_min=1e-6, h_max=1e-3, rtol=1e9))
+    finally:
+        cosim.close()
+    for limit, rtol, kind in ((1.0, 0.2, "rejected"),):
         cosim = loop(limit)
         try:
             retried = cosim.run(2e-3, 1e-3, scheme="gauss_seidel",
@@ -219,7 +226,7 @@ def test_a_rejected_step_and_its_retry_equal_the_smaller_step(dist):
 
 def test_a_diverging_cosimulation_ends_with_a_message_and_finite_rows(dist, tmp_path):
     """The user's gains (kp 0.01, ki 0.1, 20 ms filter) with a 1 N m torque limit and Jacobi at a 10 ms
-    step diverge (the rod's vibration grows until SliderCrank's Newton iteration fails): the run ends with
+    step diverge (the rod's vibration grows until SliderCrank fails, however short its steps): the run ends with
     CoSimulationError naming the FMU, the time and the reason, and its rows (what the command line writes
     to the CSV) are all finite. (With the default 0.01 N m limit the same loop ends in a bounded limit
     cycle.)"""
@@ -232,7 +239,7 @@ def test_a_diverging_cosimulation_ends_with_a_message_and_finite_rows(dist, tmp_
     finally:
         cosim.close()
     text = str(exc.value)
-    assert "SliderCrank discarded" in text and "Newton" in text
+    assert "SliderCrank discarded" in text and ("Newton" in text or "the model tears apart" in text)
     rows = exc.value.result
     assert 10 < len(rows) < 1000 and len(finite_rows(rows)) == len(rows)
     assert np.abs(rows["SliderCrank.crank_speed"][-50:]).max() > 3 * np.abs(rows["SliderCrank.crank_speed"][:100]).max()

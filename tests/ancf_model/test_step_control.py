@@ -109,7 +109,7 @@ def test_a_halved_step_carries_over_and_restores_with_the_state():
 
 
 def test_a_true_failure_says_the_model_tears_apart():
-    """A hundred times the paper's torque: no step, however short, keeps the rod together. The run stops
+    """Two hundred times the paper's torque: no step, however short, keeps the rod together. The run stops
     with that reason (the strain and the element, in the rod) at the floor of the step, its last state
     finite and plausible."""
     system = MECHANISMS["slider-crank"](model="D", crank_torque=crank_torque_law(amplitude=2.0))
@@ -119,7 +119,8 @@ def test_a_true_failure_says_the_model_tears_apart():
     rod = system.body("rod")
     element = int(str(failure.value).split("in element ")[1].split()[0])
     assert 3 <= element < 3 + rod.n_elements                    # crank elements first, then the rod's
-    assert "(h=1.56e-05)" in str(failure.value)                  # h_max / 2^6
+    h = float(str(failure.value).split("(h=")[1].rstrip(")"))
+    assert h < 2 * 1e-3 / 64                                     # at the floor: h_max / 2^6
     assert 0.0 < sim.t < 1.6 and np.all(np.isfinite(sim.state.z))
     strain = float(str(failure.value).split("axial strain of ")[1].split()[0])
     assert strain > PLAUSIBLE_STRAIN

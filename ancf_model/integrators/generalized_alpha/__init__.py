@@ -34,7 +34,7 @@ weighted by atol + rtol |z|, controls the step; a failed Newton iteration cuts t
 
 Step control (``drivers.ga_advance_with``): a step that fails from the linear predictor is tried again
 from a1 = a0; a fixed step that still fails is halved (down to h_max / 2^max_halvings) and grows back
-after 4 successes; a converged step with an axial strain beyond 10 % fails (the model tears apart); a
+after 4 successes; a converged step with an axial strain beyond 100 % fails (the model tears apart); a
 step lands on each breakpoint of the laws, holds their left limit there and restarts from the right one
 (``ga_load_jump``).
 
