@@ -26,10 +26,11 @@ def build(name, model=None, elements=None, modes=None, **params):
 
 def run(name, model=None, *, t_end=None, dt_out=None, method="generalized_alpha", h_max=None, tol=1e-6,
         rho_inf=0.9, elements=None, modes=None, progress=None, cpu_budget=None, keep=None, newton_tol=None,
-        **params):
+        integrator_options=None, **params):
     """Build and run one model. Returns (result, sim, record) where record has coordinates, CPU time,
     status ("ok", "failed: ...", "aborted") and, if ``keep`` = list of times, snapshots of the absolute
-    coordinates at those times in ``record["snapshots"]``."""
+    coordinates at those times in ``record["snapshots"]``. ``integrator_options``: more options of the integrator
+    (generalized-alpha's max_halvings, breakpoints, ...)."""
     mech = mechanism(name)
     system = build(name, model, elements, modes, **params)
     t_end = mech.t_end if t_end is None else t_end
@@ -37,6 +38,7 @@ def run(name, model=None, *, t_end=None, dt_out=None, method="generalized_alpha"
     if h_max is None:
         h_max = mech.h_max if method == "generalized_alpha" else max(dt_out, mech.h_max)
     options = {} if newton_tol is None else dict(newton_tol=newton_tol)
+    options.update(integrator_options or {})
     sim = Simulation(system, method=method, rho_inf=rho_inf, h_max=h_max, tol=tol, **options)
     record = dict(mechanism=name, model=model or mech.paper_models[0], method=method, h_max=h_max, tol=tol,
                   rho_inf=rho_inf, coordinates=system.n_coordinates, reduced=system.n_reduced, status="ok",

@@ -125,7 +125,8 @@ def axial_bar(n_elements=4, stretch=1e-6):
 def ga_step_study(models=("A", "B", "C", "D", "E"), steps=(2e-3, 5e-3, 1e-2, 2e-2, 4e-2), rho_infs=(0.9,),
                   ref=None, log=None, **params):
     """The slider-crank with generalised-alpha at large steps: status, reason, error, Newton iterations and
-    Jacobians per step, for each model (paper mesh), step and rho_inf."""
+    Jacobians per step, for each model (paper mesh), step and rho_inf; the method at exactly each step: one
+    predictor (a1 = a0), no retry or halving of a failed step, no landing on the torque's cut."""
     name = "slider-crank"
     out = mechanism(name).plot[0]
     if ref is None:
@@ -134,7 +135,9 @@ def ga_step_study(models=("A", "B", "C", "D", "E"), steps=(2e-3, 5e-3, 1e-2, 2e-
     for model in models:
         for rho in rho_infs:
             for h in steps:
-                result, sim, rec = run(name, model, h_max=h, rho_inf=rho, dt_out=max(h, 1e-3), **params)
+                result, sim, rec = run(name, model, h_max=h, rho_inf=rho, dt_out=max(h, 1e-3),
+                                       integrator_options=dict(max_halvings=0, breakpoints=False, predictor="constant"),
+                                       **params)
                 c = sim.integrator.counters
                 rec.update(rho_inf=rho, steps=c["steps"], newton_per_step=c["newton_iterations"] / max(c["steps"], 1),
                            jacobians=c["factorizations"],
