@@ -111,7 +111,7 @@ def build_one(name: str, dest: Path, binary: Tuple[Path, str], library_dir: Path
 
 def build(names: Sequence[str] = tuple(FMUS), dest: Path = DIST, library_dir: Path = LIBRARY_DIR,
           overrides: Optional[Dict[str, Dict[str, object]]] = None, cross_check: bool = True,
-          ref_stop_time: Optional[float] = None, verbose: bool = True, runtime: str = "host",
+          ref_stop_time: Optional[float] = None, verbose: bool = True, runtime: str = "auto",
           native: Optional[Path] = None, use_zig: Optional[bool] = None, ssp: bool = True,
           fmi3: bool = True) -> Dict[str, Path]:
     """Build the FMUs ``names`` into ``dest`` with one binary; for each whose slave declares them, its

@@ -72,7 +72,11 @@ def test_validate_and_bundle(fmus):
         # the page names every variable, the glibc floor and what a parameter change needs
         for v in md.modelVariables:
             assert f"<code>{v.name}</code>" in page
-        assert f"glibc {glibc_floor_of(path)} or newer" in page and html.escape(REQUIREMENTS) in page and "MIT" in page
+        assert f"glibc {glibc_floor_of(path)} or newer" in page and "MIT" in page
+        if any(f.startswith("resources/builder/") for f in files):     # self-contained: its builder's needs
+            assert "no Python installation" in page and html.escape(REQUIREMENTS) not in page
+        else:
+            assert html.escape(REQUIREMENTS) in page
     names = {v.name for v in read_model_description(str(paths["SliderCrank"])).modelVariables}
     assert {"crank_torque", *SC_OUT, "model", "formulation", "rho_inf", "h_max", "model_in_use"} <= names
     assert not {"method", "tol"} & names                      # generalized-alpha only (docs/fmu.md)

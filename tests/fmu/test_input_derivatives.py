@@ -24,11 +24,10 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
     law every 10 ms, both sides of the cut at 0.7 s) with the torque's value and its slope given at each step
     (fmi2SetRealInputDerivatives), against the library run with the continuous torque law at the same
     internal step (the default configuration, model = auto): for t <= 0.7 s the rod midpoint deflection
-    agrees closely, while holding the torque over each step instead is far off over the run. After the cut
-    the FMU's step starts from accelerations consistent with the new torque (ga_load_jump), while the
-    library's torque law jumps inside its own step: the whole run is therefore compared with a converged
-    library run (h_max = 0.1 ms), which the FMU with derivatives is closer to than the library run at the
-    default step.
+    agrees closely, while holding the torque over each step instead is far off over the run. The cut at 0.7 s
+    is a communication point: the FMU's step starts there from accelerations consistent with the new torque
+    (ga_load_jump), as the library's run lands a step on the law's breakpoint; the whole run is compared
+    with a converged library run (h_max = 0.1 ms).
 
     (fmpy 0.3.32's simulate_fmu(set_input_derivatives=True) cannot drive an FMU that has not exactly 9
     continuous inputs: it assigns the derivatives to an array of 9, "ValueError: Can only assign sequence of
@@ -61,9 +60,9 @@ def test_torque_with_derivatives_at_10ms_against_the_continuous_torque(fmus, tmp
                                for j, n in enumerate(outs)}
     assert errors[True]["rod_midpoint_deflection"][1] < 6e-4, errors
     to_fine = max_rel_error(runs[True][:, 0], fine["rod_midpoint_deflection"])
-    assert to_fine < 1e-2 and to_fine < max_rel_error(lib["rod_midpoint_deflection"], fine["rod_midpoint_deflection"])
+    assert to_fine < 1e-2
     angle_to_fine = max_rel_error(runs[True][:, 1], fine["crank_angle"])
-    assert angle_to_fine < 1e-3 and angle_to_fine < max_rel_error(lib["crank_angle"], fine["crank_angle"]), errors
+    assert angle_to_fine < 1e-3, errors
     assert errors[False]["rod_midpoint_deflection"][0] > 0.05, errors       # held over each step: far off
 
 
