@@ -26,6 +26,8 @@ C_DIR = Path(__file__).resolve().parents[1] / "c"
 CORE_SOURCES = ("records.c", "model.c", "plan.c", "builder.c", "instance.c", "values.c", "native.c", "state.c",
                 "state_bytes.c")
 FMI2_SOURCES = ("fmi2.c",)
+#: the FMI 3.0 layer (its extra core entries, core3.c, and fmi3.c; the standard's headers in c/fmi3/)
+FMI3_SOURCES = ("core3.c", "fmi3.c")
 PLATFORM = "linux64"
 TARGET = "x86_64-linux-gnu.2.17"
 #: the registry of the library's native entries (the native build compiles it ahead of time)
@@ -74,21 +76,23 @@ def fmi2_headers() -> Path:
     return d
 
 
-def compile_binary(dest: Path, native_object: Path, use_zig: Optional[bool] = None) -> Path:
-    """Compile the core and the FMI 2.0 layer and link them with ``native_object`` into ``dest`` (a .so).
+def compile_binary(dest: Path, native_object: Path, use_zig: Optional[bool] = None, fmi3: bool = False) -> Path:
+    """Compile the core and its FMI 2.0 layer (``fmi3``: the FMI 3.0 layer, fmi3.c over core3.c) and link them
+    with ``native_object`` into ``dest`` (a .so exporting only that version's fmi2* or fmi3* functions).
     ``use_zig``: None = when available. Raises RuntimeError with the compiler's output."""
     dest = Path(dest)
     cc = link_command(use_zig)
+    prefix, layer, headers = ("fmi3", FMI3_SOURCES, C_DIR / "fmi3") if fmi3 else ("fmi2", FMI2_SOURCES, fmi2_headers())
     exports = dest.with_suffix(".map")
-    exports.write_text("{ global: fmi2*; local: *; };\n")
-    sources = [str(C_DIR / s) for s in CORE_SOURCES + FMI2_SOURCES]
-    cmd = cc + ["-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", f"-I{fmi2_headers()}",
+    exports.write_text(f"{{ global: {prefix}*; local: *; }};\n")
+    sources = [str(C_DIR / s) for s in CORE_SOURCES + layer]
+    cmd = cc + ["-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", f"-I{headers}",
                 f"-I{C_DIR}", *sources, str(native_object), "-o", str(dest), "-lm", "-pthread",
                 f"-Wl,--version-script={exports}"]
     proc = subprocess.run(cmd, capture_output=True, text=True)
     exports.unlink()
     if proc.returncode != 0:
-        raise RuntimeError(f"compiling the FMU binary failed ({' '.join(cmd)}):\n{proc.stderr}")
+        raise RuntimeError(f"compiling the {prefix} FMU binary failed ({' '.join(cmd)}):\n{proc.stderr}")
     return dest
 
 

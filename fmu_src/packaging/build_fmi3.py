@@ -10,13 +10,12 @@ modelDescription.xml (model_description_fmi3.py) and the instantiationToken diff
 from __future__ import annotations
 
 import html
-import subprocess
 import tempfile
 import uuid
 from pathlib import Path
 from typing import Dict, Optional, Sequence, Tuple
 
-from .binary import C_DIR, CORE_SOURCES, glibc_floor, link_command, native_object
+from .binary import compile_binary, glibc_floor, native_object
 from .build import _GUID_NAMESPACE, build_one
 from .documentation import documentation
 from .sources import LIBRARY_DIR
@@ -24,8 +23,6 @@ from .sources import LIBRARY_DIR
 #: the FMUs with an FMI 3.0 build, and where they go (below the FMI 2.0 ones' directory)
 FMI3_FMUS = ("SliderCrank", "SpinUp")
 SUBDIR = "fmi3"
-FMI3_SOURCES = ("core3.c", "fmi3.c")
-HEADERS = C_DIR / "fmi3"  # the standard's FMI 3.0 headers (v3.0.2, BSD-2-Clause)
 PLATFORM = "x86_64-linux"  # FMI 3.0's platform tuple (2.5.1.1); FMI 2.0 says linux64
 
 _DOC = """<h2>FMI 3.0</h2>
@@ -81,30 +78,12 @@ def documentation_fmi3(cls, glibc: str, bundled=None) -> bytes:
     return (page[:start] + _FAILED_STEP + page[end + 4:]).encode("utf-8")
 
 
-def compile_binary_fmi3(dest: Path, native: Path, use_zig: Optional[bool] = None) -> Path:
-    """The core and the FMI 3.0 layer linked with the native object ``native`` into ``dest`` (a .so that
-    exports the fmi3* functions only). RuntimeError with the compiler's output."""
-    dest = Path(dest)
-    cc = link_command(use_zig)
-    exports = dest.with_suffix(".map")
-    exports.write_text("{ global: fmi3*; local: *; };\n")
-    sources = [str(C_DIR / s) for s in CORE_SOURCES + FMI3_SOURCES]
-    cmd = cc + ["-O2", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra", f"-I{HEADERS}",
-                f"-I{C_DIR}", *sources, str(native), "-o", str(dest), "-lm", "-pthread",
-                f"-Wl,--version-script={exports}"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    exports.unlink()
-    if proc.returncode != 0:
-        raise RuntimeError(f"compiling the FMI 3.0 binary failed ({' '.join(cmd)}):\n{proc.stderr}")
-    return dest
-
-
 def prepare_binary_fmi3(workdir: Path, native: Optional[Path] = None,
                         use_zig: Optional[bool] = None) -> Tuple[Path, str]:
     """(path of the FMI 3.0 binary, its glibc floor), as build.prepare_binary for FMI 2.0."""
     workdir = Path(workdir)
     obj = Path(native) if native is not None else native_object(workdir)
-    so = compile_binary_fmi3(workdir / "fmi3_cs.so", obj, use_zig)
+    so = compile_binary(workdir / "fmi3_cs.so", obj, use_zig, fmi3=True)
     return so, glibc_floor(so)
 
 
