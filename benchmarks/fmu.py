@@ -12,7 +12,10 @@ For SliderCrank and SpinUp, each flavour, through a plain C host (tests/c_host/p
 3. Per doStep at a 1 ms communication step (set the input + fmi2DoStep), against a trivial C FMU (y = u,
    benchmarks/trivial_fmu.c) through the same host: the step is native in both flavours, so the
    difference to the trivial FMU is the model's own cost.
-4. The glibc floor (objdump -T: the newest GLIBC_ symbol version) of the binary and of the frozen builder.
+4. The in-process path: the library's Simulation of the FMU's default configuration (tests/fmu_support.
+   lib_sim) in this process, one advance_to per 1 ms step with the same held input; the FMU's per-doStep
+   cost minus this is what the FMU boundary adds.
+5. The glibc floor (objdump -T: the newest GLIBC_ symbol version) of the binary and of the frozen builder.
 Starts: medians of --repeat runs; per doStep: the best of them (the least disturbed by other processes);
 flavours alternating.
 """
@@ -119,6 +122,27 @@ def commit() -> str:
     return proc.stdout.strip() or "unknown"
 
 
+def library_step(name, steps: int, repeat: int) -> float:
+    """Best time per 1 ms step of the library in this process (advance_to per step), the FMU's default
+    configuration and held input (CASES), after a warm-up run (the kernels compiled or loaded)."""
+    import time
+    from fmu_support import lib_sim
+    held = CASES[name][1]
+    best = float("inf")
+    for k in range(repeat + 1):
+        sim = lib_sim(name)
+        if held:
+            sim.set_input(*held)
+        t0 = time.perf_counter()
+        for i in range(1, steps + 1):
+            res = sim.advance_to(i * 1e-3)
+            if not res.success:
+                raise RuntimeError(f"library {name}: {res.message}")
+        if k:                                        # the first run warms up
+            best = min(best, (time.perf_counter() - t0) / steps)
+    return best
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3, help="runs per figure, the median is reported (default 3)")
@@ -165,16 +189,17 @@ def main(argv=None):
         trivial_step = min(
             run_host(host, [str(trivial), "g", (tmp).as_uri(), repr(args.steps * 1e-3), "1e-3", "0", "1.0", "1"],
                      env)[1] for _ in range(args.repeat))
+        library = {name: library_step(name, args.steps, args.repeat) for name in CASES}
         floors["builder"] = freeze.app_floor(app)
         app_bytes = freeze.app_size(app)
-    page = render(rows, floors, app_bytes, trivial_step, args)
+    page = render(rows, floors, app_bytes, trivial_step, library, args)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(page)
     print(page)
 
 
-def render(rows, floors, app_bytes, trivial_step, args) -> str:
+def render(rows, floors, app_bytes, trivial_step, library, args) -> str:
     med = statistics.median
     lines = [
         "# FMU flavours: size, start, per-doStep cost (generated)",
@@ -188,16 +213,17 @@ def render(rows, floors, app_bytes, trivial_step, args) -> str:
         "for the light flavour, of its Python's) dropped; *warm*: the same unzip again; *default*: the start "
         "values (the prebuilt plan, no builder). Per doStep: set the input + fmi2DoStep at a 1 ms step, at the "
         "default parameters, the best of the runs; both flavours step with the same native code, so a difference "
-        "between them is the machine's noise.",
+        "between them is the machine's noise. *Library*: the same configuration and input in this process "
+        "(Simulation.advance_to per 1 ms step, best of the runs): the in-process path without the FMU.",
         "",
         "| FMU | flavour | .fmu size | start, changed parameter, cold | warm | start, default parameters "
-        "| per doStep | per doStep, trivial FMU |",
-        "|---|---|---|---|---|---|---|---|",
+        "| per doStep | per doStep, trivial FMU | per step, library in-process |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for (name, fl), r in rows.items():
         lines.append(f"| {name} | {fl} | {r['size'] / 1e6:.1f} MB | {med(r['cold']):.2f} s | {med(r['warm']):.2f} s "
                      f"| {med(r['default']) * 1e3:.1f} ms | {min(r['step']) * 1e6:.2f} us | "
-                     f"{trivial_step * 1e6:.3f} us |")
+                     f"{trivial_step * 1e6:.3f} us | {library[name] * 1e6:.2f} us |")
     b = floors["builder"]
     lines += [
         "",
