@@ -11,17 +11,22 @@ angle(t), speed(t), accel(t).
 A system input (``InputSignal``) is held, or, if a derivative was given, linear in time from the moment
 it was set: u(t) = u + du/dt (t - t_set). That is what an FMU with ``canInterpolateInputs`` receives.
 
-A plain Python function of t is accepted too (``PythonLaw``); it is evaluated in Python at each step's
-end time, which takes the time step off the fully compiled path (slower, same results).
+A plain Python function of t is accepted too (``PythonLaw``): the compiled step evaluates it at exactly the
+times it needs, from a table sampled ahead on the predicted step grid, else through a callback into Python,
+or, for a function numba compiles, as compiled code (``callbacks``); or, on request, the per-step Python
+driver evaluates it.
 
 Drives with internal state expose ``get_state``/``set_state`` and ``begin_interval(t, system)``, which
 ``System.begin_interval`` calls before each interval; it returns True when the prescribed velocity jumps
 there (an impulsive change the integrator must restart from).
 """
+import ctypes
 import math
 
 import numpy as np
 
+from .callbacks import (CALLBACK, P_COUNT, P_FUNCTION, P_MEMO_SET, P_MEMO_T, P_MEMO_VALUE, P_MODE, P_TABLE,
+                        P_VALUE, P_VALUES, call_address, compile_law, is_numba_function, load_double)
 from .compiled.jit import njit
 
 LAW_PARAMS = 16     # a speed controller needs 9 + filter stages (control.py)
@@ -30,11 +35,39 @@ CONSTANT, INPUT, CRANK_TORQUE, COSINE_RAMP, SPIN_UP, HELD_SPEED, PYTHON, CONTROL
 
 
 @njit
+def python_law_value(p, t):
+    """The value at t of a ``PythonLaw`` with parameter slots p (``callbacks``): the held value, or the last
+    time's again, or the sampled table's entry at exactly t, or the function's (compiled, or a callback)."""
+    if p[P_MODE] == 0.0:
+        return p[P_VALUE]
+    if p[P_MEMO_SET] != 0.0 and p[P_MEMO_T] == t:
+        return p[P_MEMO_VALUE]
+    lo, hi = 0, int(p[P_COUNT]) - 1
+    times = int(p[P_TABLE])
+    found = -1
+    while lo <= hi:
+        mid = (lo + hi) // 2
+        tm = load_double(times, mid)
+        if tm < t:
+            lo = mid + 1
+        elif tm > t:
+            hi = mid - 1
+        else:
+            found = mid
+            break
+    value = load_double(int(p[P_VALUES]), found) if found >= 0 else call_address(int(p[P_FUNCTION]), t)
+    p[P_MEMO_VALUE], p[P_MEMO_T], p[P_MEMO_SET] = value, t, 1.0
+    return value
+
+
+@njit
 def law_eval(code, p, t, deriv, inputs):
     """Value (deriv 0) or time derivative (1, 2) of law ``code`` with parameters ``p`` at time t.
 
     ``inputs`` holds [value, slope, time set] of each system input, one after another."""
-    if code == CONSTANT or code == PYTHON or code == CONTROLLED:
+    if code == PYTHON:
+        return python_law_value(p, t) if deriv == 0 else 0.0
+    if code == CONSTANT or code == CONTROLLED:
         return p[0] if deriv == 0 else 0.0              # CONTROLLED: the command of control.SpeedControl
     if code == INPUT:
         k = 3 * int(p[0])
@@ -290,25 +323,140 @@ class HeldSpeedDrive(TimeLaw):
 
 
 class PythonLaw(TimeLaw):
-    """Any Python function of t (evaluated in Python at each step's end time; not compiled)."""
+    """Any Python function of t alone, evaluated at each time a step asks for (its end time; the left and
+    right limits at a breakpoint). Its derivatives are taken as zero.
+
+    ``evaluation``: "sampled" evaluates it in Python ahead of the compiled step, on the step grid the step
+    control will take (``sample``), and calls back into Python for a time off that grid (a halved step);
+    "compiled" compiles it with numba (``callbacks.compile_law``; a ValueError if numba cannot); "auto"
+    (default) is "compiled" for a numba-compiled function and "sampled" for any other; "step" takes the
+    run off the compiled drivers: the per-step Python driver evaluates it. ``breakpoints``: the times where
+    it or a derivative jumps (steps land on them, as on a compiled law's). ``vectorized``: it accepts an
+    array of times (sampling calls it once per chunk; its values may then differ from scalar calls in the
+    last bit). A value that is not finite, or an exception, fails the step; the failure's message names
+    the law (``error``)."""
     code = PYTHON
     mutable = True
+    EVALUATIONS = ("auto", "sampled", "compiled", "step")
 
-    def __init__(self, function):
+    def __init__(self, function, evaluation="auto", breakpoints=(), vectorized=False, name=None):
+        if not callable(function):
+            raise ValueError(f"function must be callable, got {function!r}")
+        if evaluation not in self.EVALUATIONS:
+            raise ValueError(f"evaluation must be one of {self.EVALUATIONS}, got {evaluation!r}")
+        breaks = tuple(float(b) for b in breakpoints)
+        if not all(math.isfinite(b) for b in breaks):
+            raise ValueError(f"breakpoints must be finite times, got {breakpoints!r}")
         self.function = function
-        self.value = 0.0
+        self.label = name or getattr(function, "__qualname__", None) or repr(function)
+        self.vectorized, self._breaks = bool(vectorized), tuple(sorted(breaks))
+        self.value, self._t = 0.0, None
+        self.error = None
+        self.compiled = None
+        if evaluation == "compiled" or (evaluation == "auto" and is_numba_function(function)):
+            self.compiled = compile_law(function)
+            if self.compiled is None:
+                raise ValueError(f"numba cannot compile the time law {self.label!r}; use evaluation='sampled'")
+        self.evaluation = "compiled" if self.compiled is not None else ("step" if evaluation == "step" else "sampled")
+        self._table, self._count, self._callback = np.zeros(128), 0, None
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state["_callback"] = None
+        if state["compiled"] is not None:
+            state["compiled"] = True                 # compiled again where it is unpickled
+        return state
+
+    def __setstate__(self, state):
+        self.__dict__.update(state)
+        if self.compiled is True:
+            self.compiled = compile_law(self.function)
+            if self.compiled is None:
+                self.evaluation = "sampled"
+
+    def breakpoints(self):
+        return self._breaks
 
     def params(self):
-        return [self.value]
+        """The parameter slots (``callbacks``): the held value, or the addresses of the table and the
+        function for the compiled step."""
+        p = [0.0] * (P_VALUES + 1)
+        p[P_VALUE] = self.value
+        if self.evaluation != "step":
+            cap = self._table.size // 2
+            p[P_MODE] = 1.0
+            p[P_FUNCTION] = float(self._function_address())
+            p[P_TABLE], p[P_VALUES] = float(self._table.ctypes.data), float(self._table.ctypes.data + 8 * cap)
+            p[P_COUNT] = float(self._count)
+        return p
+
+    def _function_address(self):
+        if self.compiled is not None:
+            return self.compiled.address
+        if self._callback is None:
+            self._callback = CALLBACK(self._value)
+        return ctypes.cast(self._callback, ctypes.c_void_p).value
+
+    def _fail(self, what, t):
+        if self.error is None:
+            self.error = f"the time law {self.label!r} (a Python function) {what} at t={float(t)!r}"
+
+    def _value(self, t):
+        """f(t), or NaN (the failure kept in ``error``)."""
+        try:
+            value = float(self.function(t))
+        except Exception as exc:                       # noqa: BLE001 (any failure of the user's function)
+            self._fail(f"raised {exc!r}", t)
+            return math.nan
+        if not math.isfinite(value):
+            self._fail(f"returned {value!r}", t)
+        return value
+
+    def sample(self, times):
+        """Evaluate the law ahead at ``times`` (the predicted step grid) into the table the compiled step
+        reads; the table ends before the first time where it fails (that time is then called back)."""
+        if self.evaluation != "sampled":
+            return
+        times = np.unique(np.asarray(times, dtype=float))
+        cap = self._table.size // 2
+        if times.size > cap:
+            cap = max(times.size, 2 * cap)
+            self._table = np.zeros(2 * cap)
+        values = None
+        if self.vectorized:
+            try:
+                values = np.asarray(self.function(times), dtype=float)
+                values = values if values.shape == times.shape else None
+            except Exception:                           # noqa: BLE001 (then point by point)
+                values = None
+        if values is None:
+            f = self.function
+            values = np.empty(times.size)
+            for k, t in enumerate(times.tolist()):
+                try:
+                    values[k] = f(t)
+                except Exception:                       # noqa: BLE001 (the callback reports it if needed)
+                    values[k] = math.nan
+                    break
+        good = np.isfinite(values)
+        n = times.size if good.all() else int(np.argmin(good))
+        self._table[:n], self._table[cap:cap + n] = times[:n], values[:n]
+        self._count = n
 
     def __call__(self, t):
         return float(self.function(t))
 
     def update(self, t):
-        value = float(self.function(t))
+        """Hold the value at t (the per-step Python driver); ValueError naming the law if it fails."""
+        if self._t is not None and t == self._t:
+            return
+        try:
+            value = float(self.function(t))
+        except Exception as exc:
+            raise ValueError(f"the time law {self.label!r} (a Python function) raised {exc!r} at t={t}") from exc
         if not math.isfinite(value):
-            raise ValueError(f"the magnitude function returned {value!r} at t={t}")
-        self.value = value
+            raise ValueError(f"the time law {self.label!r} (a Python function) returned {value!r} at t={t}")
+        self.value, self._t = value, t
 
 
 def as_law(source):

@@ -44,7 +44,7 @@ class Simulation:
         self.t0 = float(t0)
         self._unwrap = self.system.unwrapped_outputs()
         self._names = self.system.output_names
-        self._native = None if native_reason(self.system, self.integrator) else \
+        self._native = None if native_reason(self.system, self.integrator, in_process=True) else \
             NativeMechanism(self.system, self.integrator, self.t0)
         self._last = {}
         if self._native is not None:

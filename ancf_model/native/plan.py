@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..compiled.layout import H_NOUT, H_OPTS, H_OUT, H_OUTF, H_UNWRAP, extended
-from ..drives import LAW_PARAMS
+from ..drives import LAW_PARAMS, PythonLaw
 from .abi import ABI_VERSION, FAMILY_CONTROLLER, I_ABI, I_FAMILY, I_NF, I_NI, N_INFO, TEMPLATES
 from .buffers import SI_HEADER, SI_X, SI_DYN, layout_arrays
 
@@ -40,16 +40,21 @@ class Plan:
     abi_version: int = ABI_VERSION
 
 
-def native_reason(system, integrator):
+def native_reason(system, integrator, in_process=False):
     """Why a system with this integrator cannot run on the native entries ("" if it can): generalized-alpha
-    on a ``System`` whose laws and outputs are all compiled and whose drives are held-speed drives."""
+    on a ``System`` whose laws and outputs are all compiled and whose drives are held-speed drives. With
+    ``in_process`` (the library's own ``Simulation``, not an FMU's binary) a time law may also be a Python
+    function that the compiled step evaluates (``drives.PythonLaw``; not with evaluation "step")."""
     if getattr(integrator, "name", "") != "generalized_alpha":
         return f"the method is {getattr(integrator, 'name', type(integrator).__name__)!r}, not generalized_alpha"
     model = getattr(system, "compiled", None)
     if model is None or not hasattr(model, "dyn0"):
         return "the system has no compiled model"
-    if not model.fully_compiled:
+    python = [law for law in model.laws if isinstance(law, PythonLaw)]
+    if python and not in_process:
         return "a time law is a Python function"
+    if any(law.evaluation == "step" for law in python):
+        return "a time law is a Python function evaluated per step"
     if system._tables()[2]:
         return "an output is a Python function"
     if not model.native_drives:
@@ -57,10 +62,10 @@ def native_reason(system, integrator):
     return ""
 
 
-def mechanism_plan(system, integrator, t0=0.0) -> Plan:
+def mechanism_plan(system, integrator, t0=0.0, in_process=False) -> Plan:
     """The plan of ``system`` under ``integrator`` (a ``GeneralizedAlpha``) from t0; ValueError if the
     system cannot run natively (``native_reason``)."""
-    reason = native_reason(system, integrator)
+    reason = native_reason(system, integrator, in_process)
     if reason:
         raise ValueError(f"the system cannot run on the native entries: {reason}")
     model = system.compiled

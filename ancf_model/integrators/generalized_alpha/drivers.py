@@ -270,3 +270,36 @@ def ga_advance_with(F, I, X, LU, piv, scal, cnt, opts, t_target, work):
             scal[S_FAILH] = h
             return H_MIN if status == OK else -status
     return OK
+
+
+def step_times(t, targets, h_max, h_halved=0.0, breaks=()):
+    """The times at which ``ga_advance_with`` on a fixed step evaluates the laws when it advances from t
+    through each of ``targets`` and no step fails: every step's end time (the left limit at a breakpoint)
+    and the breakpoints' right limits, with the same arithmetic, so that a law sampled at them
+    (``drives.PythonLaw.sample``) is found at exactly the times the steps ask for. ``h_halved``: the
+    halved step carried over (scal[S_HCUR], 0 if none); ``breaks``: the laws' breakpoints, ascending."""
+    out = [t]
+    h_fix = h_halved if h_halved > 0.0 else h_max
+    for t_target in targets:
+        t_target = float(t_target)
+        out.append(t_target)                               # the outputs there
+        while t < t_target:
+            seg_end, on_break = t_target, False
+            eps = 1e-12 * max(1.0, abs(t_target))
+            for tb in breaks:
+                if tb > t + eps:
+                    if tb <= t_target + eps:
+                        seg_end = tb if tb < t_target - eps else t_target
+                        on_break = True
+                    break
+            remaining = seg_end - t
+            steps = max(1, int(math.ceil(remaining / h_fix - 1e-9)))
+            h_try = remaining / steps
+            last = steps == 1
+            if on_break and last:
+                dt = 1e-13 * max(1.0, abs(seg_end))
+                out.extend((seg_end - dt, seg_end + dt))
+            else:
+                out.append(t + h_try)
+            t = seg_end if last else t + h_try
+    return out

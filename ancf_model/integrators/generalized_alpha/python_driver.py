@@ -1,13 +1,15 @@
 """The same compiled pieces driven from a Python loop: for a system with a Python time function, or a test
 double with only ``forces`` (``GeneralizedAlpha`` uses it when its system is not fully compiled). Its step
-control is the compiled one's (``drivers.ga_advance_with``) but for the laws' breakpoints: it steps over
-them."""
+control is the compiled one's (``drivers.ga_advance_with``), the laws' breakpoints included: a step lands on
+each, its equations at the left limit, and the next restarts from the right limit."""
 import numpy as np
+
+from ...compiled.layout import H_BRK, H_NBRK
 
 from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION, IMPLAUSIBLE,
                     CONVERGED, GROWING, REJECT, O_HFIXED, S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID,
                     S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, S_INC, S_TOL, S_HCUR, S_RUN, FRESH_STARTS, GROW_AFTER,
-                    C_STEPS, C_REJECTED, C_NEWTON, C_FACTOR, C_FORCE, C_SHORT)
+                    C_STEPS, C_REJECTED, C_NEWTON, C_FACTOR, C_FORCE, C_SHORT, C_BREAK)
 from .drivers import applied_loads_entry, ga_load_jump_entry, plausible_entry
 from .newton import (ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_next_step, ga_predict, ga_undo,
                      ga_verdict)
@@ -44,23 +46,34 @@ class PythonDriver:
         fixed = not (self.adaptive or single)
         h_fix = scal[S_HCUR] if (fixed and scal[S_HCUR] > 0) else self.h_max
         h_floor = self.h_max / 2.0 ** self.max_halvings
+        model = self._model
+        breaks = () if (single or not self.breakpoints or model is None) else \
+            model.F[model.I[H_BRK]:model.I[H_BRK] + model.I[H_NBRK]].tolist()
         retry = False
         while scal[S_T] < t_target or single:
             t = scal[S_T]
+            seg_end, on_break = t_target, False
+            eps = 1e-12 * max(1.0, abs(t_target))
+            tb = next((b for b in breaks if b > t + eps), np.inf)
+            if tb <= t_target + eps:
+                seg_end = tb if tb < t_target - eps else t_target      # no sliver of a step after it
+                on_break = True
             last = True
             if single:
                 h_try = h
             elif self.adaptive:
-                last = t + h >= t_target - 1e-12 * max(1.0, abs(t_target))
-                h_try = t_target - t if last else h
+                last = t + h >= seg_end - 1e-12 * max(1.0, abs(seg_end))
+                h_try = seg_end - t if last else h
             else:
-                steps = max(1, int(np.ceil((t_target - t) / h_fix - 1e-9)))
-                h_try = (t_target - t) / steps
+                steps = max(1, int(np.ceil((seg_end - t) / h_fix - 1e-9)))
+                h_try = (seg_end - t) / steps
                 last = steps == 1
+            # the step that ends on a breakpoint holds the law's left limit there
+            t_end = seg_end - 1e-13 * max(1.0, abs(seg_end)) if (on_break and last) else t + h_try
             saved = self._sample_controllers_python(X, t)
             extrapolate = self.predictor == "linear" and not retry and scal[S_HASPREV] != 0
-            status, z1, v1, a1, ab1, lam1 = self._step_python(t, h_try, z, v, a, lam, abar, a_prev, LU, piv, scal,
-                                                              mass, zeros, am, af, gm, bt, extrapolate)
+            status, z1, v1, a1, ab1, lam1 = self._step_python(t, h_try, t_end, z, v, a, lam, abar, a_prev, LU, piv,
+                                                              scal, mass, zeros, am, af, gm, bt, extrapolate)
             if status == OK and self._model is not None:
                 status = plausible_entry(self._model.F, self._model.I, self._model.dyn, z1, scal)
             accepted = status == OK
@@ -70,7 +83,7 @@ class PythonDriver:
                 retry = False
                 a_prev[:], z[:], v[:], a[:], abar[:], lam[:] = a, z1, v1, a1, ab1, lam1
                 scal[S_HPREV], scal[S_HASPREV] = h_try, 1.0
-                scal[S_T] = t_target if (last and not single) else t + h_try
+                scal[S_T] = seg_end if (last and not single) else t + h_try
                 if self.adaptive and not single:
                     h = h_new if not last else h
                     scal[S_HNEXT] = h
@@ -80,6 +93,8 @@ class PythonDriver:
                     if scal[S_RUN] >= GROW_AFTER:
                         h_fix, scal[S_RUN] = min(self.h_max, 2.0 * h_fix), 0.0
                         scal[S_HCUR] = h_fix if h_fix < self.h_max else 0.0
+                if on_break and last:
+                    self._restart_after_break(X, scal)
                 if single:
                     return OK
                 continue
@@ -106,6 +121,20 @@ class PythonDriver:
                 return H_MIN if status == OK else -status
         return OK
 
+    def _restart_after_break(self, X, scal):
+        """After a step landed on a breakpoint: the loads' jump from its left to its right limit
+        (``ga_load_jump``) and no extrapolation across it, as the compiled driver does."""
+        model, nz = self._model, self.system.n_reduced
+        tb = scal[S_T]
+        dt = 1e-13 * max(1.0, abs(tb))
+        Q0 = np.empty(nz)
+        model.sync(tb - dt)
+        applied_loads_entry(model.F, model.I, model.dyn, X[:nz], tb - dt, Q0)
+        model.sync(tb + dt)
+        ga_load_jump_entry(model.F, model.I, model.dyn, X, tb + dt, Q0)
+        scal[S_HASPREV] = 0.0
+        self._cnt[C_BREAK] += 1
+
     def _sample_controllers_python(self, X, t):
         """The sampled controllers (control.SpeedControl) at the step start, and the acceleration jump of
         their new commands, as the compiled step does. Returns (the controllers' states before, the
@@ -125,9 +154,11 @@ class PythonDriver:
         ga_load_jump_entry(model.F, model.I, model.dyn, X, t, Q0)
         return saved, before
 
-    def _step_python(self, t, h, z, v, a, lam, abar, a_prev, LU, piv, scal, mass, zeros, am, af, gm, bt, linear):
+    def _step_python(self, t, h, t1, z, v, a, lam, abar, a_prev, LU, piv, scal, mass, zeros, am, af, gm, bt,
+                     linear):
+        """One step from t of size h, its equations at t1 (t + h, or a breakpoint's left limit)."""
         nz, m = z.size, lam.size
-        t1, s = t + h, bt * h * h
+        s = bt * h * h
         c_abar = (1 - am) / (1 - af)
         a_const = (am * abar - af * a) / (1 - af)
         z1, v1, ab1 = np.empty(nz), np.empty(nz), np.empty(nz)
