@@ -6,6 +6,7 @@ import ctypes
 import numpy as np
 
 from ancf_model import Simulation
+from ancf_model.drives import PythonLaw
 from ancf_model.mechanisms import slider_crank
 from ancf_model.native.abi import (DIVERGED, EVALUATION, H_MIN, INFO_MESSAGE, MAX_ITERATIONS, MSG_H_MIN_AFTER,
                                    N_INFO, NON_FINITE, SINGULAR, TEMPLATES, format_message)
@@ -35,7 +36,7 @@ def test_a_failure_reads_the_same_on_the_python_and_the_native_path():
     """The same torque beyond what the rod takes, as a compiled law (native entries) and as a Python
     function (the integrator from Python): the same message, from the same template. Halving the step does
     not help: the rod tears (an axial strain beyond the plausible), and the message says so."""
-    sims = [Simulation(slider_crank("B", crank_torque=torque), h_max=1e-3) for torque in (1e4, lambda t: 1e4)]
+    sims = [Simulation(slider_crank("B", crank_torque=torque), h_max=1e-3) for torque in (1e4, PythonLaw(lambda t: 1e4, evaluation="step"))]
     assert sims[0].native and not sims[1].native
     results = [sim.advance_to(0.01) for sim in sims]
     assert not results[0].success and not results[1].success

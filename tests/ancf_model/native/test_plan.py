@@ -77,16 +77,19 @@ def test_plan_matches_the_entries_and_the_system(make):
     assert np.array_equal(sim.state.z, z0) and np.all(v0 == 0.0)
 
 
-def test_a_system_with_a_python_law_stays_on_the_python_path():
-    """A torque given as a Python function cannot run in compiled code: Simulation runs it from Python (the
-    same results as the compiled law to round-off), and the plan says why it cannot be built."""
-    from ancf_model.drives import crank_torque_law
+def test_a_python_law_runs_natively_in_process_but_has_no_fmu_plan():
+    """A torque given as a Python function runs on the native entries of this process (the compiled step
+    calls it back), or, with evaluation "step", on the Python driver: both give the compiled law's results
+    to round-off. An FMU's plan, whose binary cannot call into this process, says why it cannot be built."""
+    from ancf_model.drives import PythonLaw, crank_torque_law
     law = crank_torque_law()
-    sims = [Simulation(slider_crank("B", crank_torque=torque), h_max=1e-3) for torque in (law, lambda t: law(t))]
-    assert sims[0].native and not sims[1].native
-    with pytest.raises(ValueError, match="a time law is a Python function"):
-        build_plan(sims[1])
+    torques = (law, lambda t: law(t), PythonLaw(lambda t: law(t), evaluation="step"))
+    sims = [Simulation(slider_crank("B", crank_torque=torque), h_max=1e-3) for torque in torques]
+    assert sims[0].native and sims[1].native and not sims[2].native
+    for sim in sims[1:]:
+        with pytest.raises(ValueError, match="a time law is a Python function"):
+            build_plan(sim)
     for sim in sims:
         assert sim.advance_to(0.1).success
-    a, b = (np.array(list(sim.outputs().values())) for sim in sims)
-    assert np.allclose(a, b, rtol=1e-10, atol=1e-14)
+    a, b, c = (np.array(list(sim.outputs().values())) for sim in sims)
+    assert np.allclose(a, b, rtol=1e-10, atol=1e-14) and np.allclose(a, c, rtol=1e-10, atol=1e-14)
