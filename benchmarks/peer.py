@@ -26,8 +26,10 @@ Timing (wall clock, ``time.perf_counter``):
     solver set-up and initial accelerations, every step, the user functions of the crank torque and the
     prescribed hub angle, and the sensors every dt_out. Building and ``Assemble`` are not counted.
     The user functions are exudyn *symbolic* user functions (evaluated in C++): exudyn at its fastest,
-    the hardest target. The line "with Python user functions" re-times exudyn's selected configurations
-    with plain Python user functions, which is what a Python-defined law costs in exudyn.
+    the hardest target. For the slider-crank, the cheapest configuration of each code at each level is
+    timed again with the torque law as a Python function in both codes (ours: a plain function of t,
+    which the library samples on the step grid; exudyn: a Python user function calling the same law),
+    best of 5 runs interleaved with the compiled law's, each with its error.
     exudyn's compiled module without range checks (``exudynCPPfast``) is used unless ``--exudyn-module
     safe``.
   * Each configuration first runs untimed over two output intervals (imports, caches, JIT compilation),
@@ -61,6 +63,7 @@ import ancf_model  # noqa: E402,F401  (first: the one-BLAS-thread default applie
 import numpy as np  # noqa: E402
 
 from ancf_model import Simulation  # noqa: E402
+from ancf_model.drives import crank_torque_law  # noqa: E402
 from ancf_model.mechanisms import MECHANISMS, RECORDS  # noqa: E402
 from ancf_studies.errors import relative_error  # noqa: E402
 from ancf_studies.peers import exudyn_cable  # noqa: E402
@@ -195,11 +198,22 @@ def cached_reference(name, t_end, dt_out, refresh=False, log=print):
 
 
 # ---------------------------------------------------------------------------------------------- runs
-def run_ours(name, cfg, t_end, dt_out):
+#: the slider-crank's torque law as a plain Python function, the one exudyn's Python user function calls
+PYTHON_TORQUE = crank_torque_law()
+
+
+def python_torque(t):
+    return PYTHON_TORQUE(t)
+
+
+def run_ours(name, cfg, t_end, dt_out, python_law=False):
     """Build the system and its compiled model (untimed, as exudyn's Assemble), then time Simulation(...) +
-    run(...). Returns (result, wall, row fields)."""
+    run(...). Returns (result, wall, row fields). ``python_law``: the slider-crank's torque is the Python
+    function ``python_torque``."""
     mech = MECHANISMS[name]
     extra = dict(crank_elements=cfg.crank) if cfg.crank else {}
+    if python_law:
+        extra["crank_torque"] = python_torque
     system = mech(model=cfg.model, **mech.mesh_overrides(cfg.elements, cfg.modes), **extra)
     system.compiled
     start = time.perf_counter()
@@ -296,18 +310,42 @@ def benchmark(name, quick, repeats, log):
             b = best[code]
             print(f"  {code:6} " + ("no configuration reaches it" if b is None else
                                    f"{b.config.label():46} {b.time:8.4f} s  (error {100 * b.error:.3f} %)"))
-        if best["exudyn"] is not None:               # the user functions' cost: interleaved timings, median of 5
-            b, sym, py = best["exudyn"], [], []
-            for _ in range(5):
-                sym.append(run_peer(name, b.config, case["t_end"], case["dt_out"], symbolic=True)[1])
-                py.append(run_peer(name, b.config, case["t_end"], case["dt_out"], symbolic=False)[1])
-            print(f"  exudyn with Python user functions: {np.median(py):.4f} s against {np.median(sym):.4f} s with "
-                  f"symbolic ones ({100 * (np.median(py) / np.median(sym) - 1):+.0f} %; 5 interleaved runs each)")
         ratio = (best["ours"].time / best["exudyn"].time if best["ours"] is not None and best["exudyn"] is not None
                  else np.nan)
         print(f"  ratio of wall times ours / exudyn: {ratio:.2f}   (target: below 0.3)")
         summary.append((name, level, best, ratio))
+        if name == "slider-crank" and best["ours"] is not None and best["exudyn"] is not None:
+            user_function_rows(name, level, best, case, ref)
     return summary
+
+
+def user_function_rows(name, level, best, case, ref, repeats=5):
+    """The cheapest configuration of each code again, the torque law compiled (ours: the library's law;
+    exudyn: a symbolic user function) and a Python function (ours: ``python_torque``; exudyn: a Python user
+    function calling the same law): best of ``repeats`` runs, the four interleaved; the error of each."""
+    t_end, dt_out = case["t_end"], case["dt_out"]
+    runs = {("ours", "compiled"): lambda: run_ours(name, best["ours"].config, t_end, dt_out),
+            ("ours", "Python"): lambda: run_ours(name, best["ours"].config, t_end, dt_out, python_law=True),
+            ("exudyn", "compiled"): lambda: run_peer(name, best["exudyn"].config, t_end, dt_out, symbolic=True),
+            ("exudyn", "Python"): lambda: run_peer(name, best["exudyn"].config, t_end, dt_out, symbolic=False)}
+    times, errors = {key: [] for key in runs}, {}
+    for key, run in runs.items():              # warm-up (a first Python law compiles its callback)
+        errors[key] = relative_error(run()[0], ref, case["output"])
+    for _ in range(repeats):
+        for key, run in runs.items():
+            times[key].append(run()[1])
+    print(f"  the torque law compiled and as a Python function, best of {repeats} interleaved runs:")
+    for key in runs:
+        print(f"    {key[0]:6} {key[1]:8} law  {min(times[key]):8.4f} s  (error {100 * errors[key]:.3f} %)")
+    for law in ("compiled", "Python"):
+        ratio = min(times[("ours", law)]) / min(times[("exudyn", law)])
+        print(f"    ratio ours / exudyn, {law} law: {ratio:.2f}")
+        USER_FUNCTION_SUMMARY.append((name, level, law, min(times[("ours", law)]), min(times[("exudyn", law)]),
+                                      ratio))
+    print(f"    ours, Python law / compiled law: {min(times[('ours', 'Python')]) / min(times[('ours', 'compiled')]):.2f}")
+
+
+USER_FUNCTION_SUMMARY = []
 
 
 # ---------------------------------------------------------------------------------------------- agreement
@@ -392,6 +430,9 @@ def main(argv=None):
             times = "  ".join(f"{code} {best[code].time:.4f} s" if best[code] is not None else f"{code} -"
                               for code in ("ours", "exudyn"))
             print(f"  {name:13} {100 * level:5g} %   {times:40}  ratio {ratio:6.2f}")
+        for name, level, law, ours, exu, ratio in USER_FUNCTION_SUMMARY:
+            print(f"  {name:13} {100 * level:5g} %   ours {ours:.4f} s  exudyn {exu:.4f} s, {law} law, best of 5"
+                  f"  ratio {ratio:6.2f}")
     print(f"\n(benchmarks/peer.py ran {time.perf_counter() - start:.0f} s; load average at the start "
           f"{load[0]:.2f}, at the end {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores)")
 
