@@ -159,21 +159,25 @@ class Simulation:
         n = int(np.ceil((t_end - self.t) / dt_out - 1e-9))
         t0 = self.t
         times = [t0 + (t_end - t0) * k / n for k in range(1, n + 1)] if n else []
-        rows = [[self.t] + list(self.outputs().values())]
-        start = time.process_time()
+        start = time.thread_time()     # the run is this thread's (process_time: a slow call on some machines)
         if not inputs and self._compiled_run_possible():
-            rows.extend(self._run_compiled(times, progress))
-        else:
-            for k, tk in enumerate(times):
-                for name, f in (inputs or {}).items():
-                    self.set_input(name, f(self.t))
-                result = self.advance_to(tk)
-                if not result.success:
-                    raise RuntimeError(f"simulation failed: {result.message}")
-                rows.append([self.t] + list(self.outputs().values()))
-                if progress is not None:
-                    progress((k + 1) / n)
-        self.cpu_time = time.process_time() - start
+            table = self._run_compiled(np.array(times, dtype=float), progress)
+            self.cpu_time = time.thread_time() - start
+            result = np.zeros(table.shape[0], dtype=[(name, "f8") for name in names])
+            for k, name in enumerate(names):
+                result[name] = table[:, k]
+            return result
+        rows = [[self.t] + list(self.outputs().values())]
+        for k, tk in enumerate(times):
+            for name, f in (inputs or {}).items():
+                self.set_input(name, f(self.t))
+            result = self.advance_to(tk)
+            if not result.success:
+                raise RuntimeError(f"simulation failed: {result.message}")
+            rows.append([self.t] + list(self.outputs().values()))
+            if progress is not None:
+                progress((k + 1) / n)
+        self.cpu_time = time.thread_time() - start
         return structured(names, rows)
 
     def _compiled_run_possible(self):
@@ -182,13 +186,15 @@ class Simulation:
         return self._native is not None and not self.system.drives
 
     def _run_compiled(self, times, progress):
-        """The output rows at ``times``, advancing in compiled chunks (about 1 % of the run each, for the
-        progress callback); raises RuntimeError with the integrator's reason if a step fails."""
+        """The rows [t, outputs] now and at ``times``, one array, advancing in compiled chunks (about 1 % of
+        the run each, for the progress callback); raises RuntimeError with the integrator's reason if a step
+        fails."""
         names = self.system.output_names
         unwrap = [names.index(name) for name in self._unwrap]
         chunk = max(1, len(times) // 100) if progress is not None else max(1, len(times))
         native = self._native
-        rows = []
+        table = np.empty((len(times) + 1, len(names) + 1))
+        table[0, 0], table[0, 1:] = self.t, native.y_last
         for c in range(0, len(times), chunk):
             part = times[c:c + chunk]
             status, message, values = native.run(part)
@@ -198,12 +204,12 @@ class Simulation:
                 values[:, j] = column[1:]
             if reached:
                 native.y_last[:] = values[reached - 1]
-            rows.extend([tk] + row for tk, row in zip(part[:reached], values.tolist()))
+            table[1 + c:1 + c + reached, 0], table[1 + c:1 + c + reached, 1:] = part[:reached], values
             if status != OK:
                 raise RuntimeError(f"simulation failed: {message}")
             if progress is not None:
                 progress((c + len(part)) / len(times))
-        return rows
+        return table
 
 
 class _Result(StepResult):
