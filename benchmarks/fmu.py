@@ -16,6 +16,9 @@ For SliderCrank and SpinUp, each flavour, through a plain C host (tests/c_host/p
    lib_sim) in this process, one advance_to per 1 ms step with the same held input; the FMU's per-doStep
    cost minus this is what the FMU boundary adds.
 5. The glibc floor (objdump -T: the newest GLIBC_ symbol version) of the binary and of the frozen builder.
+6. Through fmpy in this process (``--fmpy``: only these): SliderCrank's set input + doStep + get output at 1 ms
+   against the trivial FMU's, and SpinUp's 30 s run (``simulate_fmu``, its second and later runs) against
+   exudyn's (benchmarks/peer.py's ``exudyn_cable``), each with its error; best of at least 5 runs.
 Starts: medians of --repeat runs; per doStep: the best of them (the least disturbed by other processes);
 flavours alternating.
 """
@@ -143,6 +146,97 @@ def library_step(name, steps: int, repeat: int) -> float:
     return best
 
 
+def fmpy_per_step(unzip, guid, identifier, vr_in, vr_out, value, steps):
+    """Time per 1 ms step of set input + fmi2DoStep + get output through fmpy's FMU2Slave (the FMU's
+    binary loaded into this process), after fmi2ExitInitializationMode."""
+    import time
+    from fmpy.fmi2 import FMU2Slave
+    fmu = FMU2Slave(guid=guid, unzipDirectory=str(unzip), modelIdentifier=identifier, instanceName="bench")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    t0 = time.perf_counter()
+    for i in range(steps):
+        fmu.setReal([vr_in], [value])
+        fmu.doStep(currentCommunicationPoint=i * 1e-3, communicationStepSize=1e-3)
+        fmu.getReal([vr_out])
+    per_step = (time.perf_counter() - t0) / steps
+    fmu.terminate()
+    fmu.freeInstance()
+    return per_step
+
+
+def fmpy_rows(paths, trivial, tmp: Path, steps: int, repeat: int) -> list:
+    """The rows through fmpy in this process: SliderCrank's doStep at 1 ms against the trivial FMU's (best
+    of ``repeat`` interleaved runs), and SpinUp's 30 s run (fmpy.simulate_fmu, output every 0.05 s, its
+    second and later runs: the binary loaded) against exudyn's on the same output grid, each with its
+    error against the peer benchmark's reference (tip_longitudinal_deflection)."""
+    import time
+    from fmpy import extract, read_model_description, simulate_fmu
+    from ancf_studies.errors import relative_error
+    from ancf_studies.peers import exudyn_cable
+    from peer import cached_reference
+    md = read_model_description(str(paths["SliderCrank"]))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzip = extract(str(paths["SliderCrank"]), unzipdir=str(tmp / "fmpy_SliderCrank"))
+    trivial_dir = tmp / "fmpy_trivial"
+    (trivial_dir / "binaries" / "linux64").mkdir(parents=True)
+    shutil.copy(trivial, trivial_dir / "binaries" / "linux64" / "trivial.so")
+    sc, tr = [], []
+    for _ in range(repeat):
+        sc.append(fmpy_per_step(unzip, md.guid, md.coSimulation.modelIdentifier, vr["crank_torque"],
+                                vr["rod_midpoint_deflection"], 0.01, steps))
+        tr.append(fmpy_per_step(trivial_dir, "g", "trivial", 0, 1, 0.01, steps))
+    rows = [("SliderCrank doStep at 1 ms, set input + doStep + get output", min(sc), "trivial FMU", min(tr), "")]
+    ref, _ = cached_reference("spin-up-simo", 30.0, 0.05)
+    output = "tip_longitudinal_deflection"
+    ours, error = [], None
+    for k in range(repeat + 1):
+        t0 = time.perf_counter()
+        result = simulate_fmu(str(paths["SpinUp"]), stop_time=30.0, output_interval=0.05, output=[output])
+        if k:                                        # the first run loads the binary
+            ours.append(time.perf_counter() - t0)
+        error = relative_error(result, ref, output)
+    exudyn_cable.load_exudyn(fast=True)
+    peers = []
+    for elements, h, tol in ((3, 0.025, 1e-4), (3, 0.0125, 1e-4), (4, 0.025, 1e-4)):
+        walls, e = [], None
+        for _ in range(repeat):
+            res, info = exudyn_cable.spin_up("simo", elements, h=h, t_end=30.0, dt_out=0.05, rho_inf=0.9,
+                                             newton_tolerance=tol)
+            walls.append(info["wall_time"])
+            e = relative_error(res, ref, output)
+        peers.append((min(walls), e, f"exudyn {elements} el, h {h:g}, newton {tol:g}"))
+    good = [p for p in peers if p[1] <= max(error, 0.01)] or peers
+    wall, e, label = min(good, key=lambda p: p[0])
+    rows.append((f"SpinUp 30 s through fmpy.simulate_fmu, second run (error {100 * error:.2f} %)", min(ours),
+                 f"{label} (error {100 * e:.2f} %)", wall, ""))
+    return rows
+
+
+def render_fmpy(rows) -> list:
+    lines = ["", "Through fmpy in this process (best of the runs; the error of tip_longitudinal_deflection against "
+             "benchmarks/peer.py's reference):", "", "| case | ours | against | its time | ratio |", "|---|---|---|---|---|"]
+    for case, ours, other, theirs, _ in rows:
+        unit, scale = ("us", 1e6) if ours < 1e-2 else ("s", 1.0)
+        lines.append(f"| {case} | {ours * scale:.3g} {unit} | {other} | {theirs * scale:.3g} {unit} | "
+                     f"{ours / theirs:.2f} |")
+    return lines
+
+
+def main_fmpy(args):
+    """Only the rows through fmpy (the light flavour's FMUs; no PyInstaller needed); prints them."""
+    from fmu_src.packaging.build import build
+    with tempfile.TemporaryDirectory(prefix="bench_fmpy_") as tmp:
+        tmp = Path(tmp)
+        _, trivial = compile_tools(tmp)
+        paths = build(list(CASES), dest=tmp / "host", cross_check=False, verbose=False, runtime="host", ssp=False)
+        rows = fmpy_rows(paths, trivial, tmp, args.steps, max(5, args.repeat))
+    print(f"benchmarks/fmu.py --fmpy, commit {commit()}, {machine()}")
+    print("\n".join(render_fmpy(rows)))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=3, help="runs per figure, the median is reported (default 3)")
@@ -150,7 +244,10 @@ def main(argv=None):
                     help="1 ms steps of the per-doStep runs (default 1500: SliderCrank's held torque spins the "
                          "crank up beyond what its step resolves after a few seconds)")
     ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks" / "fmu.md"), help="the generated page")
+    ap.add_argument("--fmpy", action="store_true", help="only the rows through fmpy (prints; writes no page)")
     args = ap.parse_args(argv)
+    if args.fmpy:
+        return main_fmpy(args)
 
     from fmu_src.packaging import freeze
     from fmu_src.packaging.binary import glibc_floor
@@ -190,9 +287,10 @@ def main(argv=None):
             run_host(host, [str(trivial), "g", (tmp).as_uri(), repr(args.steps * 1e-3), "1e-3", "0", "1.0", "1"],
                      env)[1] for _ in range(args.repeat))
         library = {name: library_step(name, args.steps, args.repeat) for name in CASES}
+        fmpy = fmpy_rows(paths["host"], trivial, tmp, args.steps, max(5, args.repeat))
         floors["builder"] = freeze.app_floor(app)
         app_bytes = freeze.app_size(app)
-    page = render(rows, floors, app_bytes, trivial_step, library, args)
+    page = render(rows, floors, app_bytes, trivial_step, library, args) + "\n".join(render_fmpy(fmpy)) + "\n"
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(page)
