@@ -1,7 +1,8 @@
 /*
  * trivial_fmu.c - the FMI 2.0 co-simulation entries a host calls per step, with nothing to compute (y = u):
  * the floor of a doStep through tests/c_host/portable_host.c, which benchmarks/fmu.py compares the FMUs with.
- * Value references: 0 = u (input), 1 = y (output). Not a complete FMU (no modelDescription.xml).
+ * Value references: 0 = u (input), 1 = y (output). Not a complete FMU (no modelDescription.xml): fmpy loads
+ * it with fmpy.fmi2.FMU2Slave.
  *
  *   cc -O2 -shared -fPIC -o trivial.so benchmarks/trivial_fmu.c
  */
@@ -39,3 +40,15 @@ int fmi2DoStep(void *c, double t, double h, int no_prior) {
     m->y = m->u;
     return 0;
 }
+
+/* the other FMI 2.0 co-simulation entries, so that a master that binds them all (fmpy) can load it; they
+   are never called in the benchmark and refuse (fmi2Error) if they are */
+const char *fmi2GetTypesPlatform(void) { return "default"; }
+const char *fmi2GetVersion(void) { return "2.0"; }
+#define REFUSE(name) int name(void *c) { return (void)c, 3; }
+REFUSE(fmi2SetDebugLogging) REFUSE(fmi2Reset) REFUSE(fmi2GetInteger) REFUSE(fmi2GetBoolean) REFUSE(fmi2GetString)
+REFUSE(fmi2SetInteger) REFUSE(fmi2SetBoolean) REFUSE(fmi2SetString) REFUSE(fmi2GetFMUstate) REFUSE(fmi2SetFMUstate)
+REFUSE(fmi2FreeFMUstate) REFUSE(fmi2SerializedFMUstateSize) REFUSE(fmi2SerializeFMUstate)
+REFUSE(fmi2DeSerializeFMUstate) REFUSE(fmi2GetDirectionalDerivative) REFUSE(fmi2SetRealInputDerivatives)
+REFUSE(fmi2GetRealOutputDerivatives) REFUSE(fmi2CancelStep) REFUSE(fmi2GetStatus) REFUSE(fmi2GetRealStatus)
+REFUSE(fmi2GetIntegerStatus) REFUSE(fmi2GetBooleanStatus) REFUSE(fmi2GetStringStatus)
