@@ -173,6 +173,7 @@ def fmpy_rows(paths, trivial, tmp: Path, steps: int, repeat: int) -> list:
     second and later runs: the binary loaded) against exudyn's on the same output grid, each with its
     error against the peer benchmark's reference (tip_longitudinal_deflection)."""
     import time
+    import numpy as np
     from fmpy import extract, read_model_description, simulate_fmu
     from ancf_studies.errors import relative_error
     from ancf_studies.peers import exudyn_cable
@@ -197,7 +198,9 @@ def fmpy_rows(paths, trivial, tmp: Path, steps: int, repeat: int) -> list:
         result = simulate_fmu(str(paths["SpinUp"]), stop_time=30.0, output_interval=0.05, output=[output])
         if k:                                        # the first run loads the binary
             ours.append(time.perf_counter() - t0)
-        error = relative_error(result, ref, output)
+        as_ours = np.zeros(len(result), dtype=[("t", "f8"), (output, "f8")])
+        as_ours["t"], as_ours[output] = result["time"], result[output]
+        error = relative_error(as_ours, ref, output)
     exudyn_cable.load_exudyn(fast=True)
     peers = []
     for elements, h, tol in ((3, 0.025, 1e-4), (3, 0.0125, 1e-4), (4, 0.025, 1e-4)):
