@@ -60,9 +60,9 @@ def test_sampled_law_runs_natively_and_matches_the_compiled_law_bit_for_bit():
 
 def test_per_step_python_driver_lands_on_breakpoints_like_the_compiled_driver():
     """The per-step Python driver (evaluation "step") lands a step on the law's cut at 0.7 s, which the step
-    grid of 3 ms does not hold, and restarts after it as the compiled driver does: the same trajectory to
-    round-off (the drivers' linear algebra differs in its summation order); without the breakpoint the
-    torque's cut is smeared over a step, an error far above round-off."""
+    grid of 3 ms does not hold, and restarts after it as the compiled driver does: the same trajectory bit
+    for bit (the same compiled pieces in the same order, the law at the same times); without the breakpoint
+    the torque's cut falls inside a step, a difference far above round-off."""
     compiled, sim_c = _run(LAW, h_max=3e-3)
     step, sim_p = _run(PythonLaw(torque, evaluation="step", breakpoints=(LAW.t_off,)), h_max=3e-3)
     smeared, _ = _run(PythonLaw(torque, evaluation="step"), h_max=3e-3)
@@ -71,19 +71,19 @@ def test_per_step_python_driver_lands_on_breakpoints_like_the_compiled_driver():
     scale = np.abs(compiled).max(axis=0) + 1e-30
     close = np.abs(step - compiled).max(axis=0) / scale
     far = np.abs(smeared - compiled).max(axis=0) / scale
-    assert close.max() < 1e-9
-    assert far.max() > 1e3 * max(close.max(), 1e-12)
+    assert np.array_equal(step, compiled) and close.max() == 0.0
+    assert far.max() > 1e-4
 
 
 def test_sampled_law_matches_the_per_step_path_when_steps_are_halved_or_adaptive():
     """Off the predicted grid (adaptive steps: no grid is known ahead) the compiled step calls the function
-    back at its exact times: the trajectory is that of the per-step Python driver, to round-off."""
+    back at its exact times: the trajectory is that of the per-step Python driver, bit for bit."""
     options = dict(adaptive=True, tol=1e-4, t_end=0.3)
     sampled, sim_s = _run(PythonLaw(torque), **options)
     step, sim_p = _run(PythonLaw(torque, evaluation="step"), **options)
     assert sim_s.native and not sim_p.native
     assert sim_s.integrator.counters["steps"] == sim_p.integrator.counters["steps"]
-    assert np.abs(sampled - step).max() <= 1e-9 * np.abs(step).max()
+    assert np.array_equal(sampled, step)
 
 
 def test_numba_compiled_law_matches_the_compiled_kernel():
