@@ -27,8 +27,9 @@ Timing (wall clock, ``time.perf_counter``):
     prescribed hub angle, and the sensors every dt_out. Building and ``Assemble`` are not counted.
     The user functions are exudyn *symbolic* user functions (evaluated in C++): exudyn at its fastest,
     the hardest target. For the slider-crank, the cheapest configuration of each code at each level is
-    timed again with the torque law as a Python function in both codes (ours: a plain function of t,
-    which the library samples on the step grid; exudyn: a Python user function calling the same law),
+    timed again with the torque law as a Python function in both codes (ours: a plain function of t with
+    its cut declared, ``PythonLaw(f, breakpoints=...)``, which the library samples on the step grid;
+    exudyn: a Python user function calling the same law),
     best of 5 runs interleaved with the compiled law's, each with its error.
     exudyn's compiled module without range checks (``exudynCPPfast``) is used unless ``--exudyn-module
     safe``.
@@ -63,7 +64,7 @@ import ancf_model  # noqa: E402,F401  (first: the one-BLAS-thread default applie
 import numpy as np  # noqa: E402
 
 from ancf_model import Simulation  # noqa: E402
-from ancf_model.drives import crank_torque_law  # noqa: E402
+from ancf_model.drives import PythonLaw, crank_torque_law  # noqa: E402
 from ancf_model.mechanisms import MECHANISMS, RECORDS  # noqa: E402
 from ancf_studies.errors import relative_error  # noqa: E402
 from ancf_studies.peers import exudyn_cable  # noqa: E402
@@ -212,8 +213,8 @@ def run_ours(name, cfg, t_end, dt_out, python_law=False):
     function ``python_torque``."""
     mech = MECHANISMS[name]
     extra = dict(crank_elements=cfg.crank) if cfg.crank else {}
-    if python_law:
-        extra["crank_torque"] = python_torque
+    if python_law:          # the cut at t_off declared, as the compiled law declares it
+        extra["crank_torque"] = PythonLaw(python_torque, breakpoints=PYTHON_TORQUE.breakpoints())
     system = mech(model=cfg.model, **mech.mesh_overrides(cfg.elements, cfg.modes), **extra)
     system.compiled
     start = time.perf_counter()
@@ -321,8 +322,8 @@ def benchmark(name, quick, repeats, log):
 
 def user_function_rows(name, level, best, case, ref, repeats=5):
     """The cheapest configuration of each code again, the torque law compiled (ours: the library's law;
-    exudyn: a symbolic user function) and a Python function (ours: ``python_torque``; exudyn: a Python user
-    function calling the same law): best of ``repeats`` runs, the four interleaved; the error of each."""
+    exudyn: a symbolic user function) and a Python function (ours: ``python_torque`` with the law's cut
+    declared; exudyn: a Python user function calling the same law): best of ``repeats`` runs, the four interleaved; the error of each."""
     t_end, dt_out = case["t_end"], case["dt_out"]
     runs = {("ours", "compiled"): lambda: run_ours(name, best["ours"].config, t_end, dt_out),
             ("ours", "Python"): lambda: run_ours(name, best["ours"].config, t_end, dt_out, python_law=True),
