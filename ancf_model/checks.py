@@ -17,11 +17,12 @@ import os
 #: spin-up beams 447 and 755).
 SLENDERNESS = (10.0, 1e5)
 
-#: What the integrator stores per model today: dense n x n arrays of float64 (n = coordinates plus
-#: multipliers): the reduced mass matrix in F, the iteration matrix's LU factors in S, the stiffness, damping
-#: and constraint-Hessian matrices and the load-jump matrix in the scratch W, and the builder's copy of the
-#: mass matrix and the dense T^T M T product while it builds F. Eight such arrays bound the peak.
-DENSE_ARRAYS = 8
+#: What a model needs per coordinate at its peak (n = coordinates plus multipliers), bounded from above:
+#: every array of the integrator is linear in n (the iteration matrix, its factors, the stiffness, damping,
+#: constraint-Hessian and load-jump matrices as bands of 2 kl + ku + 1 rows, the vectors, the model's F and I,
+#: the native state and its scratch), and so are the builder's Python objects. The bound holds for the
+#: beams of the mechanisms here (the band grows with the modes per element).
+BYTES_PER_COORDINATE = 64 * 1024
 
 
 def beam_coordinates(elements: int, modes: int) -> int:
@@ -66,8 +67,8 @@ def available_memory() -> int:
 
 
 def memory_estimate(coordinates: int) -> int:
-    """Bytes the dense storage of a model with ``coordinates`` coordinates needs at its peak (DENSE_ARRAYS)."""
-    return DENSE_ARRAYS * 8 * coordinates * coordinates
+    """Bytes a model with ``coordinates`` coordinates needs at its peak (BYTES_PER_COORDINATE each)."""
+    return BYTES_PER_COORDINATE * coordinates
 
 
 def check_memory(coordinates: int, what: str, limit: int = None):
@@ -75,7 +76,6 @@ def check_memory(coordinates: int, what: str, limit: int = None):
     limit = available_memory() if limit is None else limit
     need = memory_estimate(coordinates)
     if need > limit:
-        raise ValueError(f"{what} gives {coordinates} coordinates; the integrator's dense matrices would need "
-                         f"about {need / 2**30:.3g} GiB ({DENSE_ARRAYS} arrays of {coordinates} x {coordinates} "
-                         f"numbers), more than the {limit / 2**30:.3g} GiB this machine has available; use fewer "
-                         f"elements or modes")
+        raise ValueError(f"{what} gives {coordinates} coordinates; the model would need about "
+                         f"{need / 2**30:.3g} GiB ({BYTES_PER_COORDINATE // 1024} KiB per coordinate), more than "
+                         f"the {limit / 2**30:.3g} GiB this machine has available; use fewer elements or modes")

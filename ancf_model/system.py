@@ -7,16 +7,18 @@ outputs use.
 Absolute coordinates q (Eq. 53) are the bodies' coordinates one after another. Linear joints are
 eliminated once: every absolute coordinate is either fixed or equal to one reduced coordinate,
 q = T z + q_fixed with a constant 0/1 matrix T (never formed: ``z_index`` maps each absolute coordinate to
-its reduced one), so the reduced mass M_z = T^T M T is constant and symmetric. The remaining joints are
-constraints with Lagrange multipliers (Eq. 54). Elastic forces are assembled over elements straight into
-the reduced vector and matrix (no dense matrix of the whole mechanism is formed in the hot loop).
+its reduced one), so the reduced mass M_z = T^T M T is constant and symmetric (kept as CSR rows,
+``mass_csr``). The remaining joints are constraints with Lagrange multipliers (Eq. 54). Elastic forces are
+assembled over elements straight into the reduced vector and band matrices: nothing on the way from the
+build to a step's output is an n x n array. The dense matrices of ``mass``, ``forces`` and the constraint
+methods are for analysis (eigenvalues, statics, checks) and are formed only when asked for.
 """
 import numpy as np
 
 from .body import FlexibleBeam
 from .compiled import assembly
-from .compiled.linalg import solve_dense
 from .compiled.model import CompiledModel
+from .native.restart import augmented_entry, mass_times
 from .outputs import Output
 from .signals import HeldInputs, Signal
 
@@ -166,7 +168,8 @@ class System:
         self.z_index, self.q_fixed = z_index, q_fixed
         self._free = np.flatnonzero(z_index >= 0)
         self._zfree = z_index[self._free]
-        self.mass = self._reduced_mass()
+        self.mass_csr = self._reduced_mass()
+        self._dense_mass = None
         self.constraint_joints = [j for j in self.joints if j.n_constraints > 0]
         self.n_constraints = sum(j.n_constraints for j in self.constraint_joints)
         self._lam_slices, k = {}, 0
@@ -180,17 +183,46 @@ class System:
         return self
 
     def _reduced_mass(self):
-        """M_z = T^T M T, accumulated block by block (each body's ``mass_blocks``, in order) through the
-        elimination map: no dense T, no matrix product (the same sums in the same order on every CPU)."""
+        """M_z = T^T M T as CSR rows (ptr, col, val; columns ascending, exact zeros left out), accumulated
+        block by block (each body's ``mass_blocks``, in order) through the elimination map: no dense T, no
+        matrix product, no n x n array (the same sums in the same order on every CPU)."""
         nz = self.n_reduced
-        mass = np.zeros((nz, nz))
+        rows, cols, vals = [np.zeros(0, dtype=np.int64)], [np.zeros(0, dtype=np.int64)], [np.zeros(0)]
         for b in self.bodies:
             for local, block in b.mass_blocks():
                 z = self.z_index[self.index(b, np.asarray(local))]
                 keep = np.flatnonzero(z >= 0)
-                rows = z[keep]
-                np.add.at(mass, (rows[:, None], rows[None, :]), np.asarray(block, dtype=float)[np.ix_(keep, keep)])
-        return mass
+                r = z[keep]
+                rows.append(np.repeat(r, r.size))
+                cols.append(np.tile(r, r.size))
+                vals.append(np.asarray(block, dtype=float)[np.ix_(keep, keep)].ravel())
+        rows, cols, vals = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
+        keys, where = np.unique(rows * max(1, nz) + cols, return_inverse=True)
+        total = np.zeros(keys.size)
+        np.add.at(total, where, vals)            # in block order, as a dense sum would
+        nonzero = total != 0.0
+        keys, total = keys[nonzero], total[nonzero]
+        r = keys // max(1, nz)
+        return (np.searchsorted(r, np.arange(nz + 1)).astype(np.int64), (keys % max(1, nz)).astype(np.int64),
+                total)
+
+    @property
+    def mass(self):
+        """The reduced mass M_z, dense (nz x nz; for analysis: formed on first use, O(nz^2) memory)."""
+        self.finalize()
+        if self._dense_mass is None:
+            ptr, col, val = self.mass_csr
+            M = np.zeros((self.n_reduced, self.n_reduced))
+            M[np.repeat(np.arange(self.n_reduced), np.diff(ptr)), col] = val
+            self._dense_mass = M
+        return self._dense_mass
+
+    def mass_times(self, v):
+        """M_z v, summed over the CSR rows in order."""
+        ptr, col, val = self.mass_csr
+        out = np.zeros(self.n_reduced)
+        np.add.at(out, np.repeat(np.arange(self.n_reduced), np.diff(ptr)), val * np.asarray(v)[col])
+        return out
 
     @property
     def compiled(self) -> CompiledModel:
@@ -242,7 +274,7 @@ class System:
 
     def mechanical_energy(self, z, v):
         """Kinetic plus strain energy (exact potential for conservative formulations)."""
-        return 0.5 * v @ self.mass @ v + self.strain_energy(z)
+        return 0.5 * v @ self.mass_times(v) + self.strain_energy(z)
 
     # ---------------------------------------------------------------- constraints (reduced)
     def constraints(self, z, t):
@@ -286,16 +318,14 @@ class System:
         return lam[self._lam_slices[id(joint)]]
 
     def _augmented_solve(self, z, v, t, top, bottom):
-        """Solve [M G^T; G 0] [x; y] = [top; bottom] (ValueError if singular)."""
+        """Solve [M G^T; G 0] [x; y] = [top; bottom] (ValueError if singular): the compiled band solve the
+        native initialisation uses (``native.restart``)."""
         m, nz = self.n_constraints, self.n_reduced
-        A = np.zeros((nz + m, nz + m))
-        A[:nz, :nz] = self.mass
-        if m:
-            G = self.constraint_jacobian(z, t)
-            A[:nz, nz:] = G.T
-            A[nz:, :nz] = G
+        model = self.compiled
+        model.sync(t)
         x = np.empty(nz + m)
-        if not solve_dense(A, np.concatenate([top, bottom]), x):
+        if not augmented_entry(model.F, model.I, model.dyn, np.ascontiguousarray(z, dtype=float), float(t),
+                               np.ascontiguousarray(top, dtype=float), np.ascontiguousarray(bottom, dtype=float), x):
             raise ValueError("the mass matrix, augmented with the constraint Jacobian, is singular "
                              "(a body without mass and without a drive?)")
         return x[:nz], x[nz:]
@@ -319,7 +349,10 @@ class System:
     def project_velocity(self, z, v, t):
         """The velocity after an impulsive change of the velocity constraints at t: the impulse-momentum
         balance [M G^T; G 0] [v+; p] = [M v; -dC/dt] (what a prescribed speed step does to the system)."""
-        return self._augmented_solve(z, v, t, self.mass @ v, -self.constraint_time_derivative(z, t))[0]
+        model = self.compiled
+        momentum = np.empty(self.n_reduced)
+        mass_times(model.F, model.I, np.ascontiguousarray(v, dtype=float), momentum)
+        return self._augmented_solve(z, v, t, momentum, -self.constraint_time_derivative(z, t))[0]
 
     def _stateful(self):
         """Drives and sampled controllers: the parts of the model with a state of their own."""

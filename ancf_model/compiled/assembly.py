@@ -10,7 +10,9 @@
 Elastic forces come from each formulation's kernel (``forces``), loads from ``loads.load_force``,
 constraint rows from ``joints.constraint_row``, laws from ``drives.law_eval``. Element and load vectors
 are assembled straight into the reduced vector and matrix through the elimination map; eliminated
-coordinates (fixed values) drop out.
+coordinates (fixed values) drop out. K_z, D_z and d(G^T lambda)/dz are stored as bands in the order of the
+iteration matrix (``layout``: rows and columns at I@pos, ``linalg`` band storage), G as sparse rows (the
+values on the columns of the layout's G table): the work and the memory are linear in the elements.
 
 ``views(F, I, dyn)`` makes the shaped views of F once (per Python call, or per ``advance``) and ``work(I)``
 the scratch arrays, so that an evaluation inside the Newton loop neither allocates nor reshapes; the
@@ -32,8 +34,10 @@ from ..loads import load_force
 from ..outputs import MAGNITUDE, output_value
 from .jit import njit
 from .layout import (BODY_W, CON_W, CTRL_W, EL_W, H_BODY, H_CON, H_CTRL, H_DAMPED, H_EL, H_GW, H_INPUTS, H_KA,
-                     H_KB, H_LAW, H_LOAD, H_N1, H_N2, H_NBODY, H_NCTRL, H_NDMAX, H_NEL, H_NGMAX, H_NIN, H_NLOAD,
-                     H_NM, H_NQ, H_NVMAX, H_NZ, H_QFIX, H_SCALE, H_ZIDX, LAW_W, LOAD_W)
+                     H_KB, H_KL, H_KU, H_LAW, H_LOAD, H_N1, H_N2, H_NBODY, H_NCTRL, H_NDMAX, H_NEL, H_NGMAX, H_NIN,
+                     H_NLOAD, H_NM, H_NQ, H_NVMAX, H_NZ, H_PERM, H_QFIX, H_SCALE, H_ZIDX, H_GCOL, H_GNNZ, LAW_W,
+                     LOAD_W)
+from .linalg import band_zero
 
 
 @njit
@@ -93,10 +97,12 @@ def law_value(F, I, dyn, law, t, deriv):
 
 @njit
 def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
-    """Reduced forces Q (nz) and, if ``tangent``, the stiffness K and damping D (nz, nz) at (z, v, t).
-    V = views(F, I), Wk = work(I)."""
+    """Reduced forces Q (nz) and, if ``tangent``, the stiffness K and damping D (band storage, module
+    docstring) at (z, v, t). V = views(F, I), Wk = work(I)."""
     nz = I[H_NZ]
     oz = I[H_ZIDX]
+    pos = I[I[H_PERM]:I[H_PERM] + nz + I[H_NM]]
+    kv = I[H_KL] + I[H_KU]
     KA, KB, N1, N2, GW, dyn = V
     q, qd, e, Qe, f, Km, km, W, zi = Wk[0], Wk[1], Wk[2], Wk[3], Wk[4], Wk[5], Wk[6], Wk[7], Wk[8]
     full_coordinates(F, I, z, q)
@@ -106,10 +112,8 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
     for i in range(nz):
         Q[i] = 0.0
     if tangent:
-        for i in range(nz):
-            for j in range(nz):
-                K[i, j] = 0.0
-                D[i, j] = 0.0
+        band_zero(K)
+        band_zero(D)
     for el in range(I[H_NEL]):
         row = I[H_EL] + EL_W * el
         body = I[row]
@@ -139,20 +143,24 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
                 continue
             Q[a] -= Qv[i]
             if tangent:
+                pa = pos[a]
                 for j in range(nd):
                     b = zi[j]
                     if b >= 0:
-                        K[a, b] += Km[i, j]
+                        pb = pos[b]
+                        K[kv + pa - pb, pb] += Km[i, j]
                         if beta > 0.0:
-                            D[a, b] += beta * Km[i, j]
+                            D[kv + pa - pb, pb] += beta * Km[i, j]
     add_loads(F, I, dyn, q, t, Q, K, f, km, tangent)
 
 
 @njit
 def add_loads(F, I, dyn, q, t, Q, K, f, km, tangent):
     """Add the applied loads at absolute coordinates q and time t to Q (and, if ``tangent``, their
-    stiffness to K)."""
+    stiffness to K, band storage)."""
     oz = I[H_ZIDX]
+    pos = I[I[H_PERM]:I[H_PERM] + I[H_NZ] + I[H_NM]]
+    kv = I[H_KL] + I[H_KU]
     factor = dyn[I[H_SCALE]]
     for ld in range(I[H_NLOAD]):
         row = I[H_LOAD] + LOAD_W * ld
@@ -172,7 +180,7 @@ def add_loads(F, I, dyn, q, t, Q, K, f, km, tangent):
                 for j in range(n):
                     b = I[oz + idx[j]]
                     if b >= 0:
-                        K[a, b] -= factor * km[i, j]
+                        K[kv + pos[a] - pos[b], pos[b]] -= factor * km[i, j]
 
 
 @njit
@@ -188,10 +196,15 @@ def applied_loads(F, I, V, Wk, z, t, Q):
 
 @njit
 def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma):
-    """Constraint rows at (z, v, t): C (m), G = dC/dz (m, nz), dC/dt (m) and, if asked, the reduced
-    d(G^T lambda)/dz into H (nz, nz; added to, not overwritten) and gamma (m)."""
-    nq, nz, m = I[H_NQ], I[H_NZ], I[H_NM]
+    """Constraint rows at (z, v, t): C (m), G = dC/dz (m, I[H_GNNZ]: row r's values on the columns of the G
+    table), dC/dt (m) and, if asked, the reduced d(G^T lambda)/dz into H (band storage; added to, not
+    overwritten) and gamma (m)."""
+    nq, m = I[H_NQ], I[H_NM]
     oz = I[H_ZIDX]
+    gw = I[H_GNNZ]
+    og = I[H_GCOL]
+    pos = I[I[H_PERM]:I[H_PERM] + I[H_NZ] + m]
+    kv = I[H_KL] + I[H_KU]
     dyn = V[5]
     q, qd, g, Hr, drive = Wk[0], Wk[1], Wk[4], Wk[6], Wk[9]
     full_coordinates(F, I, z, q)
@@ -213,18 +226,23 @@ def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
         C[r] = c
         Ct[r] = ct
         gam[r] = gm
-        for j in range(nz):
-            G[r, j] = 0.0
+        cols = I[og + gw * r:og + gw * (r + 1)]
+        for k in range(gw):
+            G[r, k] = 0.0
         for i in range(n):
             a = I[oz + idx[i]]
             if a < 0:
                 continue
-            G[r, a] += g[i]
+            k = 0
+            while cols[k] != a:
+                k += 1
+            G[r, k] += g[i]
             if want_h:
+                pa = pos[a]
                 for j in range(n):
                     b = I[oz + idx[j]]
                     if b >= 0:
-                        H[a, b] += lam[r] * Hr[i, j]
+                        H[kv + pa - pos[b], pos[b]] += lam[r] * Hr[i, j]
 
 
 @njit

@@ -25,13 +25,17 @@ Tables (one row each, ``*_W`` ints wide, in ``I``; "F@" marks an offset into ``F
   element     body, I@dofs (absolute coordinates, n_dof of them)
   load        code, law0, law1, I@idx, n_idx, F@data, n_data
   constraint  code, law, I@idx, n_idx, F@data, n_data
+  G columns   I@ the reduced coordinates each constraint row touches (H_GNNZ slots per row, -1 padded): the
+              constraint Jacobian G is stored as rows of H_GNNZ values on these columns (``assembly``)
   law         code, F@ or D@ params (LAW_PARAMS floats), 1 if D@ (the law changes during a run)
   controller  law, setpoint law, measured output: code, I@idx, n_idx, F@data, n_data (control.SpeedControl,
               sampled at the start of every step)
   drive       law, input: a held-speed drive (drives.HeldSpeedDrive) and the input it integrates
-  mass        the reduced mass, dense (F@) and as CSR rows (I@ptr, I@col, F@val)
+  mass        the reduced mass as CSR rows (I@ptr, I@col, F@val)
   band        I@pos: where each row of the Newton iteration matrix [[M, K], G^T; G, 0] goes in the order
-              (reverse Cuthill-McKee) that narrows its band; kl, ku: the band in that order (``linalg``)
+              (reverse Cuthill-McKee) that narrows its band; kl, ku: the band in that order (``linalg``).
+              The stiffness, damping and constraint-Hessian matrices and the iteration matrix are stored
+              in that order as bands (``linalg.band_rows(kl, ku)`` x (nz + m)); nothing is n x n
   breakpoints F@ the times where a law's value or a derivative jumps, ascending (``TimeLaw.breakpoints``)
   options     F@ the integrator options (generalized_alpha.method's O_* slots; a native plan only)
   outputs     I@ the output table (System._tables: rows code, law, @idx, n_idx, @data, n_data, offsets
@@ -43,10 +47,10 @@ from ..native.abi import ABI_VERSION, FAMILY_MECHANISM, I_ABI, I_FAMILY, I_NF, I
 
 # header slots of I (after the native ABI's)
 (H_NQ, H_NZ, H_NM, H_NEL, H_NBODY, H_NLOAD, H_NCON, H_NLAW, H_NIN, H_NDMAX, H_DAMPED,
- H_QFIX, H_ZIDX, H_MASS, H_BODY, H_EL, H_LOAD, H_CON, H_LAW, H_INPUTS, H_SCALE,
+ H_QFIX, H_ZIDX, H_GNNZ, H_BODY, H_EL, H_LOAD, H_CON, H_LAW, H_INPUTS, H_SCALE,
  H_KL, H_KU, H_MPTR, H_MCOL, H_MVAL, H_NVMAX, H_NGMAX, H_KA, H_KB, H_N1, H_N2, H_GW, H_PERM,
  H_NCTRL, H_CTRL, H_ND, H_NDRIVE, H_DRIVE, H_OPTS, H_NOUT, H_OUT, H_OUTF,
- H_UNWRAP, H_NBRK, H_BRK) = range(N_ABI_SLOTS, N_ABI_SLOTS + 46)
+ H_UNWRAP, H_NBRK, H_BRK, H_GCOL) = range(N_ABI_SLOTS, N_ABI_SLOTS + 47)
 HEADER = 64
 BODY_W, EL_W, LOAD_W, CON_W, LAW_W, CTRL_W, DRIVE_W = 4, 2, 7, 6, 3, 7, 2
 

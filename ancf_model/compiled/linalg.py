@@ -1,27 +1,49 @@
-"""Dense and banded LU factorization with partial pivoting, and its solve, as compiled kernels.
+"""Banded LU factorization with partial pivoting, and its solve, as compiled kernels, in band storage.
 
-The iteration matrices here have tens to a few hundred rows and are reused for many solves (modified
-Newton), so the factors are kept (and travel with the integrator state). A chain of beam elements
-couples only neighbouring coordinates: with ``kl`` sub- and ``ku`` super-diagonals, elimination touches
-only the band (rows k..k+kl, columns k..k+kl+ku, which holds every fill-in of partial pivoting), so a
-factorization costs O(n kl (kl + ku)) instead of O(n^3). ``kl = ku = n - 1`` is the dense case. The
-storage stays an n x n array; the multipliers of column k stay in column k (LAPACK's gbtrf layout),
-and the solve applies the row interchanges as it goes. A singular or non-finite matrix is a status,
-never an exception.
+The iteration matrices here are reused for many solves (modified Newton), so the factors are kept (and
+travel with the integrator state). A chain of beam elements couples only neighbouring coordinates: with
+``kl`` sub- and ``ku`` super-diagonals, elimination touches only the band (rows k..k+kl, columns
+k..k+kl+ku, which holds every fill-in of partial pivoting), so a factorization costs O(n kl (kl + ku))
+and its storage O(n (2 kl + ku + 1)). The storage is LAPACK's (gbtrf): A[i, j] sits in
+AB[kl + ku + i - j, j], AB of shape (band_rows(kl, ku), n); its first kl rows take the fill-in, the
+multipliers of column k stay in column k, and the solve applies the row interchanges as it goes.
+``kl = ku = n - 1`` is the dense case. A singular or non-finite matrix is a status, never an exception.
+The arithmetic is the dense band-limited elimination's, operation for operation (the same bits).
 """
 import numpy as np
 
 from .jit import njit
 
 
+@njit(inline='always')
+def band_rows(kl, ku):
+    """The rows of the band storage of a matrix with kl sub- and ku super-diagonals (fill-in included)."""
+    return 2 * kl + ku + 1
+
+
+@njit(inline='always')
+def band_add(AB, kv, i, j, x):
+    """A[i, j] += x in band storage (kv = kl + ku)."""
+    AB[kv + i - j, j] += x
+
+
 @njit
-def lu_factor(A, piv, kl, ku):
-    """Factor A (n, n) in place (band kl, ku). Returns False if A is singular or not finite."""
-    n = A.shape[0]
+def band_zero(AB):
+    for r in range(AB.shape[0]):
+        for c in range(AB.shape[1]):
+            AB[r, c] = 0.0
+
+
+@njit
+def lu_factor(AB, piv, kl, ku):
+    """Factor the band matrix AB (band_rows(kl, ku), n) in place. Returns False if it is singular or not
+    finite."""
+    n = AB.shape[1]
+    kv = kl + ku
     scale = 0.0
-    for i in range(n):
-        for j in range(max(0, i - kl), min(n, i + ku + 1)):
-            x = abs(A[i, j])
+    for j in range(n):
+        for i in range(max(0, j - ku), min(n, j + kl + 1)):
+            x = abs(AB[kv + i - j, j])
             if not x < np.inf:
                 return False
             if x > scale:
@@ -29,33 +51,34 @@ def lu_factor(A, piv, kl, ku):
     tiny = scale * 1e-300 if scale > 0 else 1e-300
     for k in range(n):
         last_row = min(n - 1, k + kl)
-        last_col = min(n - 1, k + kl + ku)
+        last_col = min(n - 1, k + kv)
         p = k
-        big = abs(A[k, k])
+        big = abs(AB[kv, k])
         for i in range(k + 1, last_row + 1):
-            if abs(A[i, k]) > big:
-                big = abs(A[i, k])
+            if abs(AB[kv + i - k, k]) > big:
+                big = abs(AB[kv + i - k, k])
                 p = i
         piv[k] = p
         if big <= tiny:
             return False
         if p != k:
             for j in range(k, last_col + 1):
-                A[k, j], A[p, j] = A[p, j], A[k, j]
-        inv = 1.0 / A[k, k]
+                AB[kv + k - j, j], AB[kv + p - j, j] = AB[kv + p - j, j], AB[kv + k - j, j]
+        inv = 1.0 / AB[kv, k]
         for i in range(k + 1, last_row + 1):
-            f = A[i, k] * inv
-            A[i, k] = f
+            f = AB[kv + i - k, k] * inv
+            AB[kv + i - k, k] = f
             if f != 0.0:
                 for j in range(k + 1, last_col + 1):
-                    A[i, j] -= f * A[k, j]
+                    AB[kv + i - j, j] -= f * AB[kv + k - j, j]
     return True
 
 
 @njit
-def lu_solve(LU, piv, b, x, kl, ku):
+def lu_solve(AB, piv, b, x, kl, ku):
     """x = A^-1 b from the factors of ``lu_factor`` (b is not changed; x may not alias b)."""
-    n = LU.shape[0]
+    n = AB.shape[1]
+    kv = kl + ku
     for i in range(n):
         x[i] = b[i]
     for k in range(n):
@@ -65,41 +88,65 @@ def lu_solve(LU, piv, b, x, kl, ku):
         xk = x[k]
         if xk != 0.0:
             for i in range(k + 1, min(n, k + kl + 1)):
-                x[i] -= LU[i, k] * xk
-    w = kl + ku
+                x[i] -= AB[kv + i - k, k] * xk
     for i in range(n - 1, -1, -1):
         s = x[i]
-        for j in range(i + 1, min(n, i + w + 1)):
-            s -= LU[i, j] * x[j]
-        x[i] = s / LU[i, i]
+        for j in range(i + 1, min(n, i + kv + 1)):
+            s -= AB[kv + i - j, j] * x[j]
+        x[i] = s / AB[kv, i]
 
 
 @njit
-def solve_dense(A, b, x):
-    """x = A^-1 b for a matrix that is used once (A is overwritten). Returns False if singular."""
+def band_from_dense(A, pos, kl, ku, AB):
+    """AB = the band storage of A (n, n) with its rows and columns at pos (natural index i at pos[i]);
+    entries outside the band are dropped (the caller knows they are zero)."""
+    band_zero(AB)
     n = A.shape[0]
-    piv = np.empty(n, dtype=np.int64)
-    if not lu_factor(A, piv, n - 1, n - 1):
-        return False
-    lu_solve(A, piv, b, x, n - 1, n - 1)
-    return True
+    kv = kl + ku
+    for i in range(n):
+        for j in range(n):
+            d = pos[i] - pos[j]
+            if -ku <= d <= kl:
+                AB[kv + d, pos[j]] = A[i, j]
 
 
-def bandwidths(pattern):
-    """(kl, ku) of a boolean sparsity pattern (n, n): the sub- and super-diagonals that hold nonzeros."""
-    i, j = np.nonzero(pattern)
-    if i.size == 0:
+def band_to_dense(AB, pos, kl, ku, nz):
+    """The leading nz x nz block of the matrix whose band storage (rows and columns at pos) is AB, dense in
+    the natural order (for analysis from Python; O(nz^2) memory)."""
+    p = np.asarray(pos[:nz])
+    d = p[:, None] - p[None, :]
+    inside = (d >= -ku) & (d <= kl)
+    out = np.zeros((nz, nz))
+    i, j = np.nonzero(inside)
+    out[i, j] = AB[kl + ku + d[i, j], p[j]]
+    return out
+
+
+def bandwidths(rows, cols):
+    """(kl, ku) of a sparsity pattern given by its nonzeros (rows[k], cols[k]): the sub- and super-diagonals
+    that hold them."""
+    rows, cols = np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64)
+    if rows.size == 0:
         return 0, 0
-    return int(max(0, (i - j).max())), int(max(0, (j - i).max()))
+    return int(max(0, (rows - cols).max())), int(max(0, (cols - rows).max()))
 
 
-def reverse_cuthill_mckee(pattern):
-    """The reverse Cuthill-McKee order of a symmetric boolean pattern (n, n): breadth-first from a node of
-    least degree, neighbours by ascending degree, each connected part in turn, reversed. Returns the
-    order (new position -> old index)."""
-    adjacency = np.asarray(pattern, dtype=bool) | np.asarray(pattern, dtype=bool).T
-    n = adjacency.shape[0]
-    degree = adjacency.sum(axis=1)
+def adjacency(n, rows, cols):
+    """The symmetric pattern of the nonzeros (rows[k], cols[k]) of an n x n matrix, diagonal included, as
+    CSR (ptr, neighbours ascending)."""
+    r = np.concatenate([np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64), np.arange(n)])
+    c = np.concatenate([np.asarray(cols, dtype=np.int64), np.asarray(rows, dtype=np.int64), np.arange(n)])
+    keys = np.unique(r * n + c)
+    r, c = keys // n, keys % n
+    return np.searchsorted(r, np.arange(n + 1)).astype(np.int64), c.astype(np.int64)
+
+
+def reverse_cuthill_mckee(ptr, neighbours):
+    """The reverse Cuthill-McKee order of a symmetric pattern (CSR: ``adjacency``): breadth-first from a
+    node of least degree, neighbours by ascending degree, each connected part in turn, reversed. Returns
+    the order (new position -> old index)."""
+    n = ptr.size - 1
+    degree = np.diff(ptr)
     seen = np.zeros(n, dtype=bool)
     order = []
     for start in np.argsort(degree, kind="stable"):
@@ -111,8 +158,9 @@ def reverse_cuthill_mckee(pattern):
         while head < len(queue):
             node = queue[head]
             head += 1
-            neighbours = np.flatnonzero(adjacency[node] & ~seen)
-            for nb in neighbours[np.argsort(degree[neighbours], kind="stable")]:
+            near = neighbours[ptr[node]:ptr[node + 1]]
+            near = near[~seen[near]]
+            for nb in near[np.argsort(degree[near], kind="stable")]:
                 seen[nb] = True
                 queue.append(int(nb))
         order.extend(queue)

@@ -12,11 +12,11 @@ from ..body import FlexibleBeam
 from ..drives import CONTROLLED, LAW_PARAMS, HeldSpeedDrive, InputSignal, PythonLaw
 from . import assembly
 from .layout import (BODY_W, CON_W, CTRL_W, DRIVE_W, EL_W, H_BODY, H_CTRL, H_NCTRL, H_CON, H_DAMPED, H_DRIVE,
-                     H_EL, H_GW, H_INPUTS, H_KA, H_KB, H_KL, H_KU, H_LAW, H_LOAD, H_MASS, H_MCOL, H_MPTR, H_MVAL,
+                     H_EL, H_GW, H_INPUTS, H_KA, H_KB, H_KL, H_KU, H_LAW, H_LOAD, H_GCOL, H_GNNZ, H_MCOL, H_MPTR, H_MVAL,
                      H_N1, H_N2, H_NBODY, H_NCON, H_ND, H_NDMAX, H_NDRIVE, H_NEL, H_NGMAX, H_NIN, H_NLAW,
                      H_NLOAD, H_NM, H_NQ, H_NVMAX, H_NZ, H_OPTS, H_OUT, H_OUTF, H_PERM, H_QFIX, H_SCALE,
                      H_UNWRAP, H_ZIDX, H_NBRK, H_BRK, LAW_W, LOAD_W, Layout)
-from .linalg import bandwidths, reverse_cuthill_mckee
+from .linalg import adjacency, band_rows, band_to_dense, bandwidths, reverse_cuthill_mckee
 
 
 class CompiledModel:
@@ -26,7 +26,6 @@ class CompiledModel:
         header = {H_NQ: nq, H_NZ: nz, H_NM: m}
         header[H_QFIX] = L.floats(system.q_fixed)
         header[H_ZIDX] = L.ints(system.z_index)
-        header[H_MASS] = L.floats(system.mass)
         header[H_SCALE] = 0                          # dyn: the load factor (statics applies loads in steps)
         nin = len(system.input_names)
         header[H_INPUTS] = 1                         # dyn: the inputs
@@ -81,12 +80,20 @@ class CompiledModel:
         header[H_NLOAD] = len(load_rows)
         header[H_LOAD] = L.ints(np.array(load_rows, dtype=np.int64).reshape(-1, LOAD_W)) if load_rows else 0
         # constraint rows
-        con_rows = []
+        con_rows, g_columns = [], []
         for joint in system.constraint_joints:
             for code, idx, data, law in joint.compiled_rows(system):
                 con_rows.append([code, -1 if law is None else self._law_index[id(law)], L.ints(idx), len(idx),
                                  L.floats(data), len(data)])
+                reduced = system.z_index[np.asarray(idx, dtype=np.int64)]
+                g_columns.append(list(dict.fromkeys(int(a) for a in reduced if a >= 0)))
         assert len(con_rows) == m
+        gw = max([1] + [len(c) for c in g_columns])
+        gcol = -np.ones((max(1, m), gw), dtype=np.int64)
+        for r, cols in enumerate(g_columns):
+            gcol[r, :len(cols)] = cols
+        header[H_GNNZ], header[H_GCOL] = gw, L.ints(gcol)
+        self.g_columns = gcol[:m]
         header[H_NCON] = m
         header[H_CON] = L.ints(np.array(con_rows, dtype=np.int64).reshape(-1, CON_W)) if con_rows else 0
         # laws (those that change during a run in dyn) and inputs
@@ -125,21 +132,20 @@ class CompiledModel:
         header[H_ND] = self._dyn_size
         header[H_OPTS] = header[H_OUT] = header[H_OUTF] = header[H_UNWRAP] = -1
         # the mass as CSR rows, and the band of the Newton iteration matrix [[M, K], G^T; G, 0]
-        mass = np.asarray(system.mass)
-        nzr, nzc = np.nonzero(mass)
-        header[H_MPTR] = L.ints(np.searchsorted(nzr, np.arange(nz + 1)))
-        header[H_MCOL] = L.ints(nzc)
-        header[H_MVAL] = L.floats(mass[nzr, nzc])
-        pattern = self._pattern(system)
-        order = reverse_cuthill_mckee(pattern)
+        mptr, mcol, mval = system.mass_csr
+        header[H_MPTR], header[H_MCOL], header[H_MVAL] = L.ints(mptr), L.ints(mcol), L.floats(mval)
+        rows, cols = self._pattern(system)
+        n = nz + m
+        order = reverse_cuthill_mckee(*adjacency(n, rows, cols))
         positions = np.empty_like(order)
         positions[order] = np.arange(order.size)
-        kl, ku = bandwidths(pattern[np.ix_(order, order)])
-        if max(kl, ku) >= max(bandwidths(pattern)):          # the natural order is no worse: keep it
+        kl, ku = bandwidths(positions[rows], positions[cols])
+        if max(kl, ku) >= max(bandwidths(rows, cols)):          # the natural order is no worse: keep it
             positions = np.arange(order.size, dtype=np.int64)
-            kl, ku = bandwidths(pattern)
+            kl, ku = bandwidths(rows, cols)
         header[H_KL], header[H_KU], header[H_PERM] = kl, ku, L.ints(positions)
         self.band, self.positions = (kl, ku), positions
+        self.band_shape = (band_rows(kl, ku), n)
         self.F, self.I = L.finish(header)
         self.system = system
         self.nz, self.m, self.nq = nz, m, nq
@@ -154,16 +160,19 @@ class CompiledModel:
 
     @staticmethod
     def _pattern(system):
-        """Where the iteration matrix can be nonzero: mass, element and load couplings, constraint rows."""
-        nz, m = system.n_reduced, system.n_constraints
-        P = np.zeros((nz + m, nz + m), dtype=bool)
-        P[:nz, :nz] = system.mass != 0
+        """Where the iteration matrix can be nonzero, as (rows, cols) of its nonzeros (duplicates allowed):
+        mass, element and load couplings, constraint rows, the diagonal."""
+        nz = system.n_reduced
         zi = system.z_index
+        mptr, mcol, _ = system.mass_csr
+        rows = [np.repeat(np.arange(nz, dtype=np.int64), np.diff(mptr)), np.arange(nz + system.n_constraints)]
+        cols = [np.asarray(mcol, dtype=np.int64), rows[1]]
 
         def couple(absolute):
             r = zi[np.asarray(absolute, dtype=np.int64)]
             r = r[r >= 0]
-            P[np.ix_(r, r)] = True
+            rows.append(np.repeat(r, r.size))
+            cols.append(np.tile(r, r.size))
             return r
 
         for b in system.bodies:
@@ -176,10 +185,10 @@ class CompiledModel:
         for joint in system.constraint_joints:
             for _, idx, _, _ in joint.compiled_rows(system):
                 r = couple(idx)
-                P[k, r] = P[r, k] = True
+                rows += [np.full(r.size, k), r]
+                cols += [r, np.full(r.size, k)]
                 k += 1
-        np.fill_diagonal(P, True)
-        return P
+        return np.concatenate(rows), np.concatenate(cols)
 
     def _law(self, law):
         if id(law) in self._law_index:
@@ -231,26 +240,43 @@ class CompiledModel:
         self.dyn[self._scale_offset] = float(factor)
 
     # --------------------------------------------------------- entry points
-    def forces(self, z, v, t, tangent=True):
+    def zero_band(self):
+        """A zeroed array in the band storage of the iteration matrix (``linalg``)."""
+        return np.zeros(self.band_shape)
+
+    def dense(self, AB):
+        """The nz x nz matrix whose band storage is AB, dense in the natural order (for analysis only)."""
+        return band_to_dense(AB, self.positions, self.band[0], self.band[1], self.nz)
+
+    def forces(self, z, v, t, tangent=True, dense=True):
+        """(Q, K, D) at (z, v, t); K and D dense (``dense``) or in band storage, None without ``tangent``."""
         self.sync(t)
         nz = self.nz
         Q = np.empty(nz)
-        K = np.empty((nz, nz)) if tangent else np.empty((1, 1))
-        D = np.empty((nz, nz)) if tangent else np.empty((1, 1))
+        K = self.zero_band() if tangent else np.empty((1, 1))
+        D = self.zero_band() if tangent else np.empty((1, 1))
         assembly.forces_entry(self.F, self.I, self.dyn, np.ascontiguousarray(z, dtype=float),
                               np.ascontiguousarray(v, dtype=float), float(t), Q, K, D, bool(tangent))
-        return Q, (K if tangent else None), (D if tangent else None)
+        if not tangent:
+            return Q, None, None
+        return (Q, self.dense(K), self.dense(D)) if dense else (Q, K, D)
 
     def constraint_parts(self, z, v, t, lam=None, hessian=False, gamma=False):
+        """(C, G, H, dC/dt, gamma): G dense (m, nz), H = d(G^T lambda)/dz dense (with ``hessian``)."""
         self.sync(t)
         nz, m = self.nz, self.m
-        C, G, Ct, gam = np.empty(m), np.empty((m, nz)), np.empty(m), np.empty(m)
-        H = np.zeros((nz, nz)) if hessian else np.zeros((1, 1))
+        gw = self.g_columns.shape[1] if m else 1
+        C, Gv, Ct, gam = np.empty(m), np.zeros((max(1, m), gw)), np.empty(m), np.empty(m)
+        H = self.zero_band() if hessian else np.zeros((1, 1))
         lam = np.zeros(m) if lam is None else np.ascontiguousarray(lam, dtype=float)
         assembly.constraints_entry(self.F, self.I, self.dyn, np.ascontiguousarray(z, dtype=float),
-                                   np.ascontiguousarray(v, dtype=float), float(t), lam, C, G, H, Ct, gam,
+                                   np.ascontiguousarray(v, dtype=float), float(t), lam, C, Gv, H, Ct, gam,
                                    bool(hessian), bool(gamma))
-        return C, G, (H if hessian else None), Ct, gam
+        G = np.zeros((m, nz))
+        for r in range(m):
+            cols = self.g_columns[r]
+            G[r, cols[cols >= 0]] += Gv[r, cols >= 0]
+        return C, G, (self.dense(H) if hessian else None), Ct, gam
 
     def strain_energy(self, z):
         return float(assembly.energy(self.F, self.I, np.ascontiguousarray(z, dtype=float)))

@@ -12,7 +12,8 @@ S (float64), the complete dynamic state (copying S and SI is a complete state):
     SI[SI_HOLD]   +3 n_in'  the input slots the accelerations hold for (a change at a step start is a
                             load jump, generalized_alpha.step.ga_load_jump); n_in' = max(1, n_in)
     SI[SI_Y]      +n_out    the outputs of the last step (the unwrapped angles continue from them)
-    SI[SI_LU]     +n^2      the LU factors of the Newton iteration matrix (dense storage), n = nz + m
+    SI[SI_LU]     +nb n     the LU factors of the Newton iteration matrix in band storage (``compiled.linalg``:
+                            nb = 2 kl + ku + 1 rows, n = nz + m columns)
 
 SI (int64):
 
@@ -25,12 +26,14 @@ SI (int64):
 W (float64) and WI (int64), scratch (nothing in them survives a call): the arrays of one generalized-alpha
 step (``ga_work``'s, in its order), the load jump's and the consistent initial accelerations' (A, pivots,
 right-hand side), a copy of S and SI taken at the start of a step (to restore on failure), the counters at
-the start of a call.
+the start of a call. Every block is linear in n: the matrices are bands (nb x n), G is sparse rows
+(m x I[H_GNNZ]).
 """
 import numpy as np
 
 from ..compiled.jit import njit
-from ..compiled.layout import H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ
+from ..compiled.layout import H_GNNZ, H_KL, H_KU, H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ
+from ..compiled.linalg import band_rows
 from ..drives import LAW_PARAMS
 from ..integrators.generalized_alpha.method import N_COUNTERS, N_SCALARS
 from .abi import ABI_VERSION
@@ -48,6 +51,12 @@ def dims(I):
 
 
 @njit
+def band_size(I):
+    """The rows of the band storage of the iteration matrix and the width of G's sparse rows."""
+    return band_rows(I[H_KL], I[H_KU]), I[H_GNNZ]
+
+
+@njit
 def offsets(I):
     """(X, dyn, hold, y, LU, len(S), pivots, counters, len(SI)): where the blocks of S and SI start."""
     nz, m, n, nin, nout = dims(I)
@@ -56,7 +65,8 @@ def offsets(I):
     o_hold = o_dyn + I[H_ND]
     o_y = o_hold + 3 * max(1, nin)
     o_lu = o_y + nout
-    return o_x, o_dyn, o_hold, o_y, o_lu, o_lu + n * n, SI_HEADER, SI_HEADER + n, SI_HEADER + n + N_COUNTERS
+    nb, gw = band_size(I)
+    return o_x, o_dyn, o_hold, o_y, o_lu, o_lu + nb * n, SI_HEADER, SI_HEADER + n, SI_HEADER + n + N_COUNTERS
 
 
 @njit
@@ -75,9 +85,10 @@ def work_sizes(I, n_s, n_si):
     nz, m, n, nin, nout = dims(I)
     nq, nd = I[H_NQ], I[H_NDMAX]
     n_ctrl = max(1, I[H_NCTRL])
-    n_w = (8 * nz + 2 * m + nz + 3 * nz * nz + m * nz + 3 * m + 3 * n        # the step's vectors and matrices
+    nb, gw = band_size(I)
+    n_w = (8 * nz + 2 * m + nz + 3 * nb * n + max(1, m) * gw + 3 * m + 3 * n  # the step's vectors and matrices
            + 2 * nq + 3 * nd + 2 * nd * nd + 8 * nd + 16 + 3                  # the assembly's scratch
-           + n_ctrl * LAW_PARAMS + nz + n * n + 3 * n + nz                    # controllers, load jump
+           + n_ctrl * LAW_PARAMS + nz + nb * n + 3 * n + nz                   # controllers, load jump
            + 3 * max(1, nin) + n_s)                                           # inputs, the copy of S
     return n_w, nd + n + n_si + N_COUNTERS
 
@@ -91,7 +102,8 @@ def state_views(I, S, SI):
     dyn = S[SI[SI_DYN]:SI[SI_HOLD]]
     hold = S[SI[SI_HOLD]:SI[SI_HOLD] + 3 * max(1, nin)]
     y_last = S[SI[SI_Y]:SI[SI_Y] + nout]
-    LU = S[SI[SI_LU]:SI[SI_LU] + n * n].reshape((n, n))
+    nb, gw = band_size(I)
+    LU = S[SI[SI_LU]:SI[SI_LU] + nb * n].reshape((nb, n))
     piv = SI[SI[SI_PIV]:SI[SI_PIV] + n]
     cnt = SI[SI[SI_CNT]:SI[SI_CNT] + N_COUNTERS]
     return scal, X, dyn, hold, y_last, LU, piv, cnt
@@ -114,6 +126,7 @@ def carve(F, I, body, dyn, W, WI, n_s, n_si):
     ``body`` = assembly.body_views(F, I)."""
     nz, m, n, nin, nout = dims(I)
     nq, nd = I[H_NQ], I[H_NDMAX]
+    nb, gw = band_size(I)
     o = 0
     z1, o = _take(W, o, nz)
     v1, o = _take(W, o, nz)
@@ -126,10 +139,10 @@ def carve(F, I, body, dyn, W, WI, n_s, n_si):
     plam, o = _take(W, o, m)
     lam1, o = _take(W, o, m)
     Q, o = _take(W, o, nz)
-    K, o = _take2(W, o, nz, nz)
-    D, o = _take2(W, o, nz, nz)
-    H, o = _take2(W, o, nz, nz)
-    G, o = _take2(W, o, m, nz)
+    K, o = _take2(W, o, nb, n)
+    D, o = _take2(W, o, nb, n)
+    H, o = _take2(W, o, nb, n)
+    G, o = _take2(W, o, max(1, m), gw)
     C, o = _take(W, o, m)
     Ct, o = _take(W, o, m)
     gam, o = _take(W, o, m)
@@ -147,7 +160,7 @@ def carve(F, I, body, dyn, W, WI, n_s, n_si):
     drive, o = _take(W, o, 3)
     csave, o = _take2(W, o, max(1, I[H_NCTRL]), LAW_PARAMS)
     jQ1, o = _take(W, o, nz)
-    jA, o = _take2(W, o, n, n)
+    jA, o = _take2(W, o, nb, n)
     jrhs, o = _take(W, o, n)
     jxp, o = _take(W, o, n)
     jdx, o = _take(W, o, n)

@@ -177,8 +177,9 @@ def mechanism_init(F, I, S, SI, W, WI, t0, u, du, y, info):
     opts = F[I[H_OPTS]:I[H_OPTS] + N_OPTIONS]
     _set_inputs(I, dyn, u, du, t0)
     _fresh_scalars(scal, t0, opts[O_HMAX], opts[O_HMAX], False)
-    for i in range(LU.shape[0]):
+    for i in range(piv.shape[0]):
         piv[i] = 0
+    for i in range(LU.shape[0]):
         for j in range(LU.shape[1]):
             LU[i, j] = 0.0
     for k in range(N_COUNTERS):

@@ -2,43 +2,70 @@
 impulsive change of the velocity constraints, and the interval start of the held-speed drives.
 
 The same arithmetic as the Python methods they replace (``System.accelerations``,
-``System.project_velocity``, ``drives.HeldSpeedDrive.begin_interval``): the augmented matrix
-[M G^T; G 0] in the natural order, factored densely (``linalg.lu_factor`` with the full band), except
-that the momentum M v of the projection is a sum over the mass's CSR rows, in order (where the Python
-method's matrix product leaves the order to BLAS).
+``System.project_velocity``, ``drives.HeldSpeedDrive.begin_interval``, which call ``augmented_entry``):
+the augmented matrix [M G^T; G 0] in band storage, in the band-narrowing order of the iteration matrix
+(``generalized_alpha.newton.ga_iteration_matrix`` with s = 0), factored there; the momentum M v of the
+projection is a sum over the mass's CSR rows, in order.
 """
 from ..compiled import assembly
 from ..compiled.jit import njit
-from ..compiled.layout import (DRIVE_W, H_DRIVE, H_INPUTS, H_LAW, H_MASS, H_MCOL, H_MPTR, H_MVAL, H_NDRIVE, H_NM,
-                               H_NZ, LAW_W)
-from ..compiled.linalg import lu_factor, lu_solve
+from ..compiled.layout import (DRIVE_W, H_DRIVE, H_GCOL, H_GNNZ, H_INPUTS, H_KL, H_KU, H_LAW, H_MCOL, H_MPTR,
+                               H_MVAL, H_NDRIVE, H_NM, H_NZ, H_PERM, LAW_W)
+from ..compiled.linalg import lu_solve
+from ..integrators.generalized_alpha.drivers import ga_work
+from ..integrators.generalized_alpha.newton import ga_iteration_matrix
 from ..drives import HELD_SPEED, law_eval
 
 
 @njit
 def augmented_solve(F, I, G, top, bottom, A, piv, rhs, x):
-    """x = [M G^T; G 0]^-1 [top; bottom] (A, piv, rhs: scratch of size n). Returns False if singular."""
+    """x = [M G^T; G 0]^-1 [top; bottom] (G as sparse rows, ``assembly.constraints``; A: band storage of the
+    iteration matrix, piv, rhs: scratch of size n). Returns False if singular."""
     nz, m = I[H_NZ], I[H_NM]
     n = nz + m
-    o = I[H_MASS]
-    for i in range(n):
-        for j in range(n):
-            A[i, j] = 0.0
-    for i in range(nz):
-        for j in range(nz):
-            A[i, j] = F[o + i * nz + j]
-    for r in range(m):
-        for j in range(nz):
-            A[j, nz + r] = G[r, j]
-            A[nz + r, j] = G[r, j]
-    for i in range(nz):
-        rhs[i] = top[i]
-    for r in range(m):
-        rhs[nz + r] = bottom[r]
-    if not lu_factor(A, piv, n - 1, n - 1):
+    mptr = I[I[H_MPTR]:I[H_MPTR] + nz + 1]
+    mcol = I[I[H_MCOL]:I[H_MCOL] + mptr[nz]]
+    mval = F[I[H_MVAL]:I[H_MVAL] + mptr[nz]]
+    pos = I[I[H_PERM]:I[H_PERM] + n]
+    gcol = I[I[H_GCOL]:I[H_GCOL] + max(1, m) * I[H_GNNZ]].reshape((max(1, m), I[H_GNNZ]))
+    kl, ku = I[H_KL], I[H_KU]
+    if not ga_iteration_matrix(mptr, mcol, mval, A, A, A, G, gcol, 1.0, 0.0, 0.0, A, piv, pos, False, False, kl, ku):
         return False
-    lu_solve(A, piv, rhs, x, n - 1, n - 1)
+    for i in range(nz):
+        rhs[pos[i]] = top[i]
+    for r in range(m):
+        rhs[pos[nz + r]] = bottom[r]
+    lu_solve(A, piv, rhs, x, kl, ku)
+    for i in range(n):
+        rhs[i] = x[i]
+    for i in range(n):
+        x[i] = rhs[pos[i]]
     return True
+
+
+@njit
+def mass_times(F, I, v, out):
+    """out = M v, a sum over the mass's CSR rows, in order."""
+    nz = I[H_NZ]
+    mptr = I[I[H_MPTR]:I[H_MPTR] + nz + 1]
+    mcol = I[I[H_MCOL]:I[H_MCOL] + mptr[nz]]
+    mval = F[I[H_MVAL]:I[H_MVAL] + mptr[nz]]
+    for i in range(nz):
+        acc = 0.0
+        for p in range(mptr[i], mptr[i + 1]):
+            acc += mval[p] * v[mcol[p]]
+        out[i] = acc
+
+
+@njit
+def augmented_entry(F, I, dyn, z, t, top, bottom, x):
+    """``augmented_solve`` at (z, t) for calls from Python (``System``): x = [M G^T; G 0]^-1 [top; bottom]."""
+    work = ga_work(F, I, dyn)
+    m = I[H_NM]
+    G, H, C, Ct, gam, V, Wk = work[14], work[13], work[15], work[16], work[17], work[21], work[22]
+    if m:
+        assembly.constraints(F, I, V, Wk, z, z, t, work[9], C, G, H, Ct, gam, False, False)
+    return augmented_solve(F, I, G, top, bottom, work[25], work[26], work[27], x)
 
 
 @njit
@@ -72,14 +99,7 @@ def project_velocity(F, I, work, z, v, t):
     Q, H, G, C, Ct, gam, lam1 = work[10], work[13], work[14], work[15], work[16], work[17], work[9]
     V, Wk = work[21], work[22]
     A, piv, rhs, x, bottom = work[25], work[26], work[27], work[28], work[29]
-    mptr = I[I[H_MPTR]:I[H_MPTR] + nz + 1]
-    mcol = I[I[H_MCOL]:I[H_MCOL] + mptr[nz]]
-    mval = F[I[H_MVAL]:I[H_MVAL] + mptr[nz]]
-    for i in range(nz):                               # M v
-        acc = 0.0
-        for p in range(mptr[i], mptr[i + 1]):
-            acc += mval[p] * v[mcol[p]]
-        Q[i] = acc
+    mass_times(F, I, v, Q)                           # M v
     if m:
         for r in range(m):
             lam1[r] = 0.0

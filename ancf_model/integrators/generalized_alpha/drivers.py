@@ -10,7 +10,8 @@ import numpy as np
 
 from ...compiled import assembly
 from ...compiled.jit import njit
-from ...compiled.layout import H_BRK, H_DAMPED, H_INPUTS, H_NBRK, H_NCTRL, H_NIN, H_NM, H_NZ
+from ...compiled.layout import H_BRK, H_DAMPED, H_GNNZ, H_INPUTS, H_KL, H_KU, H_NBRK, H_NCTRL, H_NIN, H_NM, H_NZ
+from ...compiled.linalg import band_rows
 from ...drives import LAW_PARAMS
 from .method import (OK, H_MIN, IMPLAUSIBLE, PLAUSIBLE_STRAIN, O_HMAX, O_HMIN, O_ADAPTIVE, O_HFIXED, O_HALVINGS,
                     O_BREAK, S_T, S_HPREV, S_HASPREV, S_LUVALID, S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_HCUR, S_RUN,
@@ -29,7 +30,7 @@ def ga_load_jump_entry(F, I, dyn, X, t, Q0):
     z, v, a = X[0:nz], X[nz:2 * nz], X[2 * nz:3 * nz]
     lam, abar, a_prev = X[3 * nz:3 * nz + m], X[3 * nz + m:4 * nz + m], X[4 * nz + m:5 * nz + m]
     return ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, Q0, Q1, A, piv, rhs, xp, dx,
-                        np.empty(m), np.zeros((m, nz)), np.zeros((nz, nz)), np.empty(m), np.empty(m))
+                        work[15], work[14], work[13], work[16], work[17])
 
 
 @njit
@@ -75,16 +76,18 @@ def applied_loads_entry(F, I, dyn, z, t, Q):
 
 @njit
 def ga_work(F, I, dyn):
-    """The scratch arrays of ``ga_step`` for this system (allocated once per call from Python)."""
+    """The scratch arrays of ``ga_step`` for this system (allocated once per call from Python): K, D, H and
+    the load jump's matrix in band storage (``linalg``), G as sparse rows; all linear in the size."""
     nz, m = I[H_NZ], I[H_NM]
     n = nz + m
+    nb = band_rows(I[H_KL], I[H_KU])
     return (np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz),
             np.empty(nz), np.empty(nz), np.empty(nz), np.empty(m), np.empty(m),
-            np.empty(nz), np.empty((nz, nz)), np.empty((nz, nz)), np.zeros((nz, nz)),
-            np.zeros((m, nz)), np.empty(m), np.empty(m), np.empty(m),
+            np.empty(nz), np.zeros((nb, n)), np.zeros((nb, n)), np.zeros((nb, n)),
+            np.zeros((max(1, m), I[H_GNNZ])), np.empty(m), np.empty(m), np.empty(m),
             np.empty(n), np.empty(n), np.empty(n), assembly.views(F, I, dyn), assembly.work(I),
             np.empty((max(1, I[H_NCTRL]), LAW_PARAMS)),
-            np.empty(nz), np.empty((n, n)), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(nz), np.zeros((nb, n)), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n),
             np.empty(nz))
 
 

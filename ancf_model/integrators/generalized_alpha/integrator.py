@@ -10,6 +10,7 @@ from .method import (OK, O_AM, O_AF, O_GAMMA, O_BETA, O_HMAX, O_HMIN, O_TOL, O_N
                     PREDICTORS, N_OPTIONS, S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID, S_HNEXT, S_ERR, S_LATE, S_HCUR,
                     S_RUN,
                     N_SCALARS, N_COUNTERS, COUNTER_NAMES, ga_parameters)
+from ...compiled.linalg import band_rows
 from .drivers import ga_advance, ga_input_jump, ga_run
 from .python_driver import PythonDriver
 from .report import ga_report
@@ -55,14 +56,18 @@ class GeneralizedAlpha(PythonDriver, Integrator):
         self._cnt = np.zeros(N_COUNTERS, dtype=np.int64)
         self._model = getattr(self.system, "compiled", None)
         n = self.system.n_reduced + self.system.n_constraints
-        self._blank_lu = (np.zeros((n, n)), np.zeros(n, dtype=np.int64))
         # the Python driver's view of the mass (CSR rows) and of the band of the iteration matrix
-        mass = np.asarray(self.system.mass, dtype=float)
-        rows, cols = np.nonzero(mass)
+        csr = getattr(self.system, "mass_csr", None)
+        if csr is None:                 # a system given by its dense mass
+            mass = np.asarray(self.system.mass, dtype=float)
+            rows, cols = np.nonzero(mass)
+            csr = (np.searchsorted(rows, np.arange(mass.shape[0] + 1)).astype(np.int64), cols.astype(np.int64),
+                   mass[rows, cols].copy())
         kl, ku = self._model.band if self._model is not None else (n - 1, n - 1)
         pos = self._model.positions if self._model is not None else np.arange(n, dtype=np.int64)
-        self._sparse = (np.searchsorted(rows, np.arange(mass.shape[0] + 1)).astype(np.int64), cols.astype(np.int64),
-                        mass[rows, cols].copy(), kl, ku, pos)
+        self._sparse = (csr[0], csr[1], csr[2], kl, ku, pos)
+        # the LU factors in band storage (``compiled.linalg``)
+        self._blank_lu = (np.zeros((band_rows(kl, ku), n)), np.zeros(n, dtype=np.int64))
 
     def restart(self, state, v=None):
         new = super().restart(state, v)

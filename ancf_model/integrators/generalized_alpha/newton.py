@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from ...compiled.jit import njit
-from ...compiled.linalg import lu_factor, lu_solve
+from ...compiled.linalg import band_zero, lu_factor, lu_solve
 from .method import (CONTINUE, CONVERGED, GROWING, REJECT)
 
 
@@ -23,36 +23,48 @@ def ga_predict(h, am, bet, gam, z, v, a, abar, a_prev, has_prev, h_prev, z1, v1,
 
 
 @njit
-def ga_iteration_matrix(mass, K, D, H, G, c_abar, s, gh, S, piv, pos, damped, constrained, kl, ku):
+def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, piv, pos, damped, constrained, kl,
+                        ku):
     """S = [M c_abar + s (K + H) + gh D, G^T; G, 0] (s = beta h^2, gh = gamma h), its rows and columns
-    in the band-narrowing order ``pos`` (natural index i sits at pos[i]), LU-factored in place.
-    Returns False if singular or not finite."""
-    nz = mass.shape[0]
-    m = S.shape[0] - nz
+    in the band-narrowing order ``pos`` (natural index i sits at pos[i]), LU-factored in place. S, K, D
+    and H are in band storage (``linalg``), M as CSR rows, G as sparse rows (values G[r, k] on columns
+    gcol[r, k], -1 padded). s = 0 leaves K out. Returns False if singular or not finite."""
+    nz = mptr.shape[0] - 1
+    m = S.shape[1] - nz
+    kv = kl + ku
+    band_zero(S)
     for i in range(nz):
         pi = pos[i]
-        for j in range(nz):
-            x = c_abar * mass[i, j] + s * K[i, j]
+        for p in range(mptr[i], mptr[i + 1]):
+            pj = pos[mcol[p]]
+            S[kv + pi - pj, pj] = c_abar * mval[p]
+    for r in range(S.shape[0]):
+        for c in range(S.shape[1]):
+            x = S[r, c]
+            if s != 0.0:
+                x += s * K[r, c]
             if constrained:
-                x += s * H[i, j]
+                x += s * H[r, c]
             if damped:
-                x += gh * D[i, j]
-            S[pi, pos[j]] = x
+                x += gh * D[r, c]
+            S[r, c] = x
     for r in range(m):
         pr = pos[nz + r]
-        for j in range(nz):
-            S[pr, pos[j]] = G[r, j]
-            S[pos[j], pr] = G[r, j]
-        for c in range(m):
-            S[pr, pos[nz + c]] = 0.0
+        for k in range(gcol.shape[1]):
+            j = gcol[r, k]
+            if j >= 0:
+                pj = pos[j]
+                S[kv + pr - pj, pj] = G[r, k]
+                S[kv + pj - pr, pr] = G[r, k]
     return lu_factor(S, piv, kl, ku)
 
 
 @njit(inline='always')
-def ga_correction(mptr, mcol, mval, Q, G, C, LU, piv, pos, kl, ku, c_abar, a_const, s, dv_dz, z1, v1, ab1, lam1,
-                  rhs, xp, dx):
-    """One Newton correction: residual M a1 - Q + G^T lambda (a1 = c_abar abar1 + a_const; M as CSR rows)
-    and C, solved with the factors; updates z1, v1, abar1, lambda1 in place and returns max |dz|."""
+def ga_correction(mptr, mcol, mval, Q, G, gcol, C, LU, piv, pos, kl, ku, c_abar, a_const, s, dv_dz, z1, v1, ab1,
+                  lam1, rhs, xp, dx):
+    """One Newton correction: residual M a1 - Q + G^T lambda (a1 = c_abar abar1 + a_const; M as CSR rows, G
+    as sparse rows on the columns gcol) and C, solved with the factors; updates z1, v1, abar1, lambda1 in
+    place and returns max |dz|."""
     nz = Q.shape[0]
     m = C.shape[0]
     for i in range(nz):
@@ -60,9 +72,14 @@ def ga_correction(mptr, mcol, mval, Q, G, C, LU, piv, pos, kl, ku, c_abar, a_con
         for p in range(mptr[i], mptr[i + 1]):
             j = mcol[p]
             r += mval[p] * (c_abar * ab1[j] + a_const[j])
-        for k in range(m):
-            r += G[k, i] * lam1[k]
-        rhs[pos[i]] = -s * r
+        rhs[pos[i]] = r
+    for k in range(m):
+        for c in range(gcol.shape[1]):
+            j = gcol[k, c]
+            if j >= 0:
+                rhs[pos[j]] += G[k, c] * lam1[k]
+    for i in range(nz):
+        rhs[pos[i]] = -s * rhs[pos[i]]
     for k in range(m):
         rhs[pos[nz + k]] = -C[k]
     lu_solve(LU, piv, rhs, xp, kl, ku)

@@ -8,9 +8,25 @@ from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, 
                     CONVERGED, GROWING, REJECT, O_HFIXED, S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID,
                     S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, S_INC, S_TOL, S_HCUR, S_RUN, FRESH_STARTS, GROW_AFTER,
                     C_STEPS, C_REJECTED, C_NEWTON, C_FACTOR, C_FORCE, C_SHORT)
+from ...compiled.linalg import band_from_dense
 from .drivers import applied_loads_entry, ga_load_jump_entry, plausible_entry
 from .newton import (ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_next_step, ga_predict, ga_undo,
                      ga_verdict)
+
+
+def sparse_rows(G, nz):
+    """A dense constraint Jacobian (m, nz) as the compiled step's sparse rows: (values, columns), every
+    column kept."""
+    m = G.shape[0]
+    return (np.ascontiguousarray(G, dtype=float) if m else np.zeros((1, nz)),
+            np.tile(np.arange(nz, dtype=np.int64), (max(1, m), 1)))
+
+
+def banded(A, pos, kl, ku, like):
+    """A dense matrix of the system in the band storage of the iteration matrix (``like``'s shape)."""
+    AB = np.empty_like(like)
+    band_from_dense(np.ascontiguousarray(A, dtype=float), pos, kl, ku, AB)
+    return AB
 
 
 class PythonDriver:
@@ -37,8 +53,7 @@ class PythonDriver:
         z, v, a = X[:nz], X[nz:2 * nz], X[2 * nz:3 * nz]
         lam, abar, a_prev = X[3 * nz:3 * nz + m], X[3 * nz + m:4 * nz + m], X[4 * nz + m:]
         am, af, gm, bt = self.alpha_m, self.alpha_f, self.gamma, self.beta
-        mass = np.ascontiguousarray(sys.mass, dtype=float)
-        zeros = np.zeros((nz, nz))
+        mass = zeros = None             # the matrices go to the compiled step in band storage (_step_python)
         single = opts[O_HFIXED] > 0
         h = opts[O_HFIXED] if single else (min(scal[S_HNEXT], self.h_max) if self.adaptive else self.h_max)
         fixed = not (self.adaptive or single)
@@ -159,17 +174,17 @@ class PythonDriver:
             if need:
                 self._cnt[C_FACTOR] += 1
                 late = late or it > 0
-                ok = ga_iteration_matrix(mass, np.ascontiguousarray(K, dtype=float),
-                                         zeros if D is None else np.ascontiguousarray(D),
-                                         zeros if H is None else np.ascontiguousarray(H),
-                                         np.ascontiguousarray(G, dtype=float), c_abar, s, gm * h, LU, piv, pos,
-                                         D is not None, m > 0, kl, ku)
+                band = [LU if M is None else banded(M, pos, kl, ku, LU) for M in (K, D, H)]
+                Gv, gcol = sparse_rows(G, nz)
+                ok = ga_iteration_matrix(mptr, mcol, mval, band[0], band[1], band[2], Gv, gcol, c_abar, s, gm * h, LU,
+                                         piv, pos, D is not None, m > 0, kl, ku)
                 if not ok:
                     return (SINGULAR,) + fail[1:]
                 scal[S_LUVALID], scal[S_LUH] = 1.0, h
-            size = ga_correction(mptr, mcol, mval, np.ascontiguousarray(Q, dtype=float),
-                                 np.ascontiguousarray(G, dtype=float), np.ascontiguousarray(C, dtype=float), LU, piv,
-                                 pos, kl, ku, c_abar, a_const, s, gm / (bt * h), z1, v1, ab1, lam1, rhs, xp, dx)
+            Gv, gcol = sparse_rows(G, nz)
+            size = ga_correction(mptr, mcol, mval, np.ascontiguousarray(Q, dtype=float), Gv, gcol,
+                                 np.ascontiguousarray(C, dtype=float), LU, piv, pos, kl, ku, c_abar, a_const, s,
+                                 gm / (bt * h), z1, v1, ab1, lam1, rhs, xp, dx)
             self._cnt[C_NEWTON] += 1
             if not size < np.inf:
                 return (NON_FINITE,) + fail[1:]

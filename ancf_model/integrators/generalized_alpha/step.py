@@ -4,8 +4,8 @@ import numpy as np
 
 from ...compiled import assembly
 from ...compiled.jit import njit
-from ...compiled.layout import H_KL, H_KU, H_MASS, H_MCOL, H_MPTR, H_MVAL, H_NM, H_NZ, H_PERM
-from ...compiled.linalg import lu_solve
+from ...compiled.layout import H_GCOL, H_GNNZ, H_KL, H_KU, H_MCOL, H_MPTR, H_MVAL, H_NM, H_NZ, H_PERM
+from ...compiled.linalg import band_zero, lu_solve
 from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, CONVERGED, GROWING, REJECT,
                     O_AM, O_AF, O_GAMMA, O_BETA, O_TOL, O_NTOL, O_MAXIT, O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE,
                     S_LUH, S_LUVALID, S_ERR, S_LATE, S_INC, S_TOL, FRESH_STARTS, C_STEPS,
@@ -23,13 +23,12 @@ def ga_step(F, I, t, h, t1, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, pi
     The LU factors (and scal[S_LUH], scal[S_LUVALID]) are refreshed in place when needed. Returns status."""
     nz, m = z.shape[0], lam.shape[0]
     am, af, gm, bt = opts[O_AM], opts[O_AF], opts[O_GAMMA], opts[O_BETA]
-    o = I[H_MASS]
-    mass = F[o:o + nz * nz].reshape((nz, nz))
     mptr = I[I[H_MPTR]:I[H_MPTR] + nz + 1]
     mcol = I[I[H_MCOL]:I[H_MCOL] + mptr[nz]]
     mval = F[I[H_MVAL]:I[H_MVAL] + mptr[nz]]
     kl, ku = I[H_KL], I[H_KU]
     pos = I[I[H_PERM]:I[H_PERM] + nz + m]
+    gcol = I[I[H_GCOL]:I[H_GCOL] + max(1, m) * I[H_GNNZ]].reshape((max(1, m), I[H_GNNZ]))
     s = bt * h * h
     c_abar = (1.0 - am) / (1.0 - af)
     for i in range(nz):
@@ -68,20 +67,19 @@ def ga_step(F, I, t, h, t1, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, pi
         cnt[C_FORCE] += 1
         if m:
             if need:
-                for i in range(nz):
-                    for j in range(nz):
-                        H[i, j] = 0.0
+                band_zero(H)
             assembly.constraints(F, I, V, Wk, z1, v1, t1, lam1, C, G, H, Ct, gam, need, False)
         if need:
             cnt[C_FACTOR] += 1
             late = late or it > 0
-            if not ga_iteration_matrix(mass, K, D, H, G, c_abar, s, gm * h, LU, piv, pos, damped, m > 0, kl, ku):
+            if not ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gm * h, LU, piv, pos, damped,
+                                       m > 0, kl, ku):
                 scal[S_LUVALID] = 0.0
                 return SINGULAR
             scal[S_LUVALID] = 1.0
             scal[S_LUH] = h
-        size = ga_correction(mptr, mcol, mval, Q, G, C, LU, piv, pos, kl, ku, c_abar, a_const, s, gm / (bt * h),
-                             z1, v1, ab1, lam1, rhs, xp, dx)
+        size = ga_correction(mptr, mcol, mval, Q, G, gcol, C, LU, piv, pos, kl, ku, c_abar, a_const, s,
+                             gm / (bt * h), z1, v1, ab1, lam1, rhs, xp, dx)
         cnt[C_NEWTON] += 1
         if not size < np.inf:
             return NON_FINITE
@@ -143,15 +141,18 @@ def ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, Q0, Q1, A, piv, rhs
             jumped = True
     if not jumped:
         return False
-    o = I[H_MASS]
-    mass = F[o:o + nz * nz].reshape((nz, nz))
+    mptr = I[I[H_MPTR]:I[H_MPTR] + nz + 1]
+    mcol = I[I[H_MCOL]:I[H_MCOL] + mptr[nz]]
+    mval = F[I[H_MVAL]:I[H_MVAL] + mptr[nz]]
     kl, ku = I[H_KL], I[H_KU]
     pos = I[I[H_PERM]:I[H_PERM] + nz + m]
+    gcol = I[I[H_GCOL]:I[H_GCOL] + max(1, m) * I[H_GNNZ]].reshape((max(1, m), I[H_GNNZ]))
     if m:
         assembly.constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, False, False)
     n = nz + m
-    # [M G^T; G 0]: the iteration matrix with c_abar = 1 and no K, D, H terms (s = gh = 0)
-    if not ga_iteration_matrix(mass, mass, mass, H, G, 1.0, 0.0, 0.0, A, piv, pos, False, False, kl, ku):
+    # [M G^T; G 0] (band storage): the iteration matrix with c_abar = 1 and no K, D, H terms (s = gh = 0)
+    if not ga_iteration_matrix(mptr, mcol, mval, H, H, H, G, gcol, 1.0, 0.0, 0.0, A, piv, pos, False, False, kl,
+                               ku):
         return False                  # no consistent acceleration (cannot happen for a system that runs)
     for i in range(nz):
         rhs[pos[i]] = Q1[i]
