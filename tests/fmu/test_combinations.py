@@ -18,9 +18,9 @@ CASES = {
                                ["the crank is no beam", "area 1e-12 m2", "slenderness", RANGE]),
     # a section whose radius of gyration is 50 m on a 10 m beam
     "SpinUp second_moment 1": ("SpinUp", {"second_moment": 1.0}, ["the beam is no beam", "second moment 1 m4", RANGE]),
-    # dense matrices of about 20 000 coordinates: refused before anything is allocated
-    "SliderCrank rod_elements 5000": ("SliderCrank", {"rod_elements": 5000},
-                                      ["rod_elements = 5000", "GiB", "available", "use fewer elements"]),
+    # 4e8 coordinates (their memory is linear, but not that large): refused before anything is allocated
+    "SliderCrank rod_elements 1e8": ("SliderCrank", {"rod_elements": 100_000_000},
+                                     ["rod_elements = 100000000", "GiB", "available", "use fewer elements"]),
 }
 
 
