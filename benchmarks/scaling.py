@@ -16,10 +16,16 @@ a fresh process (so that its peak resident memory is its own), after a run of th
   * exudyn (``ancf_studies.peers.exudyn_cable.slider_crank``): 2 crank elements and the same rod elements,
     the torque switched on at t = 0 and held; ``SolveSystem`` over the same steps (its dense LU up to 8 rod
     elements, Eigen's sparse LU above). exudyn is an optional peer: without it only ours is shown.
+  * with ``--fmu path``: the SliderCrank FMU through fmpy (``tests/fmu_support.Instance``) with model D, the
+    same rod elements and h_max = 1 ms, doSteps of 1 ms with the torque held ("init": instantiation and
+    initialization, the builder's run for the changed mesh included, and the first doStep).
   * peak memory: the process's peak resident set (``ru_maxrss``), interpreter, numpy, numba and the
     compiled kernels included, so that its floor is the same at every size.
-Per size the table shows the coordinates, the times and the peak; per doubling of the mesh the ratio of
-the time per step and of the memory above the smallest size's (linear: 2; quadratic: 4). The chart
+Per size the table shows the coordinates, the times, the Newton iterations and factorizations per step,
+the time per Newton iteration and the peak; per doubling of the mesh the ratio of the time per step and of
+the memory above the smallest size's (linear: 2; quadratic: 4). A ratio above 2 at a constant number of
+iterations per step is cost that is not linear in the mesh; a ratio above 2 with more iterations per step
+is the finer mesh's harder Newton iteration. The chart
 (docs/benchmarks/scaling.png) shows both codes on log-log axes with a line of slope 1.
 """
 import argparse
@@ -51,9 +57,11 @@ t2 = time.perf_counter()
 result = sim.run(steps * h, h)
 t3 = time.perf_counter()
 ok = bool(getattr(result, "success", True))
-steps_done = sim.integrator.counters["steps"]
+counters = sim.integrator.counters
+steps_done = counters["steps"]
 print(json.dumps(dict(n=n, coordinates=system.n_reduced + system.n_constraints, build=t1 - t0, init=t2 - t1,
                       run=t3 - t2, steps=steps_done, per_step=(t3 - t2) / max(1, steps_done), ok=ok,
+                      newton=counters["newton_iterations"], factorizations=counters["factorizations"],
                       peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)))
 """
 
@@ -70,15 +78,36 @@ done = max(1, info["steps"])
 print(json.dumps(dict(n=n, coordinates=info["ode2_coordinates"] + info["algebraic_equations"],
                       build=t1 - t0 - info["wall_time"], init=0.0, run=info["wall_time"], steps=info["steps"],
                       per_step=info["wall_time"] / done, ok=info["status"].startswith("ok"),
+                      newton=info["newton_iterations"], factorizations=info["jacobians"],
                       peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                       version=info["exudyn_version"])))
 """
 
 
-def measure(code, n, steps, python, path):
+FMU = r"""
+import json, resource, sys, time
+sys.path.insert(0, "tests")
+from fmu_support import Instance
+n, steps, h, torque, path = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), sys.argv[5]
+t0 = time.perf_counter()
+inst = Instance(path, params={"model": "D", "rod_elements": n, "h_max": h}, logging_on=False)
+inst.set(crank_torque=torque)
+inst.step(h)                                     # the first step: the native entries' first call
+t1 = time.perf_counter()
+for _ in range(steps):
+    inst.step(h)
+t2 = time.perf_counter()
+inst.close()
+print(json.dumps(dict(n=n, coordinates=-1, build=0.0, init=t1 - t0, run=t2 - t1, steps=steps,
+                      per_step=(t2 - t1) / steps, ok=True, newton=0, factorizations=0,
+                      peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)))
+"""
+
+
+def measure(code, n, steps, python, path, *extra):
     """One size in a fresh process: the dict its script prints, or None (with the reason) if it failed."""
     env = dict(os.environ, PYTHONPATH=str(path))
-    proc = subprocess.run([python, "-c", code, str(n), str(steps), str(H), str(TORQUE)], capture_output=True,
+    proc = subprocess.run([python, "-c", code, str(n), str(steps), str(H), str(TORQUE), *extra], capture_output=True,
                           text=True, env=env, cwd=str(path))
     if proc.returncode != 0:
         tail = (proc.stderr.strip().splitlines() or ["no output"])[-1]
@@ -109,14 +138,17 @@ def table(name, rows):
     t_ratio, m_ratio = doubling(rows, "per_step"), doubling(rows, "peak_mb", floor)
     print(f"\n{name}: time per step and peak memory (the memory ratio is of the peak above the smallest "
           f"size's, {floor:.0f} MB)")
-    print(f"  {'rod el':>6} {'coords':>7} {'build s':>8} {'init s':>8} {'steps':>5} {'ms/step':>9} "
-          f"{'x/doubling':>10} {'peak MB':>8} {'x/doubling':>10}")
+    print(f"  {'rod el':>6} {'coords':>7} {'build s':>8} {'init s':>8} {'steps':>5} {'it/step':>7} {'LU/step':>7} "
+          f"{'ms/step':>9} {'x/doubling':>10} {'us/it':>8} {'peak MB':>8} {'x/doubling':>10}")
     for r in rows:
         tr = f"{t_ratio[r['n']]:.2f}" if r["n"] in t_ratio else ""
         mr = f"{m_ratio[r['n']]:.2f}" if r["n"] in m_ratio else ""
         flag = "" if r["ok"] else "  (the run failed)"
+        steps = max(1, r["steps"])
+        per_it = f"{1e6 * r['run'] / r['newton']:8.1f}" if r["newton"] else f"{'':>8}"
         print(f"  {r['n']:6d} {r['coordinates']:7d} {r['build']:8.2f} {r['init']:8.2f} {r['steps']:5d} "
-              f"{1e3 * r['per_step']:9.3f} {tr:>10} {r['peak_mb']:8.0f} {mr:>10}{flag}")
+              f"{r['newton'] / steps:7.2f} {r['factorizations'] / steps:7.2f} "
+              f"{1e3 * r['per_step']:9.3f} {tr:>10} {per_it} {r['peak_mb']:8.0f} {mr:>10}{flag}")
 
 
 def where_not_linear(name, rows):
@@ -135,7 +167,7 @@ def chart(results, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    styles = {"ours": ("C0", "o"), "exudyn": ("C3", "s")}
+    styles = {"ours": ("C0", "o"), "exudyn": ("C3", "s"), "SliderCrank.fmu": ("C2", "^")}
     for name, rows in results.items():
         rows = [r for r in rows if r]
         if not rows:
@@ -169,6 +201,8 @@ def main(argv=None):
     ap.add_argument("--python", default=sys.executable, help="the interpreter that runs it")
     ap.add_argument("--no-peer", action="store_true", help="ours only")
     ap.add_argument("--json", help="also write the rows to this file")
+    ap.add_argument("--fmu", help="also the SliderCrank FMU at this path, through fmpy (doStep of 1 ms; its "
+                                  "init includes the builder's run for the changed mesh)")
     args = ap.parse_args(argv)
     sizes = []
     n = args.min
@@ -177,14 +211,15 @@ def main(argv=None):
         n *= 2
     measure(OURS, sizes[0], 2, args.python, args.code)      # compiles the kernels once, untimed
     peer = not args.no_peer and exudyn_importable(args.python, args.code)
-    results = {"ours": [], "exudyn": []}
+    results = {"ours": [], "exudyn": [], "SliderCrank.fmu": []}
+    codes = [("ours", OURS, ()), ("exudyn", PEER, ())] + ([("SliderCrank.fmu", FMU, (args.fmu,))] if args.fmu else [])
     print(f"slider-crank model D, constant torque {TORQUE} N m, h = {H * 1e3:g} ms, {args.steps} steps per size; "
           f"library from {os.path.relpath(args.code, ROOT) if args.code != str(ROOT) else 'this checkout'}")
     for n in sizes:
-        for name, code in (("ours", OURS), ("exudyn", PEER)):
+        for name, code, extra in codes:
             if name == "exudyn" and not peer:
                 continue
-            row, why = measure(code, n, args.steps, args.python, args.code)
+            row, why = measure(code, n, args.steps, args.python, args.code, *extra)
             results[name].append(row)
             if row is None:
                 print(f"  {name} at {n} rod elements: failed ({why})")
