@@ -17,6 +17,7 @@ import numpy as np
 
 from .body import FlexibleBeam
 from .compiled import assembly
+from .compiled.linalg import distinct
 from .compiled.model import CompiledModel
 from .native.restart import augmented_entry, mass_times
 from .outputs import Output
@@ -197,7 +198,7 @@ class System:
                 cols.append(np.tile(r, r.size))
                 vals.append(np.asarray(block, dtype=float)[np.ix_(keep, keep)].ravel())
         rows, cols, vals = np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
-        keys, where = np.unique(rows * max(1, nz) + cols, return_inverse=True)
+        keys, where = distinct(rows * max(1, nz) + cols)
         total = np.zeros(keys.size)
         np.add.at(total, where, vals)            # in block order, as a dense sum would
         nonzero = total != 0.0

@@ -131,12 +131,25 @@ def bandwidths(rows, cols):
     return int(max(0, (rows - cols).max())), int(max(0, (cols - rows).max()))
 
 
+def distinct(keys):
+    """(the distinct values of the integer array ``keys``, ascending; where each of ``keys`` is among them),
+    as np.unique(keys, return_inverse=True) but without numpy.ma (which the FMUs' frozen builder leaves out)."""
+    keys = np.asarray(keys, dtype=np.int64)
+    order = np.argsort(keys, kind="stable")
+    ordered = keys[order]
+    first = np.ones(ordered.size, dtype=bool)
+    first[1:] = ordered[1:] != ordered[:-1]
+    where = np.empty(keys.size, dtype=np.int64)
+    where[order] = np.cumsum(first) - 1
+    return ordered[first], where
+
+
 def adjacency(n, rows, cols):
     """The symmetric pattern of the nonzeros (rows[k], cols[k]) of an n x n matrix, diagonal included, as
     CSR (ptr, neighbours ascending)."""
     r = np.concatenate([np.asarray(rows, dtype=np.int64), np.asarray(cols, dtype=np.int64), np.arange(n)])
     c = np.concatenate([np.asarray(cols, dtype=np.int64), np.asarray(rows, dtype=np.int64), np.arange(n)])
-    keys = np.unique(r * n + c)
+    keys, _ = distinct(r * n + c)
     r, c = keys // n, keys % n
     return np.searchsorted(r, np.arange(n + 1)).astype(np.int64), c.astype(np.int64)
 
