@@ -18,7 +18,8 @@ a fresh process (so that its peak resident memory is its own), after a run of th
     elements, Eigen's sparse LU above). exudyn is an optional peer: without it only ours is shown.
   * with ``--fmu path``: the SliderCrank FMU through fmpy (``tests/fmu_support.Instance``) with model D, the
     same rod elements and h_max = 1 ms, doSteps of 1 ms with the torque held ("init": instantiation and
-    initialization, the builder's run for the changed mesh included, and the first doStep).
+    initialization, the builder's run for the changed mesh included, and the first doStep; its peak is the
+    larger of the host's and the builder process's).
   * peak memory: the process's peak resident set (``ru_maxrss``), interpreter, numpy, numba and the
     compiled kernels included, so that its floor is the same at every size.
 Per size the table shows the coordinates, the times, the Newton iterations and factorizations per step,
@@ -100,7 +101,8 @@ t2 = time.perf_counter()
 inst.close()
 print(json.dumps(dict(n=n, coordinates=-1, build=0.0, init=t1 - t0, run=t2 - t1, steps=steps,
                       per_step=(t2 - t1) / steps, ok=True, newton=0, factorizations=0,
-                      peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)))
+                      peak_mb=max(resource.getrusage(who).ru_maxrss for who in (resource.RUSAGE_SELF,
+                                                                                  resource.RUSAGE_CHILDREN)) / 1024)))
 """
 
 
