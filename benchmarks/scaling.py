@@ -15,7 +15,9 @@ a fresh process (so that its peak resident memory is its own), after a run of th
     its steps. Building the ``System`` and its compiled model is timed apart ("build").
   * exudyn (``ancf_studies.peers.exudyn_cable.slider_crank``): 2 crank elements and the same rod elements,
     the torque switched on at t = 0 and held; ``SolveSystem`` over the same steps (its dense LU up to 8 rod
-    elements, Eigen's sparse LU above). exudyn is an optional peer: without it only ours is shown.
+    elements, Eigen's sparse LU above), at its default Newton tolerance 1e-8, or 1e-6 or 1e-4 where that
+    fails (the tolerance used is in the table). A run that fails at all three is marked and left off the
+    chart. exudyn is an optional peer: without it only ours is shown.
   * with ``--fmu path``: the SliderCrank FMU through fmpy (``tests/fmu_support.Instance``) with model D, the
     same rod elements and h_max = 1 ms, doSteps of 1 ms with the torque held ("init": instantiation and
     initialization, the builder's run for the changed mesh included, and the first doStep; its peak is the
@@ -70,16 +72,20 @@ PEER = r"""
 import json, resource, sys, time
 from ancf_studies.peers import exudyn_cable
 n, steps, h, torque = int(sys.argv[1]), int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4])
-t0 = time.perf_counter()
-result, info = exudyn_cable.slider_crank(2, n, h=h, t_end=steps * h, dt_out=h, torque_amplitude=torque,
-                                         torque_tau=1e-12, torque_off=1e30,
-                                         linear_solver="dense" if n <= 8 else "sparse")
-t1 = time.perf_counter()
+for tol in (1e-8, 1e-6, 1e-4):          # exudyn's default relative tolerance first, looser ones if it fails
+    t0 = time.perf_counter()
+    result, info = exudyn_cable.slider_crank(2, n, h=h, t_end=steps * h, dt_out=h, torque_amplitude=torque,
+                                             torque_tau=1e-12, torque_off=1e30, newton_tolerance=tol,
+                                             linear_solver="dense" if n <= 8 else "sparse")
+    t1 = time.perf_counter()
+    if info["status"].startswith("ok"):
+        break
 done = max(1, info["steps"])
 print(json.dumps(dict(n=n, coordinates=info["ode2_coordinates"] + info["algebraic_equations"],
                       build=t1 - t0 - info["wall_time"], init=0.0, run=info["wall_time"], steps=info["steps"],
                       per_step=info["wall_time"] / done, ok=info["status"].startswith("ok"),
-                      newton=info["newton_iterations"], factorizations=info["jacobians"],
+                      newton=info["newton_iterations"], factorizations=info["jacobians"], tolerance=tol,
+                      status=info["status"][:120],
                       peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
                       version=info["exudyn_version"])))
 """
@@ -132,34 +138,46 @@ def doubling(rows, key, floor=0.0):
     return out
 
 
-def table(name, rows):
+def table(name, rows, coordinates):
     rows = [r for r in rows if r]
     if not rows:
         return
     floor = min(r["peak_mb"] for r in rows)
-    t_ratio, m_ratio = doubling(rows, "per_step"), doubling(rows, "peak_mb", floor)
-    print(f"\n{name}: time per step and peak memory (the memory ratio is of the peak above the smallest "
-          f"size's, {floor:.0f} MB)")
+    t_ratio = doubling(rows, "per_step")
+    print(f"\n{name}: time per step and peak memory (above the smallest size's peak, {floor:.0f} MB)")
     print(f"  {'rod el':>6} {'coords':>7} {'build s':>8} {'init s':>8} {'steps':>5} {'it/step':>7} {'LU/step':>7} "
-          f"{'ms/step':>9} {'x/doubling':>10} {'us/it':>8} {'peak MB':>8} {'x/doubling':>10}")
+          f"{'ms/step':>9} {'x/doubling':>10} {'us/it':>8} {'peak MB':>8} {'above':>6}")
     for r in rows:
         tr = f"{t_ratio[r['n']]:.2f}" if r["n"] in t_ratio else ""
-        mr = f"{m_ratio[r['n']]:.2f}" if r["n"] in m_ratio else ""
-        flag = "" if r["ok"] else "  (the run failed)"
         steps = max(1, r["steps"])
         per_it = f"{1e6 * r['run'] / r['newton']:8.1f}" if r["newton"] else f"{'':>8}"
-        print(f"  {r['n']:6d} {r['coordinates']:7d} {r['build']:8.2f} {r['init']:8.2f} {r['steps']:5d} "
+        coords = r["coordinates"] if r["coordinates"] > 0 else coordinates.get(r["n"], 0)
+        note = f"  (Newton tolerance {r['tolerance']:g})" if r.get("tolerance", 1e-8) != 1e-8 else ""
+        if not r["ok"]:
+            note = f"  (failed after {r['steps']} steps: {r.get('status', '')})"
+        print(f"  {r['n']:6d} {coords:7d} {r['build']:8.2f} {r['init']:8.2f} {r['steps']:5d} "
               f"{r['newton'] / steps:7.2f} {r['factorizations'] / steps:7.2f} "
-              f"{1e3 * r['per_step']:9.3f} {tr:>10} {per_it} {r['peak_mb']:8.0f} {mr:>10}{flag}")
+              f"{1e3 * r['per_step']:9.3f} {tr:>10} {per_it} {r['peak_mb']:8.0f} {r['peak_mb'] - floor:6.0f}{note}")
+    big = [r for r in rows if r["ok"]][-2:]
+    if len(big) == 2 and coordinates.get(big[1]["n"]) and coordinates.get(big[0]["n"]):
+        slope = (big[1]["peak_mb"] - big[0]["peak_mb"]) * 1024 / (coordinates[big[1]["n"]] - coordinates[big[0]["n"]])
+        print(f"  peak memory between the two largest meshes: {slope:.2f} KB per coordinate")
 
 
 def where_not_linear(name, rows):
     """The doublings whose time per step grows by more than 2.6x (between linear, 2, and quadratic, 4)."""
-    rows = [r for r in rows if r]
+    rows = [r for r in rows if r and r["ok"]]
     bad = [(n, x) for n, x in doubling(rows, "per_step").items() if x > 2.6]
     if bad:
+        its = {r["n"]: r["newton"] / max(1, r["steps"]) for r in rows}
+        prev = {b["n"]: a["n"] for a, b in zip(rows, rows[1:])}
+
+        def why(n):
+            grown = its[n] / its[prev[n]] if its.get(prev[n]) else 1.0
+            return (f"{grown:.2f}x the Newton iterations per step" if grown > 1.2 else
+                    "at the same Newton iterations per step: the cost per iteration")
         print(f"  {name}: time per step more than 2.6x per doubling at " +
-              ", ".join(f"{n} rod elements ({x:.2f}x)" for n, x in bad))
+              "; ".join(f"{n} rod elements ({x:.2f}x, {why(n)})" for n, x in bad))
     else:
         print(f"  {name}: no doubling of the mesh costs more than 2.6x the time per step")
 
@@ -171,7 +189,7 @@ def chart(results, path):
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
     styles = {"ours": ("C0", "o"), "exudyn": ("C3", "s"), "SliderCrank.fmu": ("C2", "^")}
     for name, rows in results.items():
-        rows = [r for r in rows if r]
+        rows = [r for r in rows if r and r["ok"]]
         if not rows:
             continue
         c, mk = styles[name]
@@ -230,9 +248,19 @@ def main(argv=None):
                       f"peak {row['peak_mb']:.0f} MB", flush=True)
     if not peer:
         print("exudyn is not importable here: ours only")
+    coordinates = {r["n"]: r["coordinates"] for r in results["ours"] if r}
     for name, rows in results.items():
-        table(name, rows)
-    print("\nWhere the cost is not linear in the mesh:")
+        table(name, rows, coordinates)
+    print("\nFitted exponent p of time per step ~ elements^p (least squares on log-log, 64 rod elements and up; "
+          "linear: 1, quadratic: 2):")
+    for name, rows in results.items():
+        pts = [(r["n"], r["per_step"]) for r in rows if r and r["ok"] and r["n"] >= 64]
+        if len(pts) >= 2:
+            import numpy as np
+            p = np.polyfit(np.log([n for n, _ in pts]), np.log([t for _, t in pts]), 1)[0]
+            print(f"  {name}: p = {p:.2f} over {pts[0][0]}..{pts[-1][0]} rod elements")
+    print("\nWhere the cost is not linear in the mesh (a single doubling above 2.6x, next to doublings below 2,"
+          " is other processes on the shared cores rather than the code):")
     for name, rows in results.items():
         if any(rows):
             where_not_linear(name, rows)
