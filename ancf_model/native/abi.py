@@ -44,8 +44,8 @@ BAD_BUFFERS, BAD_TIME, BAD_STEP, BAD_INPUT = -1, -2, -3, -4
  INFO_NEWTON,          # Newton iterations in this call
  INFO_FACTORIZATIONS,  # iteration matrices factored in this call
  INFO_ERROR,           # the local error estimate of the last step (adaptive stepping; 0 otherwise)
- INFO_UNKNOWN,         # the unknown whose Newton increment did not converge: 0 the coordinates z; -1 none
- INFO_INCREMENT,       # its last increment (max |dz|)
+ INFO_UNKNOWN,         # the unknown whose Newton iteration did not converge (UNKNOWNS); -1 none
+ INFO_INCREMENT,       # its last increment (or residual), the largest of its components
  INFO_TOLERANCE,       # the tolerance it was tested against
  INFO_MAX_ITERATIONS,  # the integrator's max_iterations
  INFO_H_MIN,           # the integrator's h_min
@@ -57,6 +57,9 @@ BAD_BUFFERS, BAD_TIME, BAD_STEP, BAD_INPUT = -1, -2, -3, -4
  ) = range(22)
 N_INFO = 24                # the slots after INFO_EXPECTED are reserved
 
+#: the unknowns of the Newton iteration's convergence test, by INFO_UNKNOWN (the generalized-alpha U_*)
+UNKNOWNS = ("the coordinates' increment", "the velocities' increment", "the multipliers' increment",
+            "the residual (in displacement units)")
 _AT = " at t=%.6g (h=%.3g)"
 _HMIN = "step size %.3g below h_min=%.3g at t=%.6g: "
 _FAILED = (INFO_FAIL_T, INFO_FAIL_H)
@@ -86,6 +89,13 @@ def _templates():
              "is singular (a body without mass and without a drive?)", (INFO_T,))]
     out.append(("the model tears apart: an axial strain of %.3g in element %.0f" + _AT,
                 (INFO_STRAIN, INFO_STRAIN_ELEMENT) + _FAILED))
+    for after in (False, True):                     # a Newton failure, with its unknown (MSG_NEWTON)
+        for status in (DIVERGED, MAX_ITERATIONS):
+            text, args = REASONS[status]
+            text, args = ((_HMIN + text + " at t=%.6g", _FAILED_HMIN + args + (INFO_FAIL_T,)) if after else
+                          (text + _AT, args + _FAILED))
+            for unknown in UNKNOWNS:
+                out.append((text + ": " + unknown + " %.3g > tolerance %.3g", args + (INFO_INCREMENT, INFO_TOLERANCE)))
     return tuple(out)
 
 
@@ -96,9 +106,12 @@ TEMPLATES = _templates()
 #: is MSG_IMPLAUSIBLE
 MSG_H_MIN_AFTER = 6
 MSG_BAD_BUFFERS, MSG_BAD_TIME, MSG_BAD_STEP, MSG_BAD_INPUT, MSG_INCONSISTENT, MSG_IMPLAUSIBLE = range(13, 19)
+#: a Newton failure (DIVERGED, MAX_ITERATIONS) that names its unknown u (INFO_UNKNOWN): MSG_NEWTON + 4 (status -
+#: DIVERGED) + u, and after h_min was reached because of it, 2 len(UNKNOWNS) further
+MSG_NEWTON = 19
 #: an axial strain beyond which no beam model here holds (a step that reaches it fails: the model tears)
 PLAUSIBLE_STRAIN = 1.0
-assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 19
+assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 35
 
 
 def format_message(info) -> str:

@@ -22,10 +22,13 @@ PREDICTORS = {"constant": P_CONSTANT, "linear": P_LINEAR}
 # scalar state slots (S_INC, S_TOL: the last Newton increment of a step that failed to converge, and its
 # tolerance; S_HCUR: the fixed step in use after a failure halved it (0: h_max), S_RUN: the successful steps
 # since it last changed; S_STRAIN, S_STRAIN_EL: the largest axial strain of the last step's result and its
-# element)
+# element; S_UNK: which unknown S_INC and S_TOL are of, U_*)
 (S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID, S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, S_INC, S_TOL, S_HCUR,
- S_RUN, S_STRAIN, S_STRAIN_EL) = range(16)
-N_SCALARS = 16
+ S_RUN, S_STRAIN, S_STRAIN_EL, S_UNK) = range(17)
+N_SCALARS = 17
+# the unknowns of the convergence test (``newton.ga_sizes``): the increments of the coordinates, velocities and
+# multipliers, and the residual of the equations of motion and constraints (the native ABI's INFO_UNKNOWN)
+U_Z, U_V, U_LAMBDA, U_RESIDUAL = range(4)
 #: steps that start with a fresh matrix after one whose old matrix had to be refreshed within the step
 FRESH_STARTS = 4.0
 #: successful steps at a halved fixed step before it doubles again

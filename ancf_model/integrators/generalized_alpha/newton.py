@@ -7,7 +7,7 @@ import numpy as np
 
 from ...compiled.jit import njit
 from ...compiled.linalg import lu_factor, lu_solve
-from .method import (CONTINUE, CONVERGED, GROWING, REJECT)
+from .method import CONTINUE, CONVERGED, GROWING, REJECT, U_LAMBDA, U_RESIDUAL, U_V, U_Z
 
 
 @njit(inline='always')
@@ -105,32 +105,90 @@ def ga_undo(dx, s, dv_dz, z1, v1, ab1, lam1):
 
 
 @njit(inline='always')
-def ga_verdict(size, previous, tol, floor, fresh, growth, refresh_rate, newton, remaining):
-    """(verdict, refresh the matrix next iteration?, growth count) after an iteration of size |dz|, with
-    ``remaining`` iterations left.
+def ga_sizes(dx, rhs, pos, mptr, mcol, mval, Q, v1, lam1, s, dv_dz, ntol, h, step, tol, floor):
+    """The scaled sizes of a Newton iteration from its correction ``dx`` = [dz, s dlambda] and the right-hand
+    side ``rhs`` it was solved from (-s r, -C, in the band order ``pos``), each against its tolerance, so that
+    1 is converged. ``step`` is the step's displacement max |z1 - z0| and ``tol`` the coordinates' tolerance
+    (``newton_tol`` times it, ``ga_step``). Returns (increments, residual, at round-off?, the worst unknown
+    U_*, its size, its tolerance); increments is the largest of
+      coordinates  max |dz| / tol,
+      velocities   max |dv| / (newton_tol (max |v1| + step / h)), dv = dz gamma / (beta h): relative to the
+                   velocities, with the step's mean velocity as the floor (a system starting from rest),
+      multipliers  max |dlambda| / (newton_tol max(max |lambda1|, max |Q|)): relative to the multipliers,
+                   with the generalised forces (the force level of the system) as the floor;
+    residual is that of the iterate the correction started from, in displacement units (mass-weighted):
+      max(s |r_i| / M_ii, |C_k|) / tol, r = M a1 - Q + G^T lambda (a coordinate without mass is left out):
+      the equations themselves, against which the increments of a matrix from an earlier iterate are checked.
+    At round-off: |dz| <= ``floor`` (the multipliers and velocities come from the same solve)."""
+    nz = Q.shape[0]
+    m = lam1.shape[0]
+    dz = 0.0
+    vmax = 0.0
+    qmax = 0.0
+    res = 0.0
+    for i in range(nz):
+        dz = max(dz, abs(dx[i]))
+        vmax = max(vmax, abs(v1[i]))
+        qmax = max(qmax, abs(Q[i]))
+        for p in range(mptr[i], mptr[i + 1]):
+            if mcol[p] == i:
+                if mval[p] > 0.0:
+                    res = max(res, abs(rhs[pos[i]]) / mval[p])
+                break
+    dlam = 0.0
+    lmax = qmax
+    for k in range(m):
+        dlam = max(dlam, abs(dx[nz + k]) / s)
+        lmax = max(lmax, abs(lam1[k]))
+        res = max(res, abs(rhs[pos[nz + k]]))
+    tol_v = ntol * (vmax + step / h)
+    if not tol_v > 0.0:
+        tol_v = dv_dz * tol             # at rest: the coordinates' absolute floor, as a velocity
+    tol_lam = ntol * lmax
+    worst, size, limit = U_Z, dz, tol
+    if dz * dv_dz * limit > tol_v * size:
+        worst, size, limit = U_V, dz * dv_dz, tol_v
+    if m and tol_lam > 0.0 and dlam * limit > tol_lam * size:
+        worst, size, limit = U_LAMBDA, dlam, tol_lam
+    increments = size / limit
+    residual = res / tol
+    if residual > increments:
+        worst, size, limit = U_RESIDUAL, res, tol
+    return increments, residual, dz <= floor, worst, size, limit
 
-    Converged when |dz| <= tol, or when a contracting iteration's remaining error size rate/(1 - rate) is,
-    or when it stagnates (rate >= 1/2) below ``floor``, the round-off level of the coordinates.
+
+@njit(inline='always')
+def ga_verdict(size, residual, previous, at_floor, fresh, growth, refresh_rate, newton, remaining):
+    """(verdict, refresh the matrix next iteration?, growth count) after an iteration whose scaled increments
+    are ``size`` and scaled residual ``residual`` (``ga_sizes``: 1 is the tolerance), with ``remaining``
+    iterations left.
+
+    Converged when the increments, or for a contracting iteration (rate = size / previous < 1) their
+    remaining error size rate/(1 - rate), are <= 1, and so is the residual after this correction, estimated
+    as residual * rate (the residual is of the iterate the correction started from; on the first iteration,
+    without a rate, with ``refresh_rate``, the largest rate at which the iteration keeps its matrix); or when
+    it stagnates (rate >= 1/2) with |dz| at the round-off level of the coordinates (``at_floor``).
     The matrix is refreshed at the current iterate when the contraction rate exceeds ``refresh_rate``, or
     when at this rate more than 5 further iterations (or more than are left) would be needed. A
     correction that grew (rate >= 1) with a matrix from an earlier iterate is rejected (REJECT: the
     caller takes it back and redoes it with a fresh matrix). Growth by more than 2x with fresh matrices
     twice in a row is divergence."""
-    if size <= tol:
-        return CONVERGED, newton, 0
     if previous < 0.0:
+        if size <= 1.0 and residual * refresh_rate <= 1.0:
+            return CONVERGED, newton, 0
         return CONTINUE, newton, 0
     rate = size / previous
-    if rate < 1.0 and size * rate / (1.0 - rate) <= tol:
+    if (size <= 1.0 or (rate < 1.0 and size * rate / (1.0 - rate) <= 1.0)) and residual * min(rate, 1.0) <= 1.0:
         return CONVERGED, newton, 0
-    if size <= floor and rate >= 0.5:
+    if at_floor and rate >= 0.5:
         return CONVERGED, newton, 0  # stagnating at round-off: as converged as it gets
     if not fresh and rate >= 1.0:
         return REJECT, True, growth
     growth = growth + 1 if (fresh and rate > 2.0) else 0
     if growth >= 2:
         return GROWING, True, growth
-    slow = rate >= 1.0 or math.log(tol / size) / math.log(rate) > min(5.0, remaining - 1.0)
+    worst = max(size, residual * rate)
+    slow = rate >= 1.0 or (worst > 1.0 and math.log(1.0 / worst) / math.log(rate) > min(5.0, remaining - 1.0))
     return CONTINUE, newton or rate > refresh_rate or slow, growth
 
 

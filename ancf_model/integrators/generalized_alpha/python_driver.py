@@ -6,11 +6,12 @@ import numpy as np
 
 from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, H_MIN, EVALUATION, IMPLAUSIBLE,
                     CONVERGED, GROWING, REJECT, O_HFIXED, S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID,
-                    S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, S_INC, S_TOL, S_HCUR, S_RUN, FRESH_STARTS, GROW_AFTER,
+                    S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_LATE, S_INC, S_TOL, S_UNK, S_HCUR, S_RUN, FRESH_STARTS,
+                    GROW_AFTER,
                     C_STEPS, C_REJECTED, C_NEWTON, C_FACTOR, C_FORCE, C_SHORT)
 from .drivers import applied_loads_entry, ga_load_jump_entry, plausible_entry
-from .newton import (ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_next_step, ga_predict, ga_undo,
-                     ga_verdict)
+from .newton import (ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_next_step, ga_predict, ga_sizes,
+                     ga_undo, ga_verdict)
 
 
 class PythonDriver:
@@ -141,8 +142,9 @@ class PythonDriver:
         need = not scal[S_LUVALID] or newton or fresh_start
         late = False
         scale = self.system.length_scale + np.max(np.abs(z1))
-        tol, floor = max(self.newton_tol * np.max(np.abs(z1 - z)), 1e-15 * scale), 1e-13 * scale
-        previous, growth, any_fresh, size = -1.0, 0, False, 0.0
+        step = np.max(np.abs(z1 - z))
+        tol, floor = max(self.newton_tol * step, 1e-15 * scale), 1e-13 * scale
+        previous, growth, any_fresh, worst = -1.0, 0, False, (0, 0.0, 0.0)
         rhs, xp, dx = np.empty(nz + m), np.empty(nz + m), np.empty(nz + m)
         mptr, mcol, mval, kl, ku, pos = self._sparse
         predictor = (z1.copy(), v1.copy(), ab1.copy(), lam1.copy())
@@ -174,13 +176,16 @@ class PythonDriver:
             if not size < np.inf:
                 return (NON_FINITE,) + fail[1:]
             it += 1
-            verdict, need, growth = ga_verdict(size, previous, tol, floor, fresh, growth, self.refresh_rate,
+            size, residual, at_floor, *worst = ga_sizes(dx, rhs, pos, mptr, mcol, mval,
+                                                        np.ascontiguousarray(Q, dtype=float), v1, lam1, s,
+                                                        gm / (bt * h), self.newton_tol, h, step, tol, floor)
+            verdict, need, growth = ga_verdict(size, residual, previous, at_floor, fresh, growth, self.refresh_rate,
                                                newton, self.max_iterations - it)
             if verdict == CONVERGED:
                 converged = True
                 break
             if verdict == GROWING:
-                scal[S_INC], scal[S_TOL] = size, tol
+                scal[S_UNK], scal[S_INC], scal[S_TOL] = worst
                 return (DIVERGED,) + fail[1:]
             if verdict == REJECT:
                 if any_fresh:
@@ -193,7 +198,7 @@ class PythonDriver:
                 continue
             previous = size
         if not converged:
-            scal[S_INC], scal[S_TOL] = size, tol
+            scal[S_UNK], scal[S_INC], scal[S_TOL] = worst
             return (MAX_ITERATIONS,) + fail[1:]
         if late and not fresh_start:
             scal[S_LATE] = FRESH_STARTS

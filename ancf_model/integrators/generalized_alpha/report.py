@@ -1,12 +1,16 @@
 """The report of an advance: its status and the integrator's scalars into the native ABI's ``info`` slots
-(``native.abi``), from which ``abi.format_message`` makes the message. The integrator (from Python) and
+(``native.abi``), from which ``abi.format_message`` makes the message; a Newton failure names the unknown
+that did not converge (``newton.ga_sizes``), its increment and its tolerance. The integrator (from Python) and
 the native entries (compiled) both use it, so that a failure reads the same on either path."""
 from ...compiled.jit import njit
 from ...native.abi import (H_MIN, INFO_DETAIL, INFO_ERROR, INFO_FAIL_H, INFO_FAIL_T, INFO_H_MIN, INFO_HALVINGS,
                            INFO_INCREMENT, INFO_MAX_ITERATIONS, INFO_MESSAGE, INFO_STATUS, INFO_STRAIN,
                            INFO_STRAIN_ELEMENT, INFO_T, INFO_T_REACHED, INFO_TOLERANCE, INFO_UNKNOWN, MAX_ITERATIONS,
-                           DIVERGED, IMPLAUSIBLE, MSG_H_MIN_AFTER, MSG_IMPLAUSIBLE, OK)
-from .method import O_HALVINGS, O_HMIN, O_MAXIT, S_ERR, S_FAILH, S_FAILT, S_INC, S_STRAIN, S_STRAIN_EL, S_T, S_TOL
+                           DIVERGED, IMPLAUSIBLE, MSG_H_MIN_AFTER, MSG_IMPLAUSIBLE, MSG_NEWTON, OK, UNKNOWNS)
+from .method import (O_HALVINGS, O_HMIN, O_MAXIT, S_ERR, S_FAILH, S_FAILT, S_INC, S_STRAIN, S_STRAIN_EL, S_T, S_TOL,
+                     S_UNK)
+
+N_UNKNOWNS = len(UNKNOWNS)
 
 
 @njit
@@ -37,7 +41,10 @@ def ga_report(status, scal, opts, info):
         message = MSG_IMPLAUSIBLE
     info[INFO_MESSAGE] = message
     newton = status == DIVERGED or status == MAX_ITERATIONS or status == -DIVERGED or status == -MAX_ITERATIONS
-    info[INFO_UNKNOWN] = 0.0 if newton else -1.0
+    info[INFO_UNKNOWN] = scal[S_UNK] if newton else -1.0
     info[INFO_INCREMENT] = scal[S_INC] if newton else 0.0
     info[INFO_TOLERANCE] = scal[S_TOL] if newton else 0.0
+    if newton:          # the message that names the unknown which did not converge, and by how much
+        info[INFO_MESSAGE] = (MSG_NEWTON + 2 * N_UNKNOWNS * (status < 0) + N_UNKNOWNS * (abs(status) - DIVERGED)
+                              + int(scal[S_UNK]))
     return code

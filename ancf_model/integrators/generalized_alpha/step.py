@@ -8,9 +8,9 @@ from ...compiled.layout import H_KL, H_KU, H_MASS, H_MCOL, H_MPTR, H_MVAL, H_NM,
 from ...compiled.linalg import lu_solve
 from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, CONVERGED, GROWING, REJECT,
                     O_AM, O_AF, O_GAMMA, O_BETA, O_TOL, O_NTOL, O_MAXIT, O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE,
-                    S_LUH, S_LUVALID, S_ERR, S_LATE, S_INC, S_TOL, FRESH_STARTS, C_STEPS,
+                    S_LUH, S_LUVALID, S_ERR, S_LATE, S_INC, S_TOL, S_UNK, FRESH_STARTS, C_STEPS,
                     C_NEWTON, C_FACTOR, C_FORCE)
-from .newton import ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_predict, ga_undo, ga_verdict
+from .newton import ga_copy, ga_correction, ga_error, ga_iteration_matrix, ga_predict, ga_sizes, ga_undo, ga_verdict
 
 
 @njit
@@ -60,7 +60,7 @@ def ga_step(F, I, t, h, t1, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, pi
     max_it = int(opts[O_MAXIT])
     it = 0                       # iterations that count: a taken-back correction does not
     converged = False
-    size = 0.0
+    worst, worst_size, worst_tol = 0, 0.0, 0.0
     while it < max_it:
         fresh = need
         any_fresh = any_fresh or fresh
@@ -86,14 +86,15 @@ def ga_step(F, I, t, h, t1, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, pi
         if not size < np.inf:
             return NON_FINITE
         it += 1
-        verdict, need, growth = ga_verdict(size, previous, tol, floor, fresh, growth, opts[O_REFRESH], newton,
+        size, residual, at_floor, worst, worst_size, worst_tol = ga_sizes(
+            dx, rhs, pos, mptr, mcol, mval, Q, v1, lam1, s, gm / (bt * h), opts[O_NTOL], h, dmax, tol, floor)
+        verdict, need, growth = ga_verdict(size, residual, previous, at_floor, fresh, growth, opts[O_REFRESH], newton,
                                            max_it - it)
         if verdict == CONVERGED:
             converged = True
             break
         if verdict == GROWING:
-            scal[S_INC] = size
-            scal[S_TOL] = tol
+            scal[S_INC], scal[S_TOL], scal[S_UNK] = worst_size, worst_tol, worst
             return DIVERGED
         if verdict == REJECT:
             if any_fresh:
@@ -107,8 +108,7 @@ def ga_step(F, I, t, h, t1, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, pi
             continue
         previous = size
     if not converged:
-        scal[S_INC] = size
-        scal[S_TOL] = tol
+        scal[S_INC], scal[S_TOL], scal[S_UNK] = worst_size, worst_tol, worst
         return MAX_ITERATIONS
     if late and not fresh_start:
         scal[S_LATE] = FRESH_STARTS
