@@ -44,10 +44,12 @@ TABLE_MODULE = os.path.join(ROOT, "ancf_model", "selection_table.py")
 STUDY_COLUMNS = ("mechanism", "model", "formulation", "elements", "modes", "crank_elements", "method", "h_max",
                  "rho_inf", "tol", "newton_tol", "fmu_step", "input_mode", "coordinates", "reduced", "steps",
                  "jacobians", "cpu_time", "error", "error_final", "output", "status", "reason")
-#: the formulations of generate_records (generalised-alpha, rho_inf 0.9)
+#: the formulations of generate_records (generalised-alpha, rho_inf ``RHO_INF``)
 FORMULATION_NAMES = ("pinned_frame", "cma_average_strain", "cma_takahashi_shimizu", "cma_nonlinear_strain")
 #: the FMU step conditions kept in the table (the 10 ms held runs are in the CSV only)
 TABLE_CONDITIONS = (LIBRARY, (1.6e-3, "held"), (1e-3, "held"), (1.6e-3, "interpolated"))
+#: the spectral radius of the rows (the library's default: it damps the step-frequency noise of the multipliers)
+RHO_INF = 0.7
 
 
 def generated():
@@ -115,7 +117,7 @@ def _communication_points(t_end, fmu_step, law):
 
 
 def fmu_run(name: str, fmu_step: float, input_mode: str = "held", *, model=None, formulation=None,
-            elements=None, modes=None, crank_elements=None, method="generalized_alpha", h_max=1e-3, rho_inf=0.9,
+            elements=None, modes=None, crank_elements=None, method="generalized_alpha", h_max=1e-3, rho_inf=RHO_INF,
             tol=1e-6, t_end=None, crank_torque=None, **params):
     """The mechanism as its FMU runs when a master drives it like ``fmpy simulate`` with the cross-check
     input (``record.fmu.input``, its law in ``record.loads``): communication points every ``fmu_step`` (plus
@@ -197,13 +199,13 @@ def _output_rows(base, condition, measured, ref, outs):
                  coordinates=None if system is None else system.n_coordinates,
                  reduced=None if system is None else system.n_reduced,
                  steps=counters.get("steps"), jacobians=counters.get("factorizations"),
-                 cpu_time=statistics.median(times) if times else math.nan,
+                 newton_iterations=counters.get("newton_iterations"), cpu_time=statistics.median(times) if times else math.nan,
                  error=relative_error(result, ref, out) if ok else math.nan,
                  error_final=_final_error(result, ref, out) if ok else math.nan,
                  output=out, status=status, reason=reason) for out in outs]
 
 
-def generate_records(name: str, *, formulations=FORMULATION_NAMES, grid=None, cases=None, rho_inf=0.9,
+def generate_records(name: str, *, formulations=FORMULATION_NAMES, grid=None, cases=None, rho_inf=RHO_INF,
                      repeats=3, t_end=None, log=None) -> List[dict]:
     """Our own rows in the study's schema, plus a ``case`` column: every formulation on every mesh of
     ``grid`` (default ``record.selection.grid``; a ``SelectionGrid`` or a dict of its fields: flexible-body
@@ -303,6 +305,7 @@ def add_arguments(p):
     g.add_argument("mechanisms", nargs="+", choices=sorted(generated()))
     g.add_argument("--out", default=OWN_DIR)
     g.add_argument("--repeats", type=int, default=3)
+    g.add_argument("--rho-inf", type=float, default=RHO_INF)
     t = sub.add_parser("table", help="write ancf_model/selection_table.py from the CSVs")
     t.add_argument("--study-dir", default=None, help="directory of <mechanism>.csv (default: docs/selection)")
     s = sub.add_parser("select", help="print the cheapest configuration meeting a tolerance")
@@ -316,7 +319,7 @@ def command(args, log):
     """Run the ``selection`` command; ValueError for a request nothing meets."""
     if args.selection_command == "generate":
         for mech in args.mechanisms:
-            records = generate_records(mech, repeats=args.repeats, log=log)
+            records = generate_records(mech, repeats=args.repeats, rho_inf=args.rho_inf, log=log)
             path = os.path.join(args.out, f"{mech}.csv")
             write_records(path, records)
             print(f"wrote {path} ({len(records)} rows)")
