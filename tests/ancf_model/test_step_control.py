@@ -6,7 +6,7 @@ import pytest
 
 from ancf_model.drives import crank_torque_law
 from ancf_model.mechanisms import MECHANISMS
-from ancf_model.native.abi import PLAUSIBLE_STRAIN
+from ancf_model.native.abi import PLAUSIBLE_STRAIN, UNKNOWNS
 from ancf_model.simulation import Simulation
 
 COMMUNICATION = 1.6e-3
@@ -158,3 +158,58 @@ def test_the_hub_drive_torque_converges_as_the_deflection_does():
     assert difference(coarse, fine, "tip_transverse_deflection") < 1e-3
     assert difference(coarse, fine, "hub_drive_torque") < 1e-3
     assert difference(run(1e-3, rho_inf=0.9), run(5e-4, rho_inf=0.9), "hub_drive_torque") > 1e-3
+
+
+def _torque_runs(h, t_end=7.5, rho_inf=0.7):
+    """The spin-up (Simo & Vu-Quoc, model D, 8 elements, 3 modes) at h and h/2 over its first 7.5 s (the
+    drive torque peaks at 7.5 s), both sampled at every step of the coarser run."""
+    def run(step):
+        system = MECHANISMS["spin-up-simo"](model="D", elements=8, modes=3)
+        return Simulation(system, h_max=step, rho_inf=rho_inf).run(t_end, dt_out=h)
+    return run(h), run(h / 2)
+
+
+def _difference(a, b, name):
+    return np.max(np.abs(a[name] - b[name])) / np.max(np.abs(b[name]))
+
+
+def _high_frequency(result, name, h, f_cut=200.0):
+    """RMS of the content of ``name`` above ``f_cut`` (the spin-up's bending modes are below 20 Hz; noise at
+    a period of a few steps is at 1/(4 h) and above), detrended and Hann-windowed, relative to its peak."""
+    y = result[name]
+    n = y.size
+    k = np.arange(n)
+    w = np.hanning(n)
+    spectrum = np.fft.rfft((y - np.polyval(np.polyfit(k, y, 3), k)) * w)
+    f = np.fft.rfftfreq(n, h)
+    return np.sqrt(2.0 * np.sum(np.abs(spectrum[f > f_cut]) ** 2) / (n * np.sum(w ** 2))) / np.max(np.abs(y))
+
+
+def test_the_hub_drive_torque_at_a_quarter_millisecond_has_no_step_frequency_noise():
+    """h = 0.25 ms against 0.125 ms: the drive torque (a multiplier) agrees within 0.1 % of its peak, or
+    within twice the tip deflection's relative difference, and its content above 200 Hz is below 1e-5 of its
+    peak in both runs: the multipliers and the residual are part of the Newton iteration's convergence test."""
+    coarse, fine = _torque_runs(2.5e-4)
+    tip = _difference(coarse, fine, "tip_transverse_deflection")
+    torque = _difference(coarse, fine, "hub_drive_torque")
+    assert torque < max(1e-3, 2.0 * tip), (torque, tip)
+    for result in (coarse, fine):
+        assert _high_frequency(result, "hub_drive_torque", 2.5e-4) < 1e-5
+
+
+def test_a_newton_failure_names_the_unknown_and_by_how_much():
+    """One Newton iteration per step and no halving: the first step of the slider-crank fails, and the message
+    names the unknown that did not converge, its increment and its tolerance (the increment above it); the
+    compiled path and the Python one (a Python torque function) say the same."""
+    sims = [Simulation(MECHANISMS["slider-crank"](model="B", crank_torque=torque), h_max=1e-3, max_iterations=1,
+                       max_halvings=0) for torque in (crank_torque_law(), lambda t: crank_torque_law()(t))]
+    assert sims[0].native and not sims[1].native
+    results = [sim.advance_to(0.01) for sim in sims]
+    assert not results[0].success and results[0].message == results[1].message, [r.message for r in results]
+    message = results[0].message
+    assert message.startswith("Newton iteration did not converge in 1 iterations at t=0.001 ")
+    unknown = message.split("): ")[1].split(" > ")[0].rsplit(" ", 1)[0]
+    assert unknown in UNKNOWNS, message
+    increment = float(message.split(" > ")[0].rsplit(" ", 1)[1])
+    tolerance = float(message.rsplit("tolerance ", 1)[1])
+    assert increment > tolerance > 0.0
