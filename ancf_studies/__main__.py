@@ -8,6 +8,7 @@
     python -m ancf_studies selection generate slider-crank      # docs/selection/slider-crank.csv
     python -m ancf_studies selection table                      # ancf_model/selection_table.py
     python -m ancf_studies selection select slider-crank rod_midpoint_deflection 0.03
+    python -m ancf_studies step-control [--baseline main]           # docs/step_control.md
     python -m ancf_studies cosim --master gauss-seidel --step 1e-3 --t-end 40 --out results/
     python -m ancf_studies cosim-report [--only map]            # docs/figures/cosim_results_*.md and charts
     python -m ancf_studies cosim-laws [--linear | --modes]      # docs/figures/cosim_results_laws*.md
@@ -22,7 +23,7 @@ from ancf_model.cli import OneLineParser, ProgressBar, add_run_arguments, count_
     positive, run_command
 from ancf_model.mechanisms import MECHANISMS
 
-from . import selection_gen
+from . import selection_gen, step_control
 from .cosim import command as cosim_command
 from .cosim import laws as cosim_laws
 from .cosim import report as cosim_report
@@ -34,7 +35,8 @@ def parser():
                       description="The studies of cms-ancf-fmu: figures, work-precision, stability, model selection, "
                                   "co-simulation; they write docs/")
     sub = p.add_subparsers(dest="command", required=True,
-                           metavar="{run,figures,study,stability,selection,cosim,cosim-report,cosim-laws}")
+                           metavar="{run,figures,study,stability,selection,step-control,cosim,cosim-report,"
+                                   "cosim-laws}")
     r = sub.add_parser("run", help="simulate one mechanism and write CSV + PNG")
     add_run_arguments(r)
     r.add_argument("--no-plot", action="store_true", help="write the CSV only")
@@ -65,6 +67,8 @@ def parser():
     stability.add_arguments(sub.add_parser("stability", help="where each method fails: docs/stability.md"))
     selection_gen.add_arguments(sub.add_parser("selection", help="measured rows for model selection, the FMUs' "
                                                                  "selection table, select_model"))
+    step_control.add_arguments(sub.add_parser("step-control", help="the Newton iteration's convergence before and "
+                                                                   "after: docs/step_control.md"))
     cosim_command.add_arguments(sub.add_parser("cosim", help="co-simulate the SpeedController FMU with SliderCrank "
                                                              "or SpinUp"))
     cosim_report.add_arguments(sub.add_parser("cosim-report", help="the numbers and charts of docs/cosimulation.md"))
@@ -181,7 +185,7 @@ def _log(message):
 
 COMMANDS = {"run": cmd_run, "figures": cmd_figures, "study": cmd_study,
             "stability": lambda args: stability.command(args, log=lambda m: print(m, flush=True)),
-            "selection": lambda args: selection_gen.command(args, log=_log),
+            "selection": lambda args: selection_gen.command(args, log=_log), "step-control": step_control.command,
             "cosim": cosim_command.command, "cosim-report": cosim_report.command, "cosim-laws": cosim_laws.command}
 
 
