@@ -95,7 +95,7 @@ def _templates():
             text, args = ((_HMIN + text + " at t=%.6g", _FAILED_HMIN + args + (INFO_FAIL_T,)) if after else
                           (text + _AT, args + _FAILED))
             for unknown in UNKNOWNS:
-                out.append((text + ": " + unknown + " %.3g > tolerance %.3g", args + (INFO_INCREMENT, INFO_TOLERANCE)))
+                out.append((text + ": " + unknown + " %.3g (tolerance %.3g)", args + (INFO_INCREMENT, INFO_TOLERANCE)))
     return tuple(out)
 
 

@@ -66,40 +66,44 @@ def test_the_steps_after_the_torque_cut_converge_at_the_full_step(reference, pre
     assert errors["rod_midpoint_deflection"] < 0.02 and errors["crank_angle"] < 1e-3, errors
 
 
-def _four_ms_across_the_cut(**options):
+#: a fixed step too large for one interval of the damped slider-crank after its torque cut
+LONG_STEP = 6e-3
+
+
+def _long_steps_across_the_cut(**options):
     system = MECHANISMS["slider-crank"](model="D", crank_damping=1e-4, rod_damping=1e-4)
-    return Simulation(system, h_max=4e-3, rho_inf=0.9, predictor="constant", **options)
+    return Simulation(system, h_max=LONG_STEP, rho_inf=0.9, predictor="constant", **options)
 
 
 def test_a_failed_fixed_step_is_halved_and_grows_back():
-    """4 ms steps are too large for the step after the torque cut only: there Newton fails, the step is
-    halved, and after four successes it is back at 4 ms; the run completes with the shortened steps
+    """6 ms steps are too large for one interval only, after the torque cut: there Newton fails, the step is
+    halved, and after four successes it grows back to 6 ms; the run completes with the shortened steps
     counted. Without halving the same run stops there."""
-    sim = _four_ms_across_the_cut()
-    result = sim.run(1.6, dt_out=4e-3)
+    sim = _long_steps_across_the_cut()
+    result = sim.run(1.6, dt_out=LONG_STEP)
     counters = sim.integrator.counters
     assert counters["rejected"] >= 1 and 4 <= counters["shortened"] <= 8 * counters["rejected"], counters
-    assert counters["steps"] <= 400 + 2 * counters["shortened"]
+    assert counters["steps"] <= round(1.6 / LONG_STEP) + 1 + 2 * counters["shortened"]
     assert np.all(np.isfinite(result["rod_midpoint_deflection"])) and np.all(np.diff(result["crank_angle"]) > 0)
     with pytest.raises(RuntimeError, match="Newton iteration"):
-        _four_ms_across_the_cut(max_halvings=0).run(1.6, dt_out=4e-3)
+        _long_steps_across_the_cut(max_halvings=0).run(1.6, dt_out=LONG_STEP)
 
 
 def test_a_halved_step_carries_over_and_restores_with_the_state():
     """The halved step carries over to the next communication step and is part of the state: a state saved
     while it is halved continues bit-identically after a restore."""
-    sim = _four_ms_across_the_cut()
+    sim = _long_steps_across_the_cut()
     k = 0
     while sim.integrator.counters["rejected"] == 0 and k < 200:
         k += 1
-        assert sim.advance_to(k * 4e-3).success
-    assert 0 < sim.state.extra["h_halved"] < 4e-3
+        assert sim.advance_to(k * LONG_STEP).success
+    assert 0 < sim.state.extra["h_halved"] < LONG_STEP
     saved = sim.get_state()
 
     def go():
         out = []
         for j in range(k + 1, k + 7):
-            assert sim.advance_to(j * 4e-3).success
+            assert sim.advance_to(j * LONG_STEP).success
             out.append(list(sim.outputs().values()))
         return np.array(out)
     first = go()
@@ -208,8 +212,8 @@ def test_a_newton_failure_names_the_unknown_and_by_how_much():
     assert not results[0].success and results[0].message == results[1].message, [r.message for r in results]
     message = results[0].message
     assert message.startswith("Newton iteration did not converge in 1 iterations at t=0.001 ")
-    unknown = message.split("): ")[1].split(" > ")[0].rsplit(" ", 1)[0]
+    unknown = message.split("): ")[1].split(" (tolerance ")[0].rsplit(" ", 1)[0]
     assert unknown in UNKNOWNS, message
-    increment = float(message.split(" > ")[0].rsplit(" ", 1)[1])
-    tolerance = float(message.rsplit("tolerance ", 1)[1])
+    increment = float(message.split(" (tolerance ")[0].rsplit(" ", 1)[1])
+    tolerance = float(message.rsplit("(tolerance ", 1)[1].rstrip(")"))
     assert increment > tolerance > 0.0
