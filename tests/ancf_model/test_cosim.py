@@ -226,12 +226,14 @@ def test_a_rejected_step_and_its_retry_equal_the_smaller_step(dist):
 
 def test_a_diverging_cosimulation_ends_with_a_message_and_finite_rows(dist, tmp_path):
     """The user's gains (kp 0.01, ki 0.1, 20 ms filter) with a 1 N m torque limit and Jacobi at a 10 ms
-    step diverge (the rod's vibration grows until SliderCrank fails, however short its steps): the run ends with
-    CoSimulationError naming the FMU, the time and the reason, and its rows (what the command line writes
-    to the CSV) are all finite. (With the default 0.01 N m limit the same loop ends in a bounded limit
-    cycle.)"""
+    step, the plant integrated with rho_inf 0.9 and 1 ms steps (its high frequencies barely damped; at the
+    FMU's default the loop stays bounded), diverge (the rod's vibration grows until SliderCrank fails, however
+    short its steps): the run ends with CoSimulationError naming the FMU, the time and the reason, and its rows
+    (what the command line writes to the CSV) are all finite. (With the default 0.01 N m limit the same loop
+    ends in a bounded limit cycle.)"""
     from ancf_model.cosim import finite_rows
-    cosim = speed_loop(controller=dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1, torque_limit=1.0), backend="fmu",
+    cosim = speed_loop(plant=dict(rho_inf=0.9, h_max=1e-3),
+                       controller=dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1, torque_limit=1.0), backend="fmu",
                        fmu_dir=dist)
     try:
         with pytest.raises(CoSimulationError) as exc:
@@ -293,15 +295,16 @@ def test_the_default_loop_settles_to_each_setpoint_and_stays_quiet(step):
 @pytest.mark.parametrize("scheme, step", [("jacobi", 1.6e-3), ("jacobi", 1e-2), ("gauss_seidel", 1e-2)])
 def test_the_default_loop_does_not_grow_over_100_s(scheme, step):
     """The default loop (in-process slaves, the FMUs' law) for 100 s: the crank speed's vibration per second
-    in 80-100 s is no larger than in 40-60 s (the 5 rad/s hold); the previous default law (one 0.5 s filter
-    stage) at Jacobi 10 ms grew by more than 20 % over the same 40 s."""
-    def growth(controller):
-        r = speed_loop(controller=controller).run(100.0, step, scheme=scheme)
+    in 80-100 s is no larger than in 40-60 s (the 5 rad/s hold). The measure sees growth: the previous default
+    law (one 0.5 s filter stage) at Jacobi 10 ms around the plant integrated as it used to be (rho_inf 0.9,
+    1 ms steps: its high frequencies barely damped) grew by more than 20 % over the same 40 s."""
+    def growth(controller, plant=None):
+        r = speed_loop(plant=plant, controller=controller).run(100.0, step, scheme=scheme)
         v = vibration(r["time"], r["SliderCrank.crank_speed"])
         return v[80:100].max() / v[40:60].max()
     assert growth(None) < 1.0
     if (scheme, step) == ("jacobi", 1e-2):
-        assert growth(dict(kp=2e-3, ki=1e-3, t_filter=0.5, filter_order=1)) > 1.2
+        assert growth(dict(kp=2e-3, ki=1e-3, t_filter=0.5, filter_order=1), dict(rho_inf=0.9, h_max=1e-3)) > 1.2
 
 
 def test_the_spin_up_loop_tracks_eq56_and_deflects_as_the_prescribed_motion():

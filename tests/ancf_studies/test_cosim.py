@@ -94,27 +94,35 @@ def test_the_linearised_plant_has_the_rigid_slider_crank_inertia():
 
 
 def test_the_linear_loop_predicts_where_gauss_seidel_breaks():
-    """The user's gains (kp 0.01, ki 0.1, 20 ms filter) around the slider-crank at the FMU's defaults: the
-    linearised loop (at the dead centre, generalised-alpha as in the FMU) is stable with Gauss-Seidel at 1 ms
-    and grows at 2 ms; so does the co-simulation: at 1 ms the crank speed's vibration stays below 0.1 rad/s
-    (2.5 % of the 4 rad/s setpoint) over 5 s; at 2 ms it passes that, or the master reports divergence."""
+    """The user's gains (kp 0.01, ki 0.1, 20 ms filter) around the slider-crank at the FMU's mesh: the
+    linearised loop (at the dead centre, generalised-alpha with the plant's rho_inf and h_max) predicts the
+    co-simulation with Gauss-Seidel at 1 and 2 ms: where it grows, the crank speed's vibration passes 0.1 rad/s
+    (2.5 % of the 4 rad/s setpoint) within 5 s or the master reports divergence; where it decays, it stays
+    below. Integrated as the FMU used to (rho_inf 0.9, 1 ms steps) the loop is stable at 1 ms and grows at
+    2 ms; at the FMU's default (rho_inf 0.7) it is stable at both."""
     from ancf_studies.cosim.linear import growth_rate, plant_modes
     from ancf_model.cosim.loops import _split_plant
     from ancf_model.mechanisms import slider_crank
-    s = slider_crank(crank_torque="input", **_split_plant("SliderCrank", None)[0]).finalize()
-    modes = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
     user = dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1)
-    rates = {h: growth_rate(modes, user["kp"], user["ki"], user["t_filter"], h, "gauss_seidel")[0] for h in (1e-3, 2e-3)}
-    assert rates[1e-3] < 0 < rates[2e-3]
-    for h, grows in ((1e-3, False), (2e-3, True)):
-        cosim = speed_loop(controller=dict(user, torque_limit=1.0))
-        try:
-            result = cosim.run(5.0, h, scheme="gauss_seidel")
-        except CoSimulationError as exc:
-            assert grows, exc
-            continue
-        vib = vibration(result["time"], result["SliderCrank.crank_speed"], window=0.02)
-        assert (vib.max() > 0.1) == grows, (h, vib)
+    predicted = {}
+    for label, plant in (("previous", dict(rho_inf=0.9, h_max=1e-3)), ("default", {})):
+        mech, integ = _split_plant("SliderCrank", plant)
+        s = slider_crank(crank_torque="input", **mech).finalize()
+        modes = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
+        for h in (1e-3, 2e-3):
+            rate = growth_rate(modes, user["kp"], user["ki"], user["t_filter"], h, "gauss_seidel",
+                               h_max=integ["h_max"], rho_inf=integ["rho_inf"])[0]
+            grows = predicted[label, h] = rate > 0
+            cosim = speed_loop(plant=plant, controller=dict(user, torque_limit=1.0))
+            try:
+                result = cosim.run(5.0, h, scheme="gauss_seidel")
+            except CoSimulationError as exc:
+                assert grows, (label, h, exc)
+                continue
+            vib = vibration(result["time"], result["SliderCrank.crank_speed"], window=0.02)
+            assert (vib.max() > 0.1) == grows, (label, h, vib.max())
+    assert predicted == {("previous", 1e-3): False, ("previous", 2e-3): True,
+                         ("default", 1e-3): False, ("default", 2e-3): False}
 
 
 def test_the_rho_09_growth_came_from_the_step_start_after_an_input_change():

@@ -93,10 +93,11 @@ def _libc_format(text, args):
 
 
 def test_a_failed_step_keeps_the_last_good_state_and_says_why(cfuncs):
-    """A torque far beyond what the rod takes (1e4 N m): the step fails (the rod tears), S and SI are as
-    before the call (the counters excepted), the outputs too, and the message (C's snprintf on the template
-    or Python's format_message: the same text) names the failure; Simulation says the same. The state
-    stays good: the run continues as one that never failed."""
+    """A torque far beyond what the rod takes (1e4 N m): the step fails (the rod tears, or on the default mesh
+    Newton fails first, even at the shortest step), S and SI are as before the call (the counters excepted),
+    the outputs too, and the message (C's snprintf on the template or Python's format_message: the same text)
+    names the failure; Simulation says the same. The state stays good: the run continues as one that never
+    failed."""
     sim, twin = slider_crank_default(), slider_crank_default()
     caller = _started(cfuncs, sim)
     lockstep(sim, caller, 100, 1e-3, lambda t: {"crank_torque": TORQUE(t)})
@@ -114,7 +115,8 @@ def test_a_failed_step_keeps_the_last_good_state_and_says_why(cfuncs):
     text, args = TEMPLATES[int(caller.info[INFO_MESSAGE])]
     message = format_message(caller.info)
     assert _libc_format(text, [caller.info[a] for a in args]) == message
-    assert "the model tears apart" in message and f"t={caller.info[INFO_FAIL_T]:.6g}" in message
+    assert ("the model tears apart" in message or message.startswith("Newton iteration")) \
+        and f"t={caller.info[INFO_FAIL_T]:.6g}" in message
     sim.set_input("crank_torque", 1e4)
     result = sim.advance_to(t + 1e-2)
     assert not result.success and result.message == message and sim.t == t
