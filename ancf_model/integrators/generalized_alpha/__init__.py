@@ -7,11 +7,14 @@ Parameters from the spectral radius at infinity rho_inf in [0, 1]:
 Recurrences with the pseudo-acceleration abar:
     z1 = z0 + h v0 + h^2 (1/2 - beta) abar0 + h^2 beta abar1,   v1 = v0 + h (1 - gamma) abar0 + h gamma abar1,
     (1 - alpha_m) abar1 + alpha_m abar0 = (1 - alpha_f) a1 + alpha_f a0,
-and the equations of motion and constraints hold at t1 (index-3 form). Newton stops when the increment
-(or its extrapolation for a contracting modified Newton) is below ``newton_tol`` times the step's
-displacement |z1 - z0|: an absolute tolerance would let velocity errors of 2/h times that amount into
-small-amplitude motions (the tolerance's floor is 1e-15 of the coordinates' size; an iteration that
-stagnates below 1e-13 of it has reached round-off). Newton works on (dz, beta h^2 dlambda) with the iteration matrix
+and the equations of motion and constraints hold at t1 (index-3 form). Newton stops when every unknown has
+converged (``newton.ga_sizes``): the increment of the coordinates (or its extrapolation for a contracting
+modified Newton) is below ``newton_tol`` times the step's displacement |z1 - z0| (an absolute tolerance
+would let velocity errors of 2/h times that amount into small-amplitude motions; the tolerance's floor is
+1e-15 of the coordinates' size; an iteration that stagnates below 1e-13 of it has reached round-off), those
+of the velocities and the multipliers are below ``newton_tol`` relative to their size, and the
+mass-weighted residual is below the coordinates' tolerance; a step that does not converge names the
+unknown that did not, its size and its tolerance. Newton works on (dz, beta h^2 dlambda) with the iteration matrix
 [[M (1-alpha_m)/(1-alpha_f) + beta h^2 (K + H_lambda) + gamma h D, G^T], [G, 0]] (D: damping).
 
 The LU factors of the iteration matrix are reused across iterations and steps (modified Newton) while
