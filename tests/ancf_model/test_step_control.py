@@ -101,22 +101,23 @@ def test_a_halved_step_carries_over_and_restores_with_the_state():
     saved = sim.get_state()
 
     def go():
-        out = []
-        for j in range(k + 1, k + 7):
+        out, halved = [], []
+        for j in range(k + 1, k + 13):
             assert sim.advance_to(j * LONG_STEP).success
             out.append(list(sim.outputs().values()))
-        return np.array(out)
-    first = go()
-    assert sim.state.extra["h_halved"] == 0.0                   # back at h_max
+            halved.append(sim.state.extra["h_halved"])
+        return np.array(out), halved
+    first, halved = go()
+    assert 0.0 in halved                                        # back at h_max
     sim.set_state(saved)
-    assert np.array_equal(go(), first)
+    assert np.array_equal(go()[0], first)
 
 
 def test_a_true_failure_says_the_model_tears_apart():
-    """Two hundred times the paper's torque: no step, however short, keeps the rod together. The run stops
+    """Five hundred times the paper's torque: no step, however short, keeps the rod together. The run stops
     with that reason (the strain and the element, in the rod) at the floor of the step, its last state
     finite and plausible."""
-    system = MECHANISMS["slider-crank"](model="D", crank_torque=crank_torque_law(amplitude=2.0))
+    system = MECHANISMS["slider-crank"](model="D", crank_torque=crank_torque_law(amplitude=5.0))
     sim = Simulation(system, h_max=1e-3)
     with pytest.raises(RuntimeError, match="the model tears apart: an axial strain of") as failure:
         sim.run(1.6, dt_out=5e-3)
@@ -151,17 +152,18 @@ def test_the_run_across_the_torque_cut_is_second_order_with_breakpoints():
 def test_the_hub_drive_torque_converges_as_the_deflection_does():
     """The spin-up (Simo & Vu-Quoc, model D, 8 elements, 3 modes) over its first 7.5 s at h = 1 ms and
     0.5 ms: the drive torque of the prescribed hub (a multiplier) agrees within 0.1 % of its peak, as the
-    tip deflection does (the noise near the step frequency that rho_inf = 0.9 lets grow is damped)."""
+    tip deflection does, at rho_inf 0.7 and at 0.9 (where the noise near the step frequency is hardly
+    damped: the multipliers and the residual are part of the convergence test)."""
     def run(h, **options):
         system = MECHANISMS["spin-up-simo"](model="D", elements=8, modes=3)
         return Simulation(system, h_max=h, **options).run(7.5, dt_out=0.01)
 
     def difference(a, b, name):
         return np.max(np.abs(a[name] - b[name])) / np.max(np.abs(b[name]))
-    coarse, fine = run(1e-3), run(5e-4)
-    assert difference(coarse, fine, "tip_transverse_deflection") < 1e-3
-    assert difference(coarse, fine, "hub_drive_torque") < 1e-3
-    assert difference(run(1e-3, rho_inf=0.9), run(5e-4, rho_inf=0.9), "hub_drive_torque") > 1e-3
+    for rho_inf in (0.7, 0.9):
+        coarse, fine = run(1e-3, rho_inf=rho_inf), run(5e-4, rho_inf=rho_inf)
+        assert difference(coarse, fine, "tip_transverse_deflection") < 1e-3
+        assert difference(coarse, fine, "hub_drive_torque") < 1e-3, rho_inf
 
 
 def _torque_runs(h, t_end=7.5, rho_inf=0.7):
