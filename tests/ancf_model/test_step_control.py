@@ -6,7 +6,7 @@ import pytest
 
 from ancf_model.drives import crank_torque_law
 from ancf_model.mechanisms import MECHANISMS
-from ancf_model.native.abi import PLAUSIBLE_STRAIN
+from ancf_model.native.abi import PLAUSIBLE_STRAIN, UNKNOWNS
 from ancf_model.simulation import Simulation
 
 COMMUNICATION = 1.6e-3
@@ -66,53 +66,58 @@ def test_the_steps_after_the_torque_cut_converge_at_the_full_step(reference, pre
     assert errors["rod_midpoint_deflection"] < 0.02 and errors["crank_angle"] < 1e-3, errors
 
 
-def _four_ms_across_the_cut(**options):
+#: a fixed step too large for one interval of the damped slider-crank after its torque cut
+LONG_STEP = 6e-3
+
+
+def _long_steps_across_the_cut(**options):
     system = MECHANISMS["slider-crank"](model="D", crank_damping=1e-4, rod_damping=1e-4)
-    return Simulation(system, h_max=4e-3, rho_inf=0.9, predictor="constant", **options)
+    return Simulation(system, h_max=LONG_STEP, rho_inf=0.9, predictor="constant", **options)
 
 
 def test_a_failed_fixed_step_is_halved_and_grows_back():
-    """4 ms steps are too large for the step after the torque cut only: there Newton fails, the step is
-    halved, and after four successes it is back at 4 ms; the run completes with the shortened steps
+    """6 ms steps are too large for one interval only, after the torque cut: there Newton fails, the step is
+    halved, and after four successes it grows back to 6 ms; the run completes with the shortened steps
     counted. Without halving the same run stops there."""
-    sim = _four_ms_across_the_cut()
-    result = sim.run(1.6, dt_out=4e-3)
+    sim = _long_steps_across_the_cut()
+    result = sim.run(1.6, dt_out=LONG_STEP)
     counters = sim.integrator.counters
     assert counters["rejected"] >= 1 and 4 <= counters["shortened"] <= 8 * counters["rejected"], counters
-    assert counters["steps"] <= 400 + 2 * counters["shortened"]
+    assert counters["steps"] <= round(1.6 / LONG_STEP) + 1 + 2 * counters["shortened"]
     assert np.all(np.isfinite(result["rod_midpoint_deflection"])) and np.all(np.diff(result["crank_angle"]) > 0)
     with pytest.raises(RuntimeError, match="Newton iteration"):
-        _four_ms_across_the_cut(max_halvings=0).run(1.6, dt_out=4e-3)
+        _long_steps_across_the_cut(max_halvings=0).run(1.6, dt_out=LONG_STEP)
 
 
 def test_a_halved_step_carries_over_and_restores_with_the_state():
     """The halved step carries over to the next communication step and is part of the state: a state saved
     while it is halved continues bit-identically after a restore."""
-    sim = _four_ms_across_the_cut()
+    sim = _long_steps_across_the_cut()
     k = 0
     while sim.integrator.counters["rejected"] == 0 and k < 200:
         k += 1
-        assert sim.advance_to(k * 4e-3).success
-    assert 0 < sim.state.extra["h_halved"] < 4e-3
+        assert sim.advance_to(k * LONG_STEP).success
+    assert 0 < sim.state.extra["h_halved"] < LONG_STEP
     saved = sim.get_state()
 
     def go():
-        out = []
-        for j in range(k + 1, k + 7):
-            assert sim.advance_to(j * 4e-3).success
+        out, halved = [], []
+        for j in range(k + 1, k + 13):
+            assert sim.advance_to(j * LONG_STEP).success
             out.append(list(sim.outputs().values()))
-        return np.array(out)
-    first = go()
-    assert sim.state.extra["h_halved"] == 0.0                   # back at h_max
+            halved.append(sim.state.extra["h_halved"])
+        return np.array(out), halved
+    first, halved = go()
+    assert 0.0 in halved                                        # back at h_max
     sim.set_state(saved)
-    assert np.array_equal(go(), first)
+    assert np.array_equal(go()[0], first)
 
 
 def test_a_true_failure_says_the_model_tears_apart():
-    """Two hundred times the paper's torque: no step, however short, keeps the rod together. The run stops
+    """Five hundred times the paper's torque: no step, however short, keeps the rod together. The run stops
     with that reason (the strain and the element, in the rod) at the floor of the step, its last state
     finite and plausible."""
-    system = MECHANISMS["slider-crank"](model="D", crank_torque=crank_torque_law(amplitude=2.0))
+    system = MECHANISMS["slider-crank"](model="D", crank_torque=crank_torque_law(amplitude=5.0))
     sim = Simulation(system, h_max=1e-3)
     with pytest.raises(RuntimeError, match="the model tears apart: an axial strain of") as failure:
         sim.run(1.6, dt_out=5e-3)
@@ -147,14 +152,70 @@ def test_the_run_across_the_torque_cut_is_second_order_with_breakpoints():
 def test_the_hub_drive_torque_converges_as_the_deflection_does():
     """The spin-up (Simo & Vu-Quoc, model D, 8 elements, 3 modes) over its first 7.5 s at h = 1 ms and
     0.5 ms: the drive torque of the prescribed hub (a multiplier) agrees within 0.1 % of its peak, as the
-    tip deflection does (the noise near the step frequency that rho_inf = 0.9 lets grow is damped)."""
+    tip deflection does, at rho_inf 0.7 and at 0.9 (where the noise near the step frequency is hardly
+    damped: the multipliers and the residual are part of the convergence test)."""
     def run(h, **options):
         system = MECHANISMS["spin-up-simo"](model="D", elements=8, modes=3)
         return Simulation(system, h_max=h, **options).run(7.5, dt_out=0.01)
 
     def difference(a, b, name):
         return np.max(np.abs(a[name] - b[name])) / np.max(np.abs(b[name]))
-    coarse, fine = run(1e-3), run(5e-4)
-    assert difference(coarse, fine, "tip_transverse_deflection") < 1e-3
-    assert difference(coarse, fine, "hub_drive_torque") < 1e-3
-    assert difference(run(1e-3, rho_inf=0.9), run(5e-4, rho_inf=0.9), "hub_drive_torque") > 1e-3
+    for rho_inf in (0.7, 0.9):
+        coarse, fine = run(1e-3, rho_inf=rho_inf), run(5e-4, rho_inf=rho_inf)
+        assert difference(coarse, fine, "tip_transverse_deflection") < 1e-3
+        assert difference(coarse, fine, "hub_drive_torque") < 1e-3, rho_inf
+
+
+def _torque_runs(h, t_end=7.5, rho_inf=0.7):
+    """The spin-up (Simo & Vu-Quoc, model D, 8 elements, 3 modes) at h and h/2 over its first 7.5 s (the
+    drive torque peaks at 7.5 s), both sampled at every step of the coarser run."""
+    def run(step):
+        system = MECHANISMS["spin-up-simo"](model="D", elements=8, modes=3)
+        return Simulation(system, h_max=step, rho_inf=rho_inf).run(t_end, dt_out=h)
+    return run(h), run(h / 2)
+
+
+def _difference(a, b, name):
+    return np.max(np.abs(a[name] - b[name])) / np.max(np.abs(b[name]))
+
+
+def _high_frequency(result, name, h, f_cut=200.0):
+    """RMS of the content of ``name`` above ``f_cut`` (the spin-up's bending modes are below 20 Hz; noise at
+    a period of a few steps is at 1/(4 h) and above), detrended and Hann-windowed, relative to its peak."""
+    y = result[name]
+    n = y.size
+    k = np.arange(n)
+    w = np.hanning(n)
+    spectrum = np.fft.rfft((y - np.polyval(np.polyfit(k, y, 3), k)) * w)
+    f = np.fft.rfftfreq(n, h)
+    return np.sqrt(2.0 * np.sum(np.abs(spectrum[f > f_cut]) ** 2) / (n * np.sum(w ** 2))) / np.max(np.abs(y))
+
+
+def test_the_hub_drive_torque_at_a_quarter_millisecond_has_no_step_frequency_noise():
+    """h = 0.25 ms against 0.125 ms: the drive torque (a multiplier) agrees within 0.1 % of its peak, or
+    within twice the tip deflection's relative difference, and its content above 200 Hz is below 1e-5 of its
+    peak in both runs: the multipliers and the residual are part of the Newton iteration's convergence test."""
+    coarse, fine = _torque_runs(2.5e-4)
+    tip = _difference(coarse, fine, "tip_transverse_deflection")
+    torque = _difference(coarse, fine, "hub_drive_torque")
+    assert torque < max(1e-3, 2.0 * tip), (torque, tip)
+    for result in (coarse, fine):
+        assert _high_frequency(result, "hub_drive_torque", 2.5e-4) < 1e-5
+
+
+def test_a_newton_failure_names_the_unknown_and_by_how_much():
+    """One Newton iteration per step and no halving: the first step of the slider-crank fails, and the message
+    names the unknown that did not converge, its increment and its tolerance (the increment above it); the
+    compiled path and the Python one (a Python torque function) say the same."""
+    sims = [Simulation(MECHANISMS["slider-crank"](model="B", crank_torque=torque), h_max=1e-3, max_iterations=1,
+                       max_halvings=0) for torque in (crank_torque_law(), lambda t: crank_torque_law()(t))]
+    assert sims[0].native and not sims[1].native
+    results = [sim.advance_to(0.01) for sim in sims]
+    assert not results[0].success and results[0].message == results[1].message, [r.message for r in results]
+    message = results[0].message
+    assert message.startswith("Newton iteration did not converge in 1 iterations at t=0.001 ")
+    unknown = message.split("): ")[1].split(" (tolerance ")[0].rsplit(" ", 1)[0]
+    assert unknown in UNKNOWNS, message
+    increment = float(message.split(" (tolerance ")[0].rsplit(" ", 1)[1])
+    tolerance = float(message.rsplit("(tolerance ", 1)[1].rstrip(")"))
+    assert increment > tolerance > 0.0
