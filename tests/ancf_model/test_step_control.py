@@ -4,7 +4,7 @@ calls), with an input held over each, as a master drives the SliderCrank FMU."""
 import numpy as np
 import pytest
 
-from ancf_model.drives import crank_torque_law
+from ancf_model.drives import PythonLaw, crank_torque_law
 from ancf_model.mechanisms import MECHANISMS
 from ancf_model.native.abi import PLAUSIBLE_STRAIN, UNKNOWNS
 from ancf_model.simulation import Simulation
@@ -206,9 +206,10 @@ def test_the_hub_drive_torque_at_a_quarter_millisecond_has_no_step_frequency_noi
 def test_a_newton_failure_names_the_unknown_and_by_how_much():
     """One Newton iteration per step and no halving: the first step of the slider-crank fails, and the message
     names the unknown that did not converge, its increment and its tolerance (the increment above it); the
-    compiled path and the Python one (a Python torque function) say the same."""
+    compiled path and the per-step Python one (a Python torque function) say the same."""
+    python_torque = PythonLaw(lambda t: crank_torque_law()(t), evaluation="step")
     sims = [Simulation(MECHANISMS["slider-crank"](model="B", crank_torque=torque), h_max=1e-3, max_iterations=1,
-                       max_halvings=0) for torque in (crank_torque_law(), lambda t: crank_torque_law()(t))]
+                       max_halvings=0) for torque in (crank_torque_law(), python_torque)]
     assert sims[0].native and not sims[1].native
     results = [sim.advance_to(0.01) for sim in sims]
     assert not results[0].success and results[0].message == results[1].message, [r.message for r in results]
