@@ -13,6 +13,11 @@ fmi2SetRealInputDerivatives). ``get_state``/``set_state`` copy the whole state (
 held inputs and the integrator's reusable factorization), so a restored simulation continues
 bit-identically; ``serialize_state``/``deserialize_state`` do the same through bytes.
 
+``enable_error_estimate(output)`` keeps a run-time estimate of that output's relative error
+(``error_estimate.OutputErrorEstimate``: the error accumulated so far over the largest |y| so far, the
+phase error of the time step and of the beam mesh), sampled after every ``advance_to`` and at every output
+time of ``run``; ``error_estimate`` reads it (None when not enabled). It is part of the state.
+
 Generalized-alpha on a system whose laws and outputs are all compiled (the FMUs' case and most runs) runs
 on the native entries (``native``): the state is the flat buffers S, SI of the system's plan and
 ``advance_to`` is one ``mechanism_step``, the same arithmetic as an FMU's C core calling the entry.
@@ -25,6 +30,7 @@ import time
 
 import numpy as np
 
+from .error_estimate import OutputErrorEstimate
 from .integrators import METHODS, StepResult, make_integrator
 from .native.abi import OK
 from .native.engine import NativeMechanism
@@ -47,6 +53,7 @@ class Simulation:
         self._native = None if native_reason(self.system, self.integrator) else \
             NativeMechanism(self.system, self.integrator, self.t0)
         self._last = {}
+        self._estimate = None
         if self._native is not None:
             self.integrator._cnt = self._native.counters       # the counters live in the state's SI
         else:
@@ -74,6 +81,19 @@ class Simulation:
         else:
             self._state = state
 
+    def enable_error_estimate(self, output, mesh=True):
+        """Estimate the relative error of ``output`` from now on (``error_estimate``; ``mesh``: with the beam
+        mesh's term); returns the ``OutputErrorEstimate``. ValueError for an unknown output or a method other
+        than generalized_alpha."""
+        self._estimate = OutputErrorEstimate.for_output(self.system, self.integrator, output, mesh)
+        self._estimate.update(self.t, self.outputs()[output])
+        return self._estimate
+
+    @property
+    def error_estimate(self):
+        """The estimated relative error of the output ``enable_error_estimate`` named (None if not enabled)."""
+        return None if self._estimate is None else self._estimate.value
+
     def set_input(self, name, value, derivative=0.0):
         """Set input ``name`` to ``value`` at the current time, with slope ``derivative`` [unit/s] from now on."""
         self.system.held_inputs.set(name, value, derivative, self.t)
@@ -88,6 +108,8 @@ class Simulation:
             return StepResult(False, f"t_target must be finite and >= t={self.t}, got {t_target!r}", self.state)
         if self._native is not None:
             success, message, error = self._native.advance_to(float(t_target))
+            if success and self._estimate is not None:
+                self._estimate.update(self.t, self.outputs()[self._estimate.name])
             return _Result(success, message, error, self._native)
         # integrator states are never changed in place, so keeping the reference is a snapshot
         saved = (self.state, self.system.aux_state(), self._last)
@@ -99,6 +121,8 @@ class Simulation:
         if result.success:
             self.state = result.state
             self._last = self._evaluate_outputs()
+            if self._estimate is not None:
+                self._estimate.update(self.t, self._last[self._estimate.name])
         else:
             self.state, aux, self._last = saved
             self.system.set_aux_state(aux)
@@ -117,12 +141,20 @@ class Simulation:
         return out
 
     def get_state(self):
+        """The whole state (with the error estimate's, when enabled, as a last element)."""
         s = self.system
         if self._native is not None:
-            return ("native",) + self._native.get_state() + (s.held_inputs.get_state(),)
-        return self.state.copy(), s.aux_state(), s.held_inputs.get_state(), dict(self._last)
+            saved = ("native",) + self._native.get_state() + (s.held_inputs.get_state(),)
+        else:
+            saved = self.state.copy(), s.aux_state(), s.held_inputs.get_state(), dict(self._last)
+        return saved if self._estimate is None else saved + (("error_estimate", self._estimate.get_state()),)
 
     def set_state(self, saved):
+        if isinstance(saved, tuple) and saved and isinstance(saved[-1], tuple) and saved[-1][:1] == ("error_estimate",):
+            if self._estimate is None:
+                raise ValueError("the state holds an error estimate: enable_error_estimate first")
+            self._estimate.set_state(saved[-1][1])
+            saved = saved[:-1]
         if self._native is not None:
             if not (isinstance(saved, tuple) and len(saved) == 4 and isinstance(saved[0], str)):
                 raise ValueError("not a state of a simulation on the native entries (get_state)")
@@ -199,6 +231,10 @@ class Simulation:
             if reached:
                 native.y_last[:] = values[reached - 1]
             rows.extend([tk] + row for tk, row in zip(part[:reached], values.tolist()))
+            if self._estimate is not None:
+                k = names.index(self._estimate.name)
+                for tk, row in zip(part[:reached], values):
+                    self._estimate.update(tk, row[k])
             if status != OK:
                 raise RuntimeError(f"simulation failed: {message}")
             if progress is not None:

@@ -1,0 +1,116 @@
+"""The run-time error estimate (``ancf_model.error_estimate``): its coefficients against independent
+analyses, its time-discretisation part against the error a finer step shows on loads no selection was made
+on, and its behaviour as state (restore) and as a warning (once)."""
+import numpy as np
+import pytest
+import scipy.linalg
+
+from ancf_model import drives
+from ancf_model.error_estimate import (HERMITE_DISPERSION, OutputErrorEstimate, hermite_dispersion_coefficient,
+                                       period_error_coefficient)
+from ancf_model.integrators.generalized_alpha.method import ga_parameters
+from ancf_model.mechanisms import slider_crank
+from ancf_model.simulation import Simulation
+
+OUT = "rod_midpoint_deflection"
+
+
+def test_period_error_of_the_trapezoidal_rule():
+    """rho_inf = 1 is Newmark's average acceleration rule, whose relative period error is (w h)^2 / 12."""
+    assert period_error_coefficient(*ga_parameters(1.0)) == pytest.approx(1.0 / 12.0, rel=1e-3)
+
+
+def test_period_error_grows_with_the_numerical_damping():
+    """gamma > 1/2 (rho_inf < 1) adds to the period error of the trapezoidal rule."""
+    c = [period_error_coefficient(*ga_parameters(r)) for r in (1.0, 0.9, 0.5)]
+    assert c[0] < c[1] < c[2]
+
+
+def _hermite_frequencies(n, L=1.0):
+    """Bending frequencies of a pinned-pinned unit beam (E I = rho A = 1) of n cubic Hermite elements with
+    the consistent mass (textbook element matrices, independent of the library's)."""
+    h = L / n
+    k = np.array([[12, 6 * h, -12, 6 * h], [6 * h, 4 * h * h, -6 * h, 2 * h * h], [-12, -6 * h, 12, -6 * h],
+                  [6 * h, 2 * h * h, -6 * h, 4 * h * h]]) / h ** 3
+    m = h / 420 * np.array([[156, 22 * h, 54, -13 * h], [22 * h, 4 * h * h, 13 * h, -3 * h * h],
+                            [54, 13 * h, 156, -22 * h], [-13 * h, -3 * h * h, -22 * h, 4 * h * h]])
+    size = 2 * (n + 1)
+    K, M = np.zeros((size, size)), np.zeros((size, size))
+    for e in range(n):
+        K[2 * e:2 * e + 4, 2 * e:2 * e + 4] += k
+        M[2 * e:2 * e + 4, 2 * e:2 * e + 4] += m
+    free = [i for i in range(size) if i not in (0, size - 2)]
+    return np.sqrt(scipy.linalg.eigh(K[np.ix_(free, free)], M[np.ix_(free, free)], eigvals_only=True))
+
+
+def test_mesh_coefficient_is_the_hermite_dispersion():
+    """The relative frequency error of mode j of an 8-element beam is c_s w_j^2 (w_j = (j pi)^2)."""
+    w = _hermite_frequencies(8)
+    c_s = hermite_dispersion_coefficient(1.0 / 8, 1.0, 1.0, 1.0, 1.0)
+    for j in (1, 2):
+        exact = (j * np.pi) ** 2
+        assert w[j - 1] / exact - 1.0 == pytest.approx(c_s * exact ** 2, rel=0.05)
+    assert HERMITE_DISPERSION == 1440.0
+
+
+def _slider_crank(torque, h):
+    system = slider_crank("B", formulation="cma_average_strain", crank_elements=1, rod_elements=4, rod_modes=0,
+                          crank_torque=torque)
+    return Simulation(system, rho_inf=0.9, h_max=h)
+
+
+# loads unlike the measured cases of model selection (the paper's torque law at other amplitudes): a torque
+# that is never cut, and a ramp to a level held and then cut
+HELD_OUT = {"sustained": drives.crank_torque_law(0.01, 0.05, 100.0),
+            "ramp and cut": drives.RampStep(0.015, 0.4, 0.0, 0.9)}
+
+
+@pytest.mark.parametrize("case", sorted(HELD_OUT))
+def test_time_part_within_a_factor_3_of_the_step_error(case):
+    """The estimate's time-discretisation part against the difference from a run at a quarter of the step
+    (whose own error is a sixteenth): within a factor 3 either way."""
+    sim = _slider_crank(HELD_OUT[case], 1e-3)
+    sim.enable_error_estimate(OUT, mesh=False)
+    coarse = sim.run(1.6, dt_out=1e-3)
+    fine = _slider_crank(HELD_OUT[case], 2.5e-4).run(1.6, dt_out=1e-3)
+    error = np.max(np.abs(coarse[OUT] - fine[OUT])) / np.max(np.abs(fine[OUT]))
+    assert error / 3.0 < sim.error_estimate < 3.0 * error, (sim.error_estimate, error)
+
+
+def test_restoring_the_state_restores_the_estimate():
+    sim = _slider_crank(HELD_OUT["sustained"], 1e-3)
+    sim.enable_error_estimate(OUT)
+    sim.run(0.3, dt_out=1e-3)
+    saved, at = sim.get_state(), sim.error_estimate
+    sim.run(0.6, dt_out=1e-3)
+    later = sim.error_estimate
+    assert later > at
+    sim.set_state(saved)
+    assert sim.error_estimate == at
+    sim.run(0.6, dt_out=1e-3)
+    assert sim.error_estimate == later
+    sim.deserialize_state(sim.serialize_state(saved))
+    assert sim.error_estimate == at
+
+
+def test_passing_the_accuracy_is_reported_once():
+    """A coarse configuration (2 elements, 4 ms steps, advanced one communication step at a time) passes a
+    small accuracy: ``exceeded`` says so at one step, never again."""
+    system = slider_crank("B", formulation="cma_average_strain", crank_elements=1, rod_elements=2, rod_modes=0)
+    sim = Simulation(system, rho_inf=0.9, h_max=4e-3)
+    estimate = sim.enable_error_estimate(OUT)
+    accuracy, reports = 1e-3, []
+    for k in range(1, 401):
+        assert sim.advance_to(k * 4e-3).success
+        reports.append(estimate.exceeded(accuracy))
+    assert sum(reports) == 1 and sim.error_estimate > accuracy
+
+
+def test_bad_arguments_are_refused():
+    sim = _slider_crank(HELD_OUT["sustained"], 1e-3)
+    with pytest.raises(ValueError, match="output must be one of"):
+        sim.enable_error_estimate("no_such_output")
+    with pytest.raises(ValueError, match="h must be"):
+        OutputErrorEstimate(OUT, 0.0, *ga_parameters(0.9))
+    with pytest.raises(ValueError, match="state has 12 floats"):
+        OutputErrorEstimate(OUT, 1e-3, *ga_parameters(0.9)).set_state(np.zeros(3))
