@@ -303,12 +303,23 @@ def select_model(mechanism: str, output, tolerance: float, *, conditions=None, r
         e = best_any[1]
         raise ValueError(f"{name} = {tolerance:g} cannot be met for {what} of {mechanism} ({where}"
                          f"{', safety %g' % safety if safety != 1 else ''}): the best measured error is "
-                         f"{100 * e:.3g} % ({_describe_key(best_any[2])}); choose {name} >= {e * safety:.3g}")
+                         f"{100 * e:.3g} % ({_describe_key(best_any[2])}); choose {name} >= "
+                         f"{_round_up(e * safety):.3g}")
     cost, err, key, errors = best
     model, formulation, elements, modes, crank, method, h_max, rho_inf, tol, _ = key
     return Selection(mechanism, outputs, float(tolerance), float(safety), model or model_letter(formulation, modes),
                      formulation, int(elements), int(modes), crank, method, float(h_max), float(rho_inf), float(tol),
                      float(cost), float(err), errors, conds, case_list, candidates, feasible)
+
+
+def _round_up(x: float, digits: int = 3) -> float:
+    """x rounded up to ``digits`` significant digits: the smallest such value that is still >= x (a
+    tolerance named in a message must itself be accepted)."""
+    if not (math.isfinite(x) and x > 0):
+        return x
+    scale = 10.0 ** (math.floor(math.log10(x)) - digits + 1)
+    up = math.ceil(x / scale - 1e-9) * scale
+    return up if up >= x else up + scale
 
 
 def _describe_key(key) -> str:
