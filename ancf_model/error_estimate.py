@@ -30,6 +30,8 @@ import math
 
 import numpy as np
 
+from .compiled.jit import njit
+
 #: relative cut-off of the low-pass on y'': components above w_c h = 1/2 are taken as unresolved
 CUTOFF = 0.5
 #: cubic Hermite beam element, consistent mass: relative frequency error (k l)^4 / HERMITE_DISPERSION
@@ -82,6 +84,7 @@ class OutputErrorEstimate:
         self.time_coefficient = abs(period_error_coefficient(alpha_m, alpha_f, gamma, beta))
         self.mesh_coefficient = float(mesh)
         self._s = np.zeros(_SIZE)
+        self._t, self._y = np.zeros(1), np.zeros(1)        # one sample, for ``update``
 
     @classmethod
     def for_output(cls, system, integrator, name, mesh=True):
@@ -107,26 +110,13 @@ class OutputErrorEstimate:
 
     def update(self, t, y):
         """Take the output ``y`` at time ``t`` (after the last sample's time)."""
-        s = self._s
-        y = float(y)
-        s[_YMAX] = max(s[_YMAX], abs(y))
-        n = int(s[_N])
-        if n >= 2:
-            d1, d2 = t - s[_T1], s[_T1] - s[_T2]
-            if d1 <= 0.0 or d2 <= 0.0:
-                return
-            acc = 2.0 * ((y - s[_Y1]) / d1 - (s[_Y1] - s[_Y2]) / d2) / (d1 + d2)
-            alpha = 1.0 - math.exp(-CUTOFF * d1 / max(self.h, d1))       # w_c = CUTOFF / max(h, spacing)
-            if n == 2:
-                s[_S1] = s[_S2] = s[_LP] = acc
-            s[_S1] += alpha * (acc - s[_S1])
-            s[_S2] += alpha * (s[_S1] - s[_S2])
-            s[_SUM] += (self.time_coefficient * self.h ** 2 + self.mesh_coefficient) * abs(s[_S2] - s[_LP])
-            s[_LP] = s[_S2]
-            if s[_YMAX] > 0.0:
-                s[_EST] = s[_SUM] / s[_YMAX]
-        s[_T2], s[_Y2], s[_T1], s[_Y1] = s[_T1], s[_Y1], t, y
-        s[_N] = min(n + 1, 3)
+        self._t[0], self._y[0] = t, y
+        _accumulate(self._s, self._t, self._y, self.h, self.time_coefficient * self.h ** 2 + self.mesh_coefficient)
+
+    def update_many(self, times, values):
+        """``update`` for each of the samples (ascending ``times``) in turn."""
+        _accumulate(self._s, np.ascontiguousarray(times, dtype=float), np.ascontiguousarray(values, dtype=float),
+                    self.h, self.time_coefficient * self.h ** 2 + self.mesh_coefficient)
 
     def exceeded(self, accuracy) -> bool:
         """True the first time the estimate is above ``accuracy`` (then never again)."""
@@ -143,3 +133,31 @@ class OutputErrorEstimate:
         if state.shape != (_SIZE,):
             raise ValueError(f"an error estimate's state has {_SIZE} floats, got shape {state.shape}")
         self._s[:] = state
+
+
+@njit
+def _accumulate(s, times, values, h, coefficient):
+    """The samples (times, values) into the state s: y'' from three samples, its low-pass, the accumulated
+    coefficient |d(y'')| and the estimate (the module docstring)."""
+    for k in range(times.shape[0]):
+        t, y = times[k], values[k]
+        s[_YMAX] = max(s[_YMAX], abs(y))
+        n = int(s[_N])
+        if n >= 2:
+            d1, d2 = t - s[_T1], s[_T1] - s[_T2]
+            if d1 <= 0.0 or d2 <= 0.0:
+                continue
+            acc = 2.0 * ((y - s[_Y1]) / d1 - (s[_Y1] - s[_Y2]) / d2) / (d1 + d2)
+            alpha = 1.0 - math.exp(-CUTOFF * d1 / max(h, d1))       # w_c = CUTOFF / max(h, spacing)
+            if n == 2:
+                s[_S1] = acc
+                s[_S2] = acc
+                s[_LP] = acc
+            s[_S1] += alpha * (acc - s[_S1])
+            s[_S2] += alpha * (s[_S1] - s[_S2])
+            s[_SUM] += coefficient * abs(s[_S2] - s[_LP])
+            s[_LP] = s[_S2]
+            if s[_YMAX] > 0.0:
+                s[_EST] = s[_SUM] / s[_YMAX]
+        s[_T2], s[_Y2], s[_T1], s[_Y1] = s[_T1], s[_Y1], t, y
+        s[_N] = min(n + 1, 3)

@@ -86,6 +86,7 @@ class Simulation:
         mesh's term); returns the ``OutputErrorEstimate``. ValueError for an unknown output or a method other
         than generalized_alpha."""
         self._estimate = OutputErrorEstimate.for_output(self.system, self.integrator, output, mesh)
+        self._estimated = self._names.index(output)
         self._estimate.update(self.t, self.outputs()[output])
         return self._estimate
 
@@ -109,7 +110,7 @@ class Simulation:
         if self._native is not None:
             success, message, error = self._native.advance_to(float(t_target))
             if success and self._estimate is not None:
-                self._estimate.update(self.t, self.outputs()[self._estimate.name])
+                self._estimate.update(self.t, self._native.y_last[self._estimated])
             return _Result(success, message, error, self._native)
         # integrator states are never changed in place, so keeping the reference is a snapshot
         saved = (self.state, self.system.aux_state(), self._last)
@@ -232,9 +233,7 @@ class Simulation:
                 native.y_last[:] = values[reached - 1]
             rows.extend([tk] + row for tk, row in zip(part[:reached], values.tolist()))
             if self._estimate is not None:
-                k = names.index(self._estimate.name)
-                for tk, row in zip(part[:reached], values):
-                    self._estimate.update(tk, row[k])
+                self._estimate.update_many(part[:reached], values[:reached, self._estimated])
             if status != OK:
                 raise RuntimeError(f"simulation failed: {message}")
             if progress is not None:
