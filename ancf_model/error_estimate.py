@@ -22,7 +22,8 @@ estimate.
 What it does not cover: the error of the formulation itself (an approximate strain measure, the axial and
 bending coupling), which is neither a mesh nor a time-step effect; the mesh term of elements with modes
 (it is counted for conventional cubic elements only); and the error of holding an input over a
-communication step. docs/error-estimate.md states how the method was chosen and where it holds.
+communication step, which is estimated apart (``held_step``, ``held_input_cost``). docs/error-estimate.md
+states how the method was chosen and where it holds.
 """
 from __future__ import annotations
 
@@ -60,26 +61,32 @@ def hermite_dispersion_coefficient(element_length, youngs_modulus, second_moment
 
 
 # the state of an estimate: one float array (get_state / set_state)
-(_T1, _T2, _Y1, _Y2, _N, _S1, _S2, _LP, _SUM, _YMAX, _EST, _WARNED) = range(12)
-_SIZE = 12
+(_T1, _T2, _Y1, _Y2, _N, _S1, _S2, _LP, _SUM, _YMAX, _EST, _WARNED, _HELD, _HELD_WARNED, _CHANGING,
+ _LAGGING) = range(16)
+_SIZE = 16
 
 
 class OutputErrorEstimate:
     """The estimated relative error of output ``name`` so far: the accumulated error over max |y| so far.
 
     ``h``: the integrator's step; ``alpha_m, alpha_f, gamma, beta``: its parameters; ``mesh``: the
-    coefficient c_s of the beam that carries the output (0: the time discretisation alone).
+    coefficient c_s of the beam that carries the output (0: the time discretisation alone); ``scale``: a
+    magnitude of the output below which its peak so far is taken as ``scale`` (the ratios are not judged
+    on the first, tiny values of an output that starts from rest; an FMU's nominal value).
     ``update(t, y)`` after each accepted communication step (or output time); ``value`` is the estimate;
     ``exceeded(accuracy)`` is True exactly once, the first time the estimate passes ``accuracy``.
     The samples should be no farther apart than the output's fastest resolved oscillation allows
     (a few per period); ``Simulation`` samples after every ``advance_to`` and at every output time of ``run``.
     """
 
-    def __init__(self, name, h, alpha_m, alpha_f, gamma, beta, mesh=0.0):
+    def __init__(self, name, h, alpha_m, alpha_f, gamma, beta, mesh=0.0, scale=0.0):
         if not (math.isfinite(h) and h > 0.0):
             raise ValueError(f"h must be a finite number > 0, got {h!r}")
         if not (math.isfinite(mesh) and mesh >= 0.0):
             raise ValueError(f"mesh must be a finite number >= 0, got {mesh!r}")
+        if not (math.isfinite(scale) and scale >= 0.0):
+            raise ValueError(f"scale must be a finite number >= 0, got {scale!r}")
+        self.scale = float(scale)
         self.name, self.h = name, float(h)
         self.time_coefficient = abs(period_error_coefficient(alpha_m, alpha_f, gamma, beta))
         self.mesh_coefficient = float(mesh)
@@ -87,7 +94,7 @@ class OutputErrorEstimate:
         self._t, self._y = np.zeros(1), np.zeros(1)        # one sample, for ``update``
 
     @classmethod
-    def for_output(cls, system, integrator, name, mesh=True):
+    def for_output(cls, system, integrator, name, mesh=True, scale=0.0):
         """The estimate of output ``name`` of ``system`` under a ``GeneralizedAlpha`` integrator; with
         ``mesh`` the mesh term from the beam of a chord deflection or beam-point output (none for other
         outputs, or for elements with modes)."""
@@ -101,7 +108,7 @@ class OutputErrorEstimate:
             coefficient = hermite_dispersion_coefficient(beam.element.length, beam.youngs_modulus,
                                                          beam.second_moment, beam.density, beam.area)
         return cls(name, integrator.h_max, integrator.alpha_m, integrator.alpha_f, integrator.gamma,
-                   integrator.beta, coefficient)
+                   integrator.beta, coefficient, scale)
 
     @property
     def value(self) -> float:
@@ -111,12 +118,41 @@ class OutputErrorEstimate:
     def update(self, t, y):
         """Take the output ``y`` at time ``t`` (after the last sample's time)."""
         self._t[0], self._y[0] = t, y
-        _accumulate(self._s, self._t, self._y, self.h, self.time_coefficient * self.h ** 2 + self.mesh_coefficient)
+        _accumulate(self._s, self._t, self._y, self.h, self.time_coefficient * self.h ** 2 + self.mesh_coefficient,
+                    self.scale)
 
     def update_many(self, times, values):
         """``update`` for each of the samples (ascending ``times``) in turn."""
         _accumulate(self._s, np.ascontiguousarray(times, dtype=float), np.ascontiguousarray(values, dtype=float),
-                    self.h, self.time_coefficient * self.h ** 2 + self.mesh_coefficient)
+                    self.h, self.time_coefficient * self.h ** 2 + self.mesh_coefficient, self.scale)
+
+    @property
+    def held_input_cost(self) -> float:
+        """The largest estimated cost of holding the inputs over a communication step so far
+        (``held_step``), relative to the largest |y| so far."""
+        peak = max(self._s[_YMAX], self.scale)
+        return float(self._s[_HELD] / peak) if peak > 0.0 else 0.0
+
+    def held_step(self, changed, y):
+        """Before ``update(t, y)`` of a step over which the inputs were held: ``changed`` says whether
+        they had another value at its start than at the previous step's. A held input lags the input by
+        half a step, so the response lags by as much, and a motion that integrates the input keeps the lag
+        after the input settles: holding costs about half the output's change over a step. Counted from
+        the first time the inputs change on two steps in a row (an input that jumps and stays is held
+        exactly)."""
+        s = self._s
+        if changed and s[_CHANGING] != 0.0:
+            s[_LAGGING] = 1.0
+        if s[_LAGGING] != 0.0 and s[_N] >= 1.0:
+            s[_HELD] = max(s[_HELD], 0.5 * abs(y - s[_Y1]))          # absolute; relative in held_input_cost
+        s[_CHANGING] = 1.0 if changed else 0.0
+
+    def held_input_exceeded(self, accuracy) -> bool:
+        """True the first time ``held_input_cost`` is above ``accuracy`` (then never again)."""
+        if self._s[_HELD_WARNED] == 0.0 and self.held_input_cost > accuracy:
+            self._s[_HELD_WARNED] = 1.0
+            return True
+        return False
 
     def exceeded(self, accuracy) -> bool:
         """True the first time the estimate is above ``accuracy`` (then never again)."""
@@ -136,7 +172,7 @@ class OutputErrorEstimate:
 
 
 @njit
-def _accumulate(s, times, values, h, coefficient):
+def _accumulate(s, times, values, h, coefficient, scale):
     """The samples (times, values) into the state s: y'' from three samples, its low-pass, the accumulated
     coefficient |d(y'')| and the estimate (the module docstring)."""
     for k in range(times.shape[0]):
@@ -157,7 +193,8 @@ def _accumulate(s, times, values, h, coefficient):
             s[_S2] += alpha * (s[_S1] - s[_S2])
             s[_SUM] += coefficient * abs(s[_S2] - s[_LP])
             s[_LP] = s[_S2]
-            if s[_YMAX] > 0.0:
-                s[_EST] = s[_SUM] / s[_YMAX]
+            peak = max(s[_YMAX], scale)
+            if peak > 0.0:
+                s[_EST] = s[_SUM] / peak
         s[_T2], s[_Y2], s[_T1], s[_Y1] = s[_T1], s[_Y1], t, y
         s[_N] = min(n + 1, 3)

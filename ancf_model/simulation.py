@@ -81,14 +81,34 @@ class Simulation:
         else:
             self._state = state
 
-    def enable_error_estimate(self, output, mesh=True):
+    def enable_error_estimate(self, output, mesh=True, scale=0.0):
         """Estimate the relative error of ``output`` from now on (``error_estimate``; ``mesh``: with the beam
-        mesh's term); returns the ``OutputErrorEstimate``. ValueError for an unknown output or a method other
-        than generalized_alpha."""
-        self._estimate = OutputErrorEstimate.for_output(self.system, self.integrator, output, mesh)
+        mesh's term; ``scale``: the smallest peak the ratios are taken against, ``OutputErrorEstimate``);
+        returns the ``OutputErrorEstimate``. ValueError for an unknown output or a method other than
+        generalized_alpha."""
+        self._estimate = OutputErrorEstimate.for_output(self.system, self.integrator, output, mesh, scale)
         self._estimated = self._names.index(output)
+        self._held_before = self._inputs_now()[0]
         self._estimate.update(self.t, self.outputs()[output])
         return self._estimate
+
+    def _inputs_now(self):
+        """(values at t, any slope non-zero) of the inputs: what the next step holds."""
+        held = self.system.held_inputs
+        names = sorted(held.values)
+        return tuple(held.value(n, self.t) for n in names), any(held.slopes[n] != 0.0 for n in names)
+
+    def _sample(self, y, inputs):
+        values, sloped = inputs
+        self._estimate.held_step(not sloped and values != self._held_before, y)
+        self._held_before = values
+        self._estimate.update(self.t, y)
+
+    @property
+    def held_input_cost(self):
+        """The estimated cost of holding the inputs over the communication steps so far, relative to the
+        peak of the estimated output (``OutputErrorEstimate.held_step``; None if not enabled)."""
+        return None if self._estimate is None else self._estimate.held_input_cost
 
     @property
     def error_estimate(self):
@@ -107,10 +127,11 @@ class Simulation:
         """Advance to ``t_target`` (>= t). Returns the integrator's StepResult; rolls back on failure."""
         if not np.isfinite(t_target) or t_target < self.t:
             return StepResult(False, f"t_target must be finite and >= t={self.t}, got {t_target!r}", self.state)
+        inputs = self._inputs_now() if self._estimate is not None else None
         if self._native is not None:
             success, message, error = self._native.advance_to(float(t_target))
             if success and self._estimate is not None:
-                self._estimate.update(self.t, self._native.y_last[self._estimated])
+                self._sample(float(self._native.y_last[self._estimated]), inputs)
             return _Result(success, message, error, self._native)
         # integrator states are never changed in place, so keeping the reference is a snapshot
         saved = (self.state, self.system.aux_state(), self._last)
@@ -123,7 +144,7 @@ class Simulation:
             self.state = result.state
             self._last = self._evaluate_outputs()
             if self._estimate is not None:
-                self._estimate.update(self.t, self._last[self._estimate.name])
+                self._sample(self._last[self._estimate.name], inputs)
         else:
             self.state, aux, self._last = saved
             self.system.set_aux_state(aux)
@@ -156,6 +177,8 @@ class Simulation:
                 raise ValueError("the state holds an error estimate: enable_error_estimate first")
             self._estimate.set_state(saved[-1][1])
             saved = saved[:-1]
+            self.system.held_inputs.set_state(saved[-1] if self._native is not None else saved[2])
+            self._held_before = self._inputs_now()[0]       # held over the last step: its value at its start
         if self._native is not None:
             if not (isinstance(saved, tuple) and len(saved) == 4 and isinstance(saved[0], str)):
                 raise ValueError("not a state of a simulation on the native entries (get_state)")

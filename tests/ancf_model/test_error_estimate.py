@@ -112,5 +112,49 @@ def test_bad_arguments_are_refused():
         sim.enable_error_estimate("no_such_output")
     with pytest.raises(ValueError, match="h must be"):
         OutputErrorEstimate(OUT, 0.0, *ga_parameters(0.9))
-    with pytest.raises(ValueError, match="state has 12 floats"):
+    with pytest.raises(ValueError, match="state has 16 floats"):
         OutputErrorEstimate(OUT, 1e-3, *ga_parameters(0.9)).set_state(np.zeros(3))
+
+
+def _held_run(torque, slope, step, accuracy, held=True):
+    """The slider-crank with the torque set at every communication point, held (or with its slope):
+    (held-input cost, number of warnings, the output at every point)."""
+    system = slider_crank("B", formulation="cma_average_strain", crank_elements=1, rod_elements=4, rod_modes=0,
+                          crank_torque="input")
+    sim = Simulation(system, rho_inf=0.9, h_max=5e-4)
+    estimate = sim.enable_error_estimate(OUT, scale=1e-3)       # the FMU variable's nominal
+    warnings, ys = 0, [sim.outputs()[OUT]]
+    for k in range(int(round(1.6 / step))):
+        sim.set_input("crank_torque", torque(k * step), 0.0 if held else slope(k * step))
+        assert sim.advance_to((k + 1) * step).success
+        warnings += estimate.held_input_exceeded(accuracy)
+        ys.append(sim.outputs()[OUT])
+    return sim.held_input_cost, warnings, np.array(ys)
+
+
+def _sine(hz):
+    w = 2 * np.pi * hz
+    return (lambda t: 0.01 * np.sin(w * t)), (lambda t: 0.01 * w * np.cos(w * t))
+
+
+def test_holding_a_fast_input_is_reported_once_and_a_slow_one_not():
+    fast = _held_run(*_sine(8.0), 1e-2, 0.03)
+    slow = _held_run(*_sine(2.0), 1.6e-3, 0.03)
+    assert fast[1] == 1 and fast[0] > 0.03
+    assert slow[1] == 0 and slow[0] < 0.03
+
+
+def test_an_input_that_steps_and_stays_costs_nothing():
+    """A torque switched on and off at communication points is held exactly."""
+    cost, warnings, _ = _held_run(lambda t: 0.01 if t < 0.7 else 0.0, lambda t: 0.0, 1e-2, 1e-3)
+    assert cost == 0.0 and warnings == 0
+
+
+def test_the_held_input_cost_against_the_input_with_its_slope():
+    """A torque ramp (the crank integrates it) held over 10 ms against the same given with its slope: the
+    cost the rule names is within a factor 2 of the difference of the two runs."""
+    ramp, slope = (lambda t: 0.01 * min(t / 0.8, 1.0)), (lambda t: 0.01 / 0.8 if t < 0.8 else 0.0)
+    cost, _, held = _held_run(ramp, slope, 1e-2, 1.0)
+    _, _, linear = _held_run(ramp, slope, 1e-2, 1.0, held=False)
+    difference = np.max(np.abs(held - linear)) / np.max(np.abs(linear))
+    assert difference / 2 < cost < 2 * difference, (cost, difference)
