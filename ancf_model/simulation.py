@@ -16,7 +16,8 @@ bit-identically; ``serialize_state``/``deserialize_state`` do the same through b
 ``enable_error_estimate(output)`` keeps a run-time estimate of that output's relative error
 (``error_estimate.OutputErrorEstimate``: the error accumulated so far over the largest |y| so far, the
 phase error of the time step and of the beam mesh), sampled after every ``advance_to`` and at every output
-time of ``run``; ``error_estimate`` reads it (None when not enabled). It is part of the state.
+time of ``run``; ``error_estimate`` reads it (None when not enabled), ``held_input_cost`` the estimated cost of
+holding the inputs over the communication steps. Both are part of the state.
 
 Generalized-alpha on a system whose laws and outputs are all compiled (the FMUs' case and most runs) runs
 on the native entries (``native``): the state is the flat buffers S, SI of the system's plan and
@@ -93,10 +94,9 @@ class Simulation:
         return self._estimate
 
     def _inputs_now(self):
-        """(values at t, any slope non-zero) of the inputs: what the next step holds."""
+        """(values set, any slope non-zero) of the inputs: with no slope, what the next step holds."""
         held = self.system.held_inputs
-        names = sorted(held.values)
-        return tuple(held.value(n, self.t) for n in names), any(held.slopes[n] != 0.0 for n in names)
+        return tuple(held.values.values()), any(held.slopes.values())
 
     def _sample(self, y, inputs):
         values, sloped = inputs
