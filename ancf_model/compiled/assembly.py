@@ -102,7 +102,7 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
     nz = I[H_NZ]
     oz = I[H_ZIDX]
     pos = I[I[H_PERM]:I[H_PERM] + nz + I[H_NM]]
-    kv = I[H_KL] + I[H_KU]
+    kl = I[H_KL]
     KA, KB, N1, N2, GW, dyn = V
     q, qd, e, Qe, f, Km, km, W, zi = Wk[0], Wk[1], Wk[2], Wk[3], Wk[4], Wk[5], Wk[6], Wk[7], Wk[8]
     full_coordinates(F, I, z, q)
@@ -148,9 +148,9 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
                     b = zi[j]
                     if b >= 0:
                         pb = pos[b]
-                        K[kv + pa - pb, pb] += Km[i, j]
+                        K[pa, kl + pb - pa] += Km[i, j]
                         if beta > 0.0:
-                            D[kv + pa - pb, pb] += beta * Km[i, j]
+                            D[pa, kl + pb - pa] += beta * Km[i, j]
     add_loads(F, I, dyn, q, t, Q, K, f, km, tangent)
 
 
@@ -160,7 +160,7 @@ def add_loads(F, I, dyn, q, t, Q, K, f, km, tangent):
     stiffness to K, band storage)."""
     oz = I[H_ZIDX]
     pos = I[I[H_PERM]:I[H_PERM] + I[H_NZ] + I[H_NM]]
-    kv = I[H_KL] + I[H_KU]
+    kl = I[H_KL]
     factor = dyn[I[H_SCALE]]
     for ld in range(I[H_NLOAD]):
         row = I[H_LOAD] + LOAD_W * ld
@@ -180,7 +180,7 @@ def add_loads(F, I, dyn, q, t, Q, K, f, km, tangent):
                 for j in range(n):
                     b = I[oz + idx[j]]
                     if b >= 0:
-                        K[kv + pos[a] - pos[b], pos[b]] -= factor * km[i, j]
+                        K[pos[a], kl + pos[b] - pos[a]] -= factor * km[i, j]
 
 
 @njit
@@ -204,7 +204,7 @@ def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
     gw = I[H_GNNZ]
     og = I[H_GCOL]
     pos = I[I[H_PERM]:I[H_PERM] + I[H_NZ] + m]
-    kv = I[H_KL] + I[H_KU]
+    kl = I[H_KL]
     dyn = V[5]
     q, qd, g, Hr, drive = Wk[0], Wk[1], Wk[4], Wk[6], Wk[9]
     full_coordinates(F, I, z, q)
@@ -242,7 +242,7 @@ def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
                 for j in range(n):
                     b = I[oz + idx[j]]
                     if b >= 0:
-                        H[kv + pa - pos[b], pos[b]] += lam[r] * Hr[i, j]
+                        H[pa, kl + pos[b] - pa] += lam[r] * Hr[i, j]
 
 
 @njit

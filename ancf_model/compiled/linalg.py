@@ -4,9 +4,11 @@ The iteration matrices here are reused for many solves (modified Newton), so the
 travel with the integrator state). A chain of beam elements couples only neighbouring coordinates: with
 ``kl`` sub- and ``ku`` super-diagonals, elimination touches only the band (rows k..k+kl, columns
 k..k+kl+ku, which holds every fill-in of partial pivoting), so a factorization costs O(n kl (kl + ku))
-and its storage O(n (2 kl + ku + 1)). The storage is LAPACK's (gbtrf): A[i, j] sits in
-AB[kl + ku + i - j, j], AB of shape (band_rows(kl, ku), n); its first kl rows take the fill-in, the
-multipliers of column k stay in column k, and the solve applies the row interchanges as it goes.
+and its storage O(n (2 kl + ku + 1)). The storage is by rows: A[i, j] sits in AB[i, kl + j - i], AB of
+shape (n, band_rows(kl, ku)), so that the elimination's and the solve's inner loops run along contiguous
+memory (LAPACK's gbtrf layout, transposed); row i holds columns i - kl .. i + kl + ku, the last kl of them
+for the fill-in; the multipliers of column k stay in column k, and the solve applies the row interchanges
+as it goes.
 ``kl = ku = n - 1`` is the dense case. A singular or non-finite matrix is a status, never an exception.
 The arithmetic is the dense band-limited elimination's, operation for operation (the same bits).
 """
@@ -22,9 +24,9 @@ def band_rows(kl, ku):
 
 
 @njit(inline='always')
-def band_add(AB, kv, i, j, x):
-    """A[i, j] += x in band storage (kv = kl + ku)."""
-    AB[kv + i - j, j] += x
+def band_add(AB, kl, i, j, x):
+    """A[i, j] += x in band storage."""
+    AB[i, kl + j - i] += x
 
 
 @njit
@@ -36,14 +38,14 @@ def band_zero(AB):
 
 @njit
 def lu_factor(AB, piv, kl, ku):
-    """Factor the band matrix AB (band_rows(kl, ku), n) in place. Returns False if it is singular or not
+    """Factor the band matrix AB (n, band_rows(kl, ku)) in place. Returns False if it is singular or not
     finite."""
-    n = AB.shape[1]
+    n = AB.shape[0]
     kv = kl + ku
     scale = 0.0
-    for j in range(n):
-        for i in range(max(0, j - ku), min(n, j + kl + 1)):
-            x = abs(AB[kv + i - j, j])
+    for i in range(n):
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            x = abs(AB[i, kl + j - i])
             if not x < np.inf:
                 return False
             if x > scale:
@@ -53,31 +55,33 @@ def lu_factor(AB, piv, kl, ku):
         last_row = min(n - 1, k + kl)
         last_col = min(n - 1, k + kv)
         p = k
-        big = abs(AB[kv, k])
+        big = abs(AB[k, kl])
         for i in range(k + 1, last_row + 1):
-            if abs(AB[kv + i - k, k]) > big:
-                big = abs(AB[kv + i - k, k])
+            if abs(AB[i, kl + k - i]) > big:
+                big = abs(AB[i, kl + k - i])
                 p = i
         piv[k] = p
         if big <= tiny:
             return False
         if p != k:
             for j in range(k, last_col + 1):
-                AB[kv + k - j, j], AB[kv + p - j, j] = AB[kv + p - j, j], AB[kv + k - j, j]
-        inv = 1.0 / AB[kv, k]
+                AB[k, kl + j - k], AB[p, kl + j - p] = AB[p, kl + j - p], AB[k, kl + j - k]
+        inv = 1.0 / AB[k, kl]
         for i in range(k + 1, last_row + 1):
-            f = AB[kv + i - k, k] * inv
-            AB[kv + i - k, k] = f
+            f = AB[i, kl + k - i] * inv
+            AB[i, kl + k - i] = f
             if f != 0.0:
+                oi = kl - i
+                ok = kl - k
                 for j in range(k + 1, last_col + 1):
-                    AB[kv + i - j, j] -= f * AB[kv + k - j, j]
+                    AB[i, oi + j] -= f * AB[k, ok + j]
     return True
 
 
 @njit
 def lu_solve(AB, piv, b, x, kl, ku):
     """x = A^-1 b from the factors of ``lu_factor`` (b is not changed; x may not alias b)."""
-    n = AB.shape[1]
+    n = AB.shape[0]
     kv = kl + ku
     for i in range(n):
         x[i] = b[i]
@@ -88,12 +92,13 @@ def lu_solve(AB, piv, b, x, kl, ku):
         xk = x[k]
         if xk != 0.0:
             for i in range(k + 1, min(n, k + kl + 1)):
-                x[i] -= AB[kv + i - k, k] * xk
+                x[i] -= AB[i, kl + k - i] * xk
     for i in range(n - 1, -1, -1):
         s = x[i]
+        oi = kl - i
         for j in range(i + 1, min(n, i + kv + 1)):
-            s -= AB[kv + i - j, j] * x[j]
-        x[i] = s / AB[kv, i]
+            s -= AB[i, oi + j] * x[j]
+        x[i] = s / AB[i, kl]
 
 
 @njit
@@ -102,12 +107,11 @@ def band_from_dense(A, pos, kl, ku, AB):
     entries outside the band are dropped (the caller knows they are zero)."""
     band_zero(AB)
     n = A.shape[0]
-    kv = kl + ku
     for i in range(n):
         for j in range(n):
             d = pos[i] - pos[j]
             if -ku <= d <= kl:
-                AB[kv + d, pos[j]] = A[i, j]
+                AB[pos[i], kl - d] = A[i, j]
 
 
 def band_to_dense(AB, pos, kl, ku, nz):
@@ -118,7 +122,7 @@ def band_to_dense(AB, pos, kl, ku, nz):
     inside = (d >= -ku) & (d <= kl)
     out = np.zeros((nz, nz))
     i, j = np.nonzero(inside)
-    out[i, j] = AB[kl + ku + d[i, j], p[j]]
+    out[i, j] = AB[p[i], kl - d[i, j]]
     return out
 
 

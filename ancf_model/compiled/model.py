@@ -145,7 +145,7 @@ class CompiledModel:
             kl, ku = bandwidths(rows, cols)
         header[H_KL], header[H_KU], header[H_PERM] = kl, ku, L.ints(positions)
         self.band, self.positions = (kl, ku), positions
-        self.band_shape = (band_rows(kl, ku), n)
+        self.band_shape = (n, band_rows(kl, ku))
         self.F, self.I = L.finish(header)
         self.system = system
         self.nz, self.m, self.nq = nz, m, nq

@@ -13,7 +13,7 @@ S (float64), the complete dynamic state (copying S and SI is a complete state):
                             load jump, generalized_alpha.step.ga_load_jump); n_in' = max(1, n_in)
     SI[SI_Y]      +n_out    the outputs of the last step (the unwrapped angles continue from them)
     SI[SI_LU]     +nb n     the LU factors of the Newton iteration matrix in band storage (``compiled.linalg``:
-                            nb = 2 kl + ku + 1 rows, n = nz + m columns)
+                            n = nz + m rows of nb = 2 kl + ku + 1)
 
 SI (int64):
 
@@ -103,7 +103,7 @@ def state_views(I, S, SI):
     hold = S[SI[SI_HOLD]:SI[SI_HOLD] + 3 * max(1, nin)]
     y_last = S[SI[SI_Y]:SI[SI_Y] + nout]
     nb, gw = band_size(I)
-    LU = S[SI[SI_LU]:SI[SI_LU] + nb * n].reshape((nb, n))
+    LU = S[SI[SI_LU]:SI[SI_LU] + nb * n].reshape((n, nb))
     piv = SI[SI[SI_PIV]:SI[SI_PIV] + n]
     cnt = SI[SI[SI_CNT]:SI[SI_CNT] + N_COUNTERS]
     return scal, X, dyn, hold, y_last, LU, piv, cnt
@@ -139,9 +139,9 @@ def carve(F, I, body, dyn, W, WI, n_s, n_si):
     plam, o = _take(W, o, m)
     lam1, o = _take(W, o, m)
     Q, o = _take(W, o, nz)
-    K, o = _take2(W, o, nb, n)
-    D, o = _take2(W, o, nb, n)
-    H, o = _take2(W, o, nb, n)
+    K, o = _take2(W, o, n, nb)
+    D, o = _take2(W, o, n, nb)
+    H, o = _take2(W, o, n, nb)
     G, o = _take2(W, o, max(1, m), gw)
     C, o = _take(W, o, m)
     Ct, o = _take(W, o, m)
@@ -160,7 +160,7 @@ def carve(F, I, body, dyn, W, WI, n_s, n_si):
     drive, o = _take(W, o, 3)
     csave, o = _take2(W, o, max(1, I[H_NCTRL]), LAW_PARAMS)
     jQ1, o = _take(W, o, nz)
-    jA, o = _take2(W, o, nb, n)
+    jA, o = _take2(W, o, n, nb)
     jrhs, o = _take(W, o, n)
     jxp, o = _take(W, o, n)
     jdx, o = _take(W, o, n)

@@ -83,11 +83,11 @@ def ga_work(F, I, dyn):
     nb = band_rows(I[H_KL], I[H_KU])
     return (np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz),
             np.empty(nz), np.empty(nz), np.empty(nz), np.empty(m), np.empty(m),
-            np.empty(nz), np.zeros((nb, n)), np.zeros((nb, n)), np.zeros((nb, n)),
+            np.empty(nz), np.zeros((n, nb)), np.zeros((n, nb)), np.zeros((n, nb)),
             np.zeros((max(1, m), I[H_GNNZ])), np.empty(m), np.empty(m), np.empty(m),
             np.empty(n), np.empty(n), np.empty(n), assembly.views(F, I, dyn), assembly.work(I),
             np.empty((max(1, I[H_NCTRL]), LAW_PARAMS)),
-            np.empty(nz), np.zeros((nb, n)), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(nz), np.zeros((n, nb)), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n),
             np.empty(nz))
 
 

@@ -30,14 +30,13 @@ def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, pi
     and H are in band storage (``linalg``), M as CSR rows, G as sparse rows (values G[r, k] on columns
     gcol[r, k], -1 padded). s = 0 leaves K out. Returns False if singular or not finite."""
     nz = mptr.shape[0] - 1
-    m = S.shape[1] - nz
-    kv = kl + ku
+    m = S.shape[0] - nz
     band_zero(S)
     for i in range(nz):
         pi = pos[i]
         for p in range(mptr[i], mptr[i + 1]):
             pj = pos[mcol[p]]
-            S[kv + pi - pj, pj] = c_abar * mval[p]
+            S[pi, kl + pj - pi] = c_abar * mval[p]
     for r in range(S.shape[0]):
         for c in range(S.shape[1]):
             x = S[r, c]
@@ -54,8 +53,8 @@ def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, pi
             j = gcol[r, k]
             if j >= 0:
                 pj = pos[j]
-                S[kv + pr - pj, pj] = G[r, k]
-                S[kv + pj - pr, pr] = G[r, k]
+                S[pr, kl + pj - pr] = G[r, k]
+                S[pj, kl + pr - pj] = G[r, k]
     return lu_factor(S, piv, kl, ku)
 
 
