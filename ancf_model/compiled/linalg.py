@@ -23,12 +23,6 @@ def band_rows(kl, ku):
     return 2 * kl + ku + 1
 
 
-@njit(inline='always')
-def band_add(AB, kl, i, j, x):
-    """A[i, j] += x in band storage."""
-    AB[i, kl + j - i] += x
-
-
 @njit
 def band_zero(AB):
     for r in range(AB.shape[0]):
