@@ -17,7 +17,8 @@ For SliderCrank and SpinUp, each flavour, through a plain C host (tests/c_host/p
    cost minus this is what the FMU boundary adds.
 5. The glibc floor (objdump -T: the newest GLIBC_ symbol version) of the binary and of the frozen builder.
 6. Through fmpy in this process (``--fmpy``: only these): SliderCrank's set input + doStep + get output at 1 ms
-   against the trivial FMU's, and SpinUp's 30 s run (``simulate_fmu``, its second and later runs) against
+   against the trivial FMU's, and SpinUp's 30 s run (``simulate_fmu``, its second and later runs: on the FMU
+   extracted once, from the .fmu file, and the trivial FMU through the same call, fmpy's own cost) against
    exudyn's (benchmarks/peer.py's ``exudyn_cable``), each with its error; best of at least 5 runs.
 Starts: medians of --repeat runs; per doStep: the best of them (the least disturbed by other processes);
 flavours alternating.
@@ -167,11 +168,52 @@ def fmpy_per_step(unzip, guid, identifier, vr_in, vr_out, value, steps):
     return per_step
 
 
+#: the trivial FMU's modelDescription.xml, so that fmpy.simulate_fmu can run it (u: input, y = u: output)
+TRIVIAL_MD = """<?xml version="1.0" encoding="UTF-8"?>
+<fmiModelDescription fmiVersion="2.0" modelName="trivial" guid="g" numberOfEventIndicators="0">
+  <CoSimulation modelIdentifier="trivial" canHandleVariableCommunicationStepSize="true"/>
+  <ModelVariables>
+    <ScalarVariable name="u" valueReference="0" causality="input" variability="continuous"><Real start="0"/>
+    </ScalarVariable>
+    <ScalarVariable name="y" valueReference="1" causality="output" variability="continuous"><Real/>
+    </ScalarVariable>
+  </ModelVariables>
+  <ModelStructure><Outputs><Unknown index="2"/></Outputs></ModelStructure>
+</fmiModelDescription>
+"""
+
+#: SpinUp's run through fmpy.simulate_fmu: the span, the output interval (= the communication step: every
+#: doStep ends on an output time, the FMU sub-steps inside at its h_max) and the output whose error counts
+SPIN_STOP, SPIN_INTERVAL, SPIN_OUTPUT = 30.0, 0.05, "tip_longitudinal_deflection"
+
+
+def in_use(unzip, md, names) -> dict:
+    """The calculated parameters ``names`` (``*_in_use``: the configuration model = auto chose) of the FMU
+    extracted in ``unzip`` at its start values, read after fmi2ExitInitializationMode."""
+    from fmpy.fmi2 import FMU2Slave
+    variables = {v.name: v for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="in_use")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    getters = {"Real": fmu.getReal, "Integer": fmu.getInteger, "String": fmu.getString}
+    values = {n: getters[variables[n].type]([variables[n].valueReference])[0] for n in names if n in variables}
+    fmu.terminate()
+    fmu.freeInstance()
+    return {n: v.decode() if isinstance(v, bytes) else v for n, v in values.items()}
+
+
 def fmpy_rows(paths, trivial, tmp: Path, steps: int, repeat: int) -> list:
-    """The rows through fmpy in this process: SliderCrank's doStep at 1 ms against the trivial FMU's (best
-    of ``repeat`` interleaved runs), and SpinUp's 30 s run (fmpy.simulate_fmu, output every 0.05 s, its
-    second and later runs: the binary loaded) against exudyn's on the same output grid, each with its
-    error against the peer benchmark's reference (tip_longitudinal_deflection)."""
+    """The rows through fmpy in this process (best of ``repeat`` interleaved runs):
+    * SliderCrank's doStep at 1 ms against the trivial FMU's;
+    * SpinUp's 30 s run through fmpy.simulate_fmu, output every SPIN_INTERVAL (its communication step), its
+      second and later runs: (a) on the FMU extracted once, its model description read once (fmpy takes a
+      directory and a model description; the counterpart of exudyn's model built outside its timing), (b) from
+      the .fmu file (extraction, walk and clean-up of the unzipped FMU included), (c) the trivial FMU through
+      the same call on the same grid: fmpy's own cost of the run; against exudyn's on the same output grid,
+      each with its error against the peer benchmark's reference."""
     import time
     import numpy as np
     from fmpy import extract, read_model_description, simulate_fmu
@@ -184,45 +226,74 @@ def fmpy_rows(paths, trivial, tmp: Path, steps: int, repeat: int) -> list:
     trivial_dir = tmp / "fmpy_trivial"
     (trivial_dir / "binaries" / "linux64").mkdir(parents=True)
     shutil.copy(trivial, trivial_dir / "binaries" / "linux64" / "trivial.so")
+    (trivial_dir / "modelDescription.xml").write_text(TRIVIAL_MD)
     sc, tr = [], []
     for _ in range(repeat):
         sc.append(fmpy_per_step(unzip, md.guid, md.coSimulation.modelIdentifier, vr["crank_torque"],
                                 vr["rod_midpoint_deflection"], 0.01, steps))
         tr.append(fmpy_per_step(trivial_dir, "g", "trivial", 0, 1, 0.01, steps))
-    rows = [("SliderCrank doStep at 1 ms, set input + doStep + get output", min(sc), "trivial FMU", min(tr), "")]
-    ref, _ = cached_reference("spin-up-simo", 30.0, 0.05)
-    output = "tip_longitudinal_deflection"
-    ours, error = [], None
+    sc_use = in_use(unzip, md, ("model_in_use", "rod_elements_in_use", "h_max_in_use"))
+    rows = [(f"SliderCrank doStep at 1 ms, set input + doStep + get output (model {sc_use.get('model_in_use')}, "
+             f"{sc_use.get('rod_elements_in_use')} rod el, h_max {sc_use.get('h_max_in_use'):g})", min(sc),
+             "trivial FMU", min(tr), "")]
+
+    ref, _ = cached_reference("spin-up-simo", SPIN_STOP, SPIN_INTERVAL)
+    spin_md = read_model_description(str(paths["SpinUp"]))
+    spin_dir = extract(str(paths["SpinUp"]), unzipdir=str(tmp / "fmpy_SpinUp"))
+    trivial_md = read_model_description(str(trivial_dir))
+    kw = dict(stop_time=SPIN_STOP, output_interval=SPIN_INTERVAL)
+    runs = {"dir": lambda: simulate_fmu(spin_dir, model_description=spin_md, output=[SPIN_OUTPUT], **kw),
+            "file": lambda: simulate_fmu(str(paths["SpinUp"]), output=[SPIN_OUTPUT], **kw),
+            "trivial": lambda: simulate_fmu(str(trivial_dir), model_description=trivial_md, output=["y"], **kw)}
+    walls, errors = {k: [] for k in runs}, {}
     for k in range(repeat + 1):
-        t0 = time.perf_counter()
-        result = simulate_fmu(str(paths["SpinUp"]), stop_time=30.0, output_interval=0.05, output=[output])
-        if k:                                        # the first run loads the binary
-            ours.append(time.perf_counter() - t0)
-        as_ours = np.zeros(len(result), dtype=[("t", "f8"), (output, "f8")])
-        as_ours["t"], as_ours[output] = result["time"], result[output]
-        error = relative_error(as_ours, ref, output)
+        for key, run in runs.items():
+            t0 = time.perf_counter()
+            result = run()
+            if k:                                    # the first run loads the binary
+                walls[key].append(time.perf_counter() - t0)
+            if key != "trivial":
+                as_ours = np.zeros(len(result), dtype=[("t", "f8"), (SPIN_OUTPUT, "f8")])
+                as_ours["t"], as_ours[SPIN_OUTPUT] = result["time"], result[SPIN_OUTPUT]
+                errors[key] = relative_error(as_ours, ref, SPIN_OUTPUT)
     exudyn_cable.load_exudyn(fast=True)
     peers = []
     for elements, h, tol in ((3, 0.025, 1e-4), (3, 0.0125, 1e-4), (4, 0.025, 1e-4)):
-        walls, e = [], None
+        pw, e = [], None
         for _ in range(repeat):
-            res, info = exudyn_cable.spin_up("simo", elements, h=h, t_end=30.0, dt_out=0.05, rho_inf=0.9,
-                                             newton_tolerance=tol)
-            walls.append(info["wall_time"])
-            e = relative_error(res, ref, output)
-        peers.append((min(walls), e, f"exudyn {elements} el, h {h:g}, newton {tol:g}"))
-    good = [p for p in peers if p[1] <= max(error, 0.01)] or peers
+            res, info = exudyn_cable.spin_up("simo", elements, h=h, t_end=SPIN_STOP, dt_out=SPIN_INTERVAL,
+                                             rho_inf=0.9, newton_tolerance=tol)
+            pw.append(info["wall_time"])
+            e = relative_error(res, ref, SPIN_OUTPUT)
+        peers.append((min(pw), e, f"exudyn {elements} el, h {h:g}, newton {tol:g}"))
+    good = [p for p in peers if p[1] <= max(errors["dir"], 0.01)] or peers
     wall, e, label = min(good, key=lambda p: p[0])
-    rows.append((f"SpinUp 30 s through fmpy.simulate_fmu, second run (error {100 * error:.2f} %)", min(ours),
-                 f"{label} (error {100 * e:.2f} %)", wall, ""))
+    peer = f"{label} (error {100 * e:.2f} %)"
+    su_use = in_use(spin_dir, spin_md, ("model_in_use", "elements_in_use", "modes_in_use", "h_max_in_use"))
+    config = (f"model {su_use.get('model_in_use')}, {su_use.get('elements_in_use')} el "
+              f"{su_use.get('modes_in_use')} modes, h_max {su_use.get('h_max_in_use'):g}")
+    n_steps = int(round(SPIN_STOP / SPIN_INTERVAL))
+    rows += [
+        (f"SpinUp 30 s, fmpy.simulate_fmu on the extracted FMU, {n_steps} doSteps of {SPIN_INTERVAL:g} s "
+         f"({config}; error {100 * errors['dir']:.2f} %)", min(walls["dir"]), peer, wall, ""),
+        (f"the same from the .fmu file (unzip and clean-up included; error {100 * errors['file']:.2f} %)",
+         min(walls["file"]), peer, wall, ""),
+        (f"fmpy's own cost: the trivial FMU through the same call, {n_steps} doSteps", min(walls["trivial"]), peer,
+         wall, ""),
+    ]
     return rows
 
 
 def render_fmpy(rows) -> list:
-    lines = ["", "Through fmpy in this process (best of the runs; the error of tip_longitudinal_deflection against "
-             "benchmarks/peer.py's reference):", "", "| case | ours | against | its time | ratio |", "|---|---|---|---|---|"]
+    lines = ["", "Through fmpy in this process (best of the runs, interleaved; the error of tip_longitudinal_deflection "
+             "against benchmarks/peer.py's reference, over the output times). The SpinUp run records its output "
+             f"every {SPIN_INTERVAL:g} s, the reference's grid, and that is its communication step: SpinUp's hub "
+             "follows the paper's profile inside the FMU (no input), so a master needs a doStep per output time "
+             "and no more; the FMU sub-steps at the h_max that model = auto chose. exudyn records on the same "
+             "grid; its time is SolveSystem's (the model built and assembled outside it).",
+             "", "| case | ours | against | its time | ratio |", "|---|---|---|---|---|"]
     for case, ours, other, theirs, _ in rows:
-        unit, scale = ("us", 1e6) if ours < 1e-2 else ("s", 1.0)
+        unit, scale = ("us", 1e6) if theirs < 1e-3 else ("s", 1.0)
         lines.append(f"| {case} | {ours * scale:.3g} {unit} | {other} | {theirs * scale:.3g} {unit} | "
                      f"{ours / theirs:.2f} |")
     return lines
