@@ -39,6 +39,8 @@ Timing (wall clock, ``time.perf_counter``):
     rounds that interleave both codes, and their median counts. The machine's load average is printed:
     other processes on the cores inflate both codes' times, not necessarily alike.
 
+Column "it / LU": per step, the Newton iterations and the factorizations of the iteration matrix (ours),
+or the Newton iterations and the Jacobian computations (exudyn, its modified Newton).
 For each level: the cheapest configuration of each code that reaches it, and the ratio of the wall
 times, ours / exudyn (the target: below 0.3). Our configurations are the lists ``OURS`` below:
 add lines there (they are not tuned to any version of our code). exudyn's are ``EXUDYN``: meshes x steps x
@@ -46,7 +48,9 @@ Newton tolerances 1e-8 (exudyn's default relative tolerance), 1e-6 and 1e-4 (rel
 of the mechanism's characteristic force as the absolute one): a looser tolerance is a user's choice that
 saved exudyn about 20-50 % of its time here, and its effect is in the measured error like any other.
 Ours vary the same way: meshes (the rod's elements and modes, and, for the slider-crank, one crank element
-as in exudyn's meshes), steps, and Newton tolerance (our default 1e-7, and 1e-5, of the step's displacement).
+as in exudyn's meshes), steps, Newton tolerance (our default 1e-7, and 1e-5 to 1e-3, of the step's
+displacement) and the Newton iteration's predictor (linear extrapolation of the accelerations, the default,
+or the last ones).
 """
 import argparse
 import os
@@ -97,6 +101,7 @@ class Ours:
     quick: bool = False
     crank: int = 0           # slider-crank: crank elements (0: the model's own, 1 for A-C, 3 for D, E)
     newton: float = 1e-7     # generalised-alpha newton_tol (relative to the step's displacement; 1e-7 default)
+    predictor: str = "linear"  # the Newton iteration's start: "linear" (default) or "constant" accelerations
 
     def label(self):
         text = f"{self.model} {self.elements} el {self.modes} mode{'s' if self.modes != 1 else ''}, h_max {self.h:g}"
@@ -104,6 +109,8 @@ class Ours:
             text += f", crank {self.crank} el"
         if self.newton != 1e-7:
             text += f", newton {self.newton:g}"
+        if self.predictor != "linear":
+            text += f", {self.predictor} pred"
         return text
 
 
@@ -136,6 +143,19 @@ OURS = {
         Ours("C", 1, 2, 5e-3, crank=1), Ours("B", 2, 3, 2.5e-3, crank=1), Ours("A", 2, 2, 2.5e-3, crank=1),
         Ours("D", 2, 0, 2.5e-3, crank=1, newton=1e-5), Ours("C", 1, 2, 2.5e-3, crank=1, newton=1e-5),
         Ours("E", 4, 0, 1e-3, crank=1, newton=1e-5),
+        # at 3 %: two rod elements without modes at the output interval's step (a step cannot exceed it),
+        # each formulation, and looser Newton tolerances (their effect is in the error like any other's)
+        Ours("D", 2, 0, 5e-3, crank=1, newton=1e-5), Ours("D", 2, 0, 5e-3, crank=1, newton=1e-4),
+        Ours("D", 2, 0, 5e-3, crank=1, newton=1e-3), Ours("B", 2, 0, 5e-3, crank=1),
+        Ours("B", 2, 0, 5e-3, crank=1, newton=1e-5), Ours("B", 2, 0, 5e-3, crank=1, newton=1e-4),
+        Ours("B", 2, 0, 5e-3, crank=1, newton=1e-3), Ours("E", 2, 0, 5e-3, crank=1),
+        Ours("E", 2, 0, 5e-3, crank=1, newton=1e-4), Ours("C", 2, 0, 5e-3, crank=1, newton=1e-4),
+        # the Newton iteration started from the last accelerations (fewer iterations at this step than the
+        # linear extrapolation)
+        Ours("B", 2, 0, 5e-3, crank=1, newton=1e-4, predictor="constant"),
+        Ours("B", 2, 0, 5e-3, crank=1, newton=1e-5, predictor="constant"),
+        Ours("D", 2, 0, 5e-3, crank=1, newton=1e-4, predictor="constant"),
+        Ours("E", 2, 0, 5e-3, crank=1, newton=1e-4, predictor="constant"),
     ],
     "spin-up-simo": [
         Ours("B", 2, 2, 5e-3, quick=True), Ours("B", 4, 2, 5e-3), Ours("A", 2, 2, 5e-3), Ours("A", 4, 2, 5e-3),
@@ -170,6 +190,7 @@ class Row:
     config: object
     size: str = ""
     steps: int = 0
+    work: str = ""           # Newton iterations / factorizations (ours) or Jacobians (exudyn) per step
     times: list = field(default_factory=list)
     error: float = np.nan
     error_also: float = np.nan
@@ -218,12 +239,15 @@ def run_ours(name, cfg, t_end, dt_out, python_law=False):
     system = mech(model=cfg.model, **mech.mesh_overrides(cfg.elements, cfg.modes), **extra)
     system.compiled
     start = time.perf_counter()
-    sim = Simulation(system, h_max=cfg.h, rho_inf=0.9, newton_tol=cfg.newton)
+    sim = Simulation(system, h_max=cfg.h, rho_inf=0.9, newton_tol=cfg.newton, predictor=cfg.predictor)
     result = sim.run(t_end, dt_out)
     wall = time.perf_counter() - start
     size = f"{system.n_coordinates} abs, {system.n_reduced} red" + (f" + {system.n_constraints} mult"
                                                                    if system.n_constraints else "")
-    return result, wall, dict(size=size, steps=sim.integrator.counters["steps"])
+    cnt = sim.integrator.counters
+    steps = max(1, cnt["steps"])
+    return result, wall, dict(size=size, steps=cnt["steps"],
+                              work=f"{cnt['newton_iterations'] / steps:.1f} / {cnt['factorizations'] / steps:.2f}")
 
 
 def run_peer(name, cfg, t_end, dt_out, symbolic=True):
@@ -235,8 +259,11 @@ def run_peer(name, cfg, t_end, dt_out, symbolic=True):
         result, info = exudyn_cable.spin_up(name.split("-")[-1], cfg.elements[0], **kw)
     if not info["status"].startswith("ok"):
         raise RuntimeError(info["status"])
+    steps = max(1, info["steps"])
+    work = (f"{info['newton_iterations'] / steps:.1f} / {info['jacobians'] / steps:.2f}"
+            if "newton_iterations" in info and "jacobians" in info else "")
     return result, info["wall_time"], dict(size=f"{info['ode2_coordinates']} + {info['algebraic_equations']} ae",
-                                           steps=info["steps"])
+                                           steps=info["steps"], work=work)
 
 
 def measure(name, code, cfg, case, ref, runner):
@@ -249,7 +276,7 @@ def measure(name, code, cfg, case, ref, runner):
         row.status = f"failed: {str(exc).splitlines()[0][:90]}"
         return row
     row.times.append(wall)
-    row.size, row.steps = extra["size"], extra["steps"]
+    row.size, row.steps, row.work = extra["size"], extra["steps"], extra.get("work", "")
     row.error = relative_error(result, ref, case["output"])
     row.error_also = relative_error(result, ref, case["also"])
     return row
@@ -297,11 +324,11 @@ def benchmark(name, quick, repeats, log):
     print(f"\n{name}: {case['t_end']:g} s, output every {case['dt_out']:g} s; error of {case['output']} "
           f"(max over the run of |y - y_ref| / max|y_ref|), and of {case['also']}")
     print(f"reference: ours, {describe(name, RECORDS[name].reference)} ({path.relative_to(ROOT)})")
-    print(f"{'code':6} {'configuration':46} {'size':26} {'steps':>6} {'wall [s]':>9} {'runs':>4} "
+    print(f"{'code':6} {'configuration':46} {'size':26} {'steps':>6} {'it / LU':>11} {'wall [s]':>9} {'runs':>4} "
           f"{'error [%]':>9} {'also [%]':>9}  status")
     for code in ("exudyn", "ours"):
         for r in sorted(rows[code], key=lambda r: (r.time if np.isfinite(r.time) else 1e9)):
-            print(f"{code:6} {r.config.label():46} {r.size:26} {r.steps:6d} {r.time:9.4f} {len(r.times):4d} "
+            print(f"{code:6} {r.config.label():46} {r.size:26} {r.steps:6d} {r.work:>11} {r.time:9.4f} {len(r.times):4d} "
                   f"{pct(r.error):>9} {pct(r.error_also):>9}  {r.status}")
     summary = []
     for level in case["levels"]:
