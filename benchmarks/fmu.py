@@ -147,16 +147,23 @@ def library_step(name, steps: int, repeat: int) -> float:
     return best
 
 
-def fmpy_per_step(unzip, guid, identifier, vr_in, vr_out, value, steps):
-    """Time per 1 ms step of set input + fmi2DoStep + get output through fmpy's FMU2Slave (the FMU's
-    binary loaded into this process), after fmi2ExitInitializationMode."""
-    import time
+def initialised(unzip, guid, identifier, name):
+    """fmpy's FMU2Slave of the FMU extracted in ``unzip`` (its binary loaded into this process), instantiated
+    and after fmi2ExitInitializationMode at t = 0 with the start values."""
     from fmpy.fmi2 import FMU2Slave
-    fmu = FMU2Slave(guid=guid, unzipDirectory=str(unzip), modelIdentifier=identifier, instanceName="bench")
+    fmu = FMU2Slave(guid=guid, unzipDirectory=str(unzip), modelIdentifier=identifier, instanceName=name)
     fmu.instantiate()
     fmu.setupExperiment(startTime=0.0)
     fmu.enterInitializationMode()
     fmu.exitInitializationMode()
+    return fmu
+
+
+def fmpy_per_step(unzip, guid, identifier, vr_in, vr_out, value, steps):
+    """Time per 1 ms step of set input + fmi2DoStep + get output through fmpy's FMU2Slave (the FMU's
+    binary loaded into this process), after fmi2ExitInitializationMode."""
+    import time
+    fmu = initialised(unzip, guid, identifier, "bench")
     t0 = time.perf_counter()
     for i in range(steps):
         fmu.setReal([vr_in], [value])
@@ -190,14 +197,8 @@ SPIN_STOP, SPIN_INTERVAL, SPIN_OUTPUT = 30.0, 0.05, "tip_longitudinal_deflection
 def in_use(unzip, md, names) -> dict:
     """The calculated parameters ``names`` (``*_in_use``: the configuration model = auto chose) of the FMU
     extracted in ``unzip`` at its start values, read after fmi2ExitInitializationMode."""
-    from fmpy.fmi2 import FMU2Slave
     variables = {v.name: v for v in md.modelVariables}
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=str(unzip), modelIdentifier=md.coSimulation.modelIdentifier,
-                    instanceName="in_use")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
+    fmu = initialised(unzip, md.guid, md.coSimulation.modelIdentifier, "in_use")
     getters = {"Real": fmu.getReal, "Integer": fmu.getInteger, "String": fmu.getString}
     values = {n: getters[variables[n].type]([variables[n].valueReference])[0] for n in names if n in variables}
     fmu.terminate()
