@@ -286,12 +286,14 @@ def fmpy_rows(paths, trivial, tmp: Path, steps: int, repeat: int) -> list:
 
 
 def render_fmpy(rows) -> list:
-    lines = ["", "Through fmpy in this process (best of the runs, interleaved; the error of tip_longitudinal_deflection "
-             "against benchmarks/peer.py's reference, over the output times). The SpinUp run records its output "
+    lines = ["", "Through fmpy in this process (best of the runs, interleaved; the error of "
+             "tip_longitudinal_deflection against benchmarks/peer.py's reference, over the output times). The "
+             "SpinUp run records its output "
              f"every {SPIN_INTERVAL:g} s, the reference's grid, and that is its communication step: SpinUp's hub "
-             "follows the paper's profile inside the FMU (no input), so a master needs a doStep per output time "
-             "and no more; the FMU sub-steps at the h_max that model = auto chose. exudyn records on the same "
-             "grid; its time is SolveSystem's (the model built and assembled outside it).",
+             "follows the paper's profile inside the FMU (drive = profile, the default: its inputs are unused), "
+             "so a master needs a doStep per output time and no more; the FMU sub-steps at the h_max that "
+             "model = auto chose. exudyn records on the same grid; its time is SolveSystem's (the model built "
+             "and assembled outside it).",
              "", "| case | ours | against | its time | ratio |", "|---|---|---|---|---|"]
     for case, ours, other, theirs, _ in rows:
         unit, scale = ("us", 1e6) if theirs < 1e-3 else ("s", 1.0)

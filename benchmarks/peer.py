@@ -328,8 +328,8 @@ def benchmark(name, quick, repeats, log):
           f"{'error [%]':>9} {'also [%]':>9}  status")
     for code in ("exudyn", "ours"):
         for r in sorted(rows[code], key=lambda r: (r.time if np.isfinite(r.time) else 1e9)):
-            print(f"{code:6} {r.config.label():46} {r.size:26} {r.steps:6d} {r.work:>11} {r.time:9.4f} {len(r.times):4d} "
-                  f"{pct(r.error):>9} {pct(r.error_also):>9}  {r.status}")
+            print(f"{code:6} {r.config.label():46} {r.size:26} {r.steps:6d} {r.work:>11} {r.time:9.4f} "
+                  f"{len(r.times):4d} {pct(r.error):>9} {pct(r.error_also):>9}  {r.status}")
     summary = []
     for level in case["levels"]:
         best = {code: cheapest(rows[code], level) for code in rows}
