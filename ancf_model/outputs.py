@@ -16,6 +16,8 @@ A plain Python function ``f(system, q, qdot, t, lam)`` is accepted by ``System.a
     PointPosition(beam, x, axis)      global x or y of a beam point (Eq. 1)
     Multiplier(joint, scale)          scale * lambda of a joint's constraint (e.g. minus a drive torque)
     Magnitude(law or input name)      the value of a time law or of an input
+    ErrorEstimate(source, data)       the run-time error estimate of another output (``error_estimate``):
+                                      0 here, set by the native step from its estimate block
 """
 import math
 
@@ -26,7 +28,7 @@ from .compiled.jit import njit
 from .drives import as_law
 
 COORDINATE, VELOCITY, SLOPE_ANGLE, SLOPE_RATE, CHORD_DEFLECTION, CHORD_ANGLE, HUB_FRAME, POINT, MULTIPLIER, \
-    MAGNITUDE = range(10)
+    MAGNITUDE, ERROR_ESTIMATE = range(11)
 
 
 @njit
@@ -192,6 +194,24 @@ class Magnitude(Output):
 
     def compiled(self, system):
         return MAGNITUDE, np.zeros(0, dtype=np.int64), np.zeros(0)
+
+
+class ErrorEstimate(Output):
+    """The estimate of output ``source``'s relative error (``error_estimate.add_estimate_output``): its row
+    holds the index of ``source`` among the outputs and the estimate's constants ``data``
+    (``error_estimate.D_*``); the native step computes it after the other outputs."""
+
+    def __init__(self, source, data):
+        self.source, self.data = source, np.asarray(data, dtype=float)
+
+    def compiled(self, system):
+        names = system.output_names
+        if self.source not in names or names.index(self.source) > names.index(self._name(system)):
+            raise ValueError(f"an error estimate's source must be an output declared before it, got {self.source!r}")
+        return ERROR_ESTIMATE, np.array([names.index(self.source)]), self.data.copy()
+
+    def _name(self, system):
+        return next(n for n, (f, _) in system._outputs.items() if f is self)
 
 
 def shape_points(length, n):

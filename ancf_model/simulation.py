@@ -82,12 +82,14 @@ class Simulation:
         else:
             self._state = state
 
-    def enable_error_estimate(self, output, mesh=True, scale=0.0):
+    def enable_error_estimate(self, output, mesh=True, scale=0.0, calibration=0.0):
         """Estimate the relative error of ``output`` from now on (``error_estimate``; ``mesh``: with the beam
-        mesh's term; ``scale``: the smallest peak the ratios are taken against, ``OutputErrorEstimate``);
+        mesh's term; ``scale``: the smallest peak the ratios are taken against; ``calibration``: the
+        calibrated term's coefficient, ``error_estimate.calibration``; ``OutputErrorEstimate``);
         returns the ``OutputErrorEstimate``. ValueError for an unknown output or a method other than
         generalized_alpha."""
-        self._estimate = OutputErrorEstimate.for_output(self.system, self.integrator, output, mesh, scale)
+        self._estimate = OutputErrorEstimate.for_output(self.system, self.integrator, output, mesh, scale,
+                                                        calibration)
         self._estimated = self._names.index(output)
         self._held_before = self._inputs_now()[0]
         self._estimate.update(self.t, self.outputs()[output])

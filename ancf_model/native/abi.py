@@ -14,7 +14,7 @@ conversions, and the info slots of its arguments), so that a C caller formats th
 ``snprintf(buf, n, text, info[a0], info[a1], ...)`` and Python with ``format_message(info)``: the same text.
 """
 
-ABI_VERSION = 4
+ABI_VERSION = 5
 FAMILY_MECHANISM, FAMILY_CONTROLLER = 1, 2
 FAMILIES = {"mechanism": FAMILY_MECHANISM, "controller": FAMILY_CONTROLLER}
 
@@ -54,8 +54,12 @@ BAD_BUFFERS, BAD_TIME, BAD_STEP, BAD_INPUT = -1, -2, -3, -4
  INFO_STRAIN,          # IMPLAUSIBLE: the largest axial strain of the step's result
  INFO_STRAIN_ELEMENT,  # its element (system order, from 0)
  INFO_HALVINGS,        # how often a fixed step may be halved after a failure (the floor is h_max / 2^this)
- ) = range(22)
-N_INFO = 24                # the slots after INFO_EXPECTED are reserved
+ INFO_WARNING,         # a successful step: the template of a warning to log once (0: none; MSG_ESTIMATE_PASSED,
+                       # MSG_HELD_PASSED: an error-estimate output, or its held input's cost, passed its accuracy)
+ INFO_WARNING_VALUE,   # the estimate (or the held input's cost) that passed
+ INFO_WARNING_LIMIT,   # the accuracy it passed
+ ) = range(25)
+N_INFO = 28                # the slots after INFO_WARNING_LIMIT are reserved
 
 #: the unknowns of the Newton iteration's convergence test, by INFO_UNKNOWN (the generalized-alpha U_*)
 UNKNOWNS = ("the coordinates' increment", "the velocities' increment", "the multipliers' increment",
@@ -96,6 +100,12 @@ def _templates():
                           (text + _AT, args + _FAILED))
             for unknown in UNKNOWNS:
                 out.append((text + ": " + unknown + " %.3g (tolerance %.3g)", args + (INFO_INCREMENT, INFO_TOLERANCE)))
+    out += [("the estimated error %.3g of the output passed the stated accuracy %.3g at t=%.6g: the results are "
+             "less accurate than asked for (a finer model, mesh or step, or a larger accuracy)",
+             (INFO_WARNING_VALUE, INFO_WARNING_LIMIT, INFO_T)),
+            ("holding the inputs over the communication step costs an estimated %.3g of the output, more than "
+             "the stated accuracy %.3g (at t=%.6g): give the inputs' derivatives or take shorter communication "
+             "steps", (INFO_WARNING_VALUE, INFO_WARNING_LIMIT, INFO_T))]
     return tuple(out)
 
 
@@ -109,9 +119,11 @@ MSG_BAD_BUFFERS, MSG_BAD_TIME, MSG_BAD_STEP, MSG_BAD_INPUT, MSG_INCONSISTENT, MS
 #: a Newton failure (DIVERGED, MAX_ITERATIONS) that names its unknown u (INFO_UNKNOWN): MSG_NEWTON + 4 (status -
 #: DIVERGED) + u, and after h_min was reached because of it, 2 len(UNKNOWNS) further
 MSG_NEWTON = 19
+#: warnings of a successful step (INFO_WARNING), after the Newton failures' templates
+MSG_ESTIMATE_PASSED, MSG_HELD_PASSED = 35, 36
 #: an axial strain beyond which no beam model here holds (a step that reaches it fails: the model tears)
 PLAUSIBLE_STRAIN = 1.0
-assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 35
+assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 37
 
 
 def format_message(info) -> str:

@@ -12,6 +12,8 @@ S (float64), the complete dynamic state (copying S and SI is a complete state):
     SI[SI_HOLD]   +3 n_in'  the input slots the accelerations hold for (a change at a step start is a
                             load jump, generalized_alpha.step.ga_load_jump); n_in' = max(1, n_in)
     SI[SI_Y]      +n_out    the outputs of the last step (the unwrapped angles continue from them)
+    SI[SI_EST]    +n_e B    the estimate block of each error-estimate output (``error_estimate``: B =
+                            error_estimate.BLOCK floats each, in the order of the outputs)
     SI[SI_LU]     +nb n     the LU factors of the Newton iteration matrix in band storage (``compiled.linalg``:
                             n = nz + m rows of nb = 2 kl + ku + 1)
 
@@ -32,14 +34,16 @@ the start of a call. Every block is linear in n: the matrices are bands (nb x n)
 import numpy as np
 
 from ..compiled.jit import njit
-from ..compiled.layout import H_GNNZ, H_KL, H_KU, H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ
+from ..compiled.layout import H_GNNZ, H_KL, H_KU, H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ, H_OUT
 from ..compiled.linalg import band_rows
 from ..drives import LAW_PARAMS
+from ..error_estimate import BLOCK
+from ..outputs import ERROR_ESTIMATE
 from ..integrators.generalized_alpha.method import N_COUNTERS, N_SCALARS
 from .abi import ABI_VERSION
 
 # header slots of SI
-SI_ABI, SI_NS, SI_NSI, SI_X, SI_DYN, SI_HOLD, SI_Y, SI_LU, SI_PIV, SI_CNT = range(10)
+SI_ABI, SI_NS, SI_NSI, SI_X, SI_DYN, SI_HOLD, SI_Y, SI_LU, SI_PIV, SI_CNT, SI_EST = range(11)
 SI_HEADER = 12
 
 
@@ -57,14 +61,28 @@ def band_size(I):
 
 
 @njit
+def estimate_outputs(I):
+    """How many of the outputs are error estimates (``outputs.ErrorEstimate``)."""
+    nz, m, n, nin, nout = dims(I)
+    if I[H_OUT] < 0:
+        return 0
+    count = 0
+    for k in range(nout):
+        if I[I[H_OUT] + 6 * k] == ERROR_ESTIMATE:
+            count += 1
+    return count
+
+
+@njit
 def offsets(I):
-    """(X, dyn, hold, y, LU, len(S), pivots, counters, len(SI)): where the blocks of S and SI start."""
+    """(X, dyn, hold, y, LU, len(S), pivots, counters, len(SI)): where the blocks of S and SI start (the
+    estimate blocks follow y, before LU)."""
     nz, m, n, nin, nout = dims(I)
     o_x = N_SCALARS
     o_dyn = o_x + 5 * nz + m
     o_hold = o_dyn + I[H_ND]
     o_y = o_hold + 3 * max(1, nin)
-    o_lu = o_y + nout
+    o_lu = o_y + nout + BLOCK * estimate_outputs(I)
     nb, gw = band_size(I)
     return o_x, o_dyn, o_hold, o_y, o_lu, o_lu + nb * n, SI_HEADER, SI_HEADER + n, SI_HEADER + n + N_COUNTERS
 
@@ -77,6 +95,7 @@ def state_layout(I, header):
     header[SI_NS], header[SI_NSI] = n_s, n_si
     header[SI_X], header[SI_DYN], header[SI_HOLD], header[SI_Y], header[SI_LU] = o_x, o_dyn, o_hold, o_y, o_lu
     header[SI_PIV], header[SI_CNT] = o_piv, o_cnt
+    header[SI_EST] = o_y + dims(I)[4]
 
 
 @njit
@@ -91,6 +110,12 @@ def work_sizes(I, n_s, n_si):
            + n_ctrl * LAW_PARAMS + nz + nb * n + 3 * n + nz                   # controllers, load jump
            + 3 * max(1, nin) + n_s)                                           # inputs, the copy of S
     return n_w, nd + n + n_si + N_COUNTERS
+
+
+@njit
+def estimate_blocks(I, S, SI):
+    """The estimate blocks of S, one row each (``estimate_outputs`` rows)."""
+    return S[SI[SI_EST]:SI[SI_LU]].reshape((estimate_outputs(I), BLOCK))
 
 
 @njit

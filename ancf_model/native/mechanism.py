@@ -30,17 +30,21 @@ import math
 from ..compiled import assembly
 from ..compiled.jit import njit
 from ..compiled.layout import HEADER, H_INPUTS, H_NDRIVE, H_NIN, H_OPTS, H_OUT, H_OUTF, H_UNWRAP
+from ..error_estimate import D_ACCURACY, D_SCALE, PASSED_ESTIMATE, PASSED_NONE, _EST, _HELD_WARNED, _WARNED, \
+    _held_cost, native_sample, native_start
+from ..outputs import ERROR_ESTIMATE
 from ..integrators.generalized_alpha.drivers import ga_advance_with, ga_run_with, inputs_jumped, swap_inputs
 from ..integrators.generalized_alpha.method import (C_FACTOR, C_NEWTON, C_REJECTED, C_STEPS, N_OPTIONS,
                                                    N_SCALARS, O_HMAX, S_HNEXT, S_HPREV, S_LUH, S_LUVALID, S_T)
 from ..integrators.generalized_alpha.report import ga_report
 from ..integrators.generalized_alpha.step import ga_load_jump
 from .abi import (ABI_VERSION, BAD_BUFFERS, FAMILY_MECHANISM, I_ABI, I_FAMILY, I_NF, I_NI, INFO_FACTORIZATIONS,
-                  INFO_NEWTON, INFO_REJECTED, INFO_STEPS, INFO_T, MSG_INCONSISTENT, N_INFO, N_SIZES, OK, SINGULAR,
-                  SZ_ABI, SZ_NIN, SZ_NINFO, SZ_NOUT, SZ_NS, SZ_NSI, SZ_NW, SZ_NWI)
+                  INFO_NEWTON, INFO_REJECTED, INFO_STEPS, INFO_T, INFO_WARNING, INFO_WARNING_LIMIT,
+                  INFO_WARNING_VALUE, MSG_ESTIMATE_PASSED, MSG_HELD_PASSED, MSG_INCONSISTENT, N_INFO, N_SIZES, OK,
+                  SINGULAR, SZ_ABI, SZ_NIN, SZ_NINFO, SZ_NOUT, SZ_NS, SZ_NSI, SZ_NW, SZ_NWI)
 from .checks import check_inputs, check_step, clear, refuse, refuse_buffers
-from .buffers import N_COUNTERS, SI_ABI, SI_CNT, SI_NS, SI_NSI, carve, dims, offsets, state_layout, \
-    state_views, work_sizes
+from .buffers import N_COUNTERS, SI_ABI, SI_CNT, SI_NS, SI_NSI, carve, dims, estimate_blocks, offsets, \
+    state_layout, state_views, work_sizes
 from .restart import begin_drives, consistent_accelerations, project_velocity
 
 TWO_PI = 2.0 * math.pi
@@ -157,6 +161,47 @@ def _outputs(F, I, dyn, X, t, y_last, y, work, unwrap):
 
 
 @njit
+def _estimates(F, I, S, SI, y, y_last, t, mode, changed, sloped, info):
+    """The error-estimate outputs (``outputs.ErrorEstimate``) from their sources' values in y: mode 0 a fresh
+    estimate (init), 1 one communication step's sample (``error_estimate.native_sample``; the first warning
+    of the step into info[INFO_WARNING*]), 2 the estimates as they are (a step of h = 0)."""
+    nz, m, n, nin, nout = dims(I)
+    OI, OF = I[I[H_OUT]:], F[I[H_OUTF]:]
+    blocks = estimate_blocks(I, S, SI)
+    j = 0
+    for k in range(nout):
+        r = 6 * k
+        if OI[r] != ERROR_ESTIMATE:
+            continue
+        block, data = blocks[j], OF[OI[r + 4]:OI[r + 4] + OI[r + 5]]
+        source = y[OI[OI[r + 2]]]
+        j += 1
+        if mode == 0:
+            native_start(block, data, t, source)
+        elif mode == 1:
+            passed = native_sample(block, data, t, source, changed, sloped)
+            if passed != PASSED_NONE and info[INFO_WARNING] == 0.0:
+                info[INFO_WARNING] = MSG_ESTIMATE_PASSED if passed == PASSED_ESTIMATE else MSG_HELD_PASSED
+                info[INFO_WARNING_VALUE] = (block[_EST] if passed == PASSED_ESTIMATE else
+                                            _held_cost(block, data[D_SCALE]))
+                info[INFO_WARNING_LIMIT] = data[D_ACCURACY]
+            elif passed != PASSED_NONE:              # one warning a step: this one at a later step
+                block[_WARNED if passed == PASSED_ESTIMATE else _HELD_WARNED] = 0.0
+        y[k] = block[_EST]
+        y_last[k] = y[k]
+
+
+@njit
+def _inputs_changed(I, dyn, u, du):
+    """(whether u differs from the input slots' values, whether any slope du is not 0)."""
+    o, changed, sloped = I[H_INPUTS], False, False
+    for k in range(I[H_NIN]):
+        changed = changed or u[k] != dyn[o + 3 * k]
+        sloped = sloped or du[k] != 0.0
+    return changed, sloped
+
+
+@njit
 def _counts(info, cnt, cnt0):
     info[INFO_STEPS] = cnt[C_STEPS] - cnt0[C_STEPS]
     info[INFO_REJECTED] = cnt[C_REJECTED] - cnt0[C_REJECTED]
@@ -189,6 +234,7 @@ def mechanism_init(F, I, S, SI, W, WI, t0, u, du, y, info):
         return refuse(info, SINGULAR, MSG_INCONSISTENT, t0, 0.0, 0.0)
     _hold_inputs(I, dyn, hold)
     _outputs(F, I, dyn, X, t0, y_last, y, work, False)
+    _estimates(F, I, S, SI, y, y_last, t0, 0, False, False, info)
     ga_report(OK, scal, opts, info)
     return OK
 
@@ -251,6 +297,7 @@ def mechanism_step(F, I, S, SI, W, WI, t, h, u, du, y, info):
         si_copy[i] = SI[i]
     for k in range(N_COUNTERS):
         cnt0[k] = cnt[k]
+    changed, sloped = _inputs_changed(I, dyn, u, du)
     _set_inputs(I, dyn, u, du, t0)
     if _start_interval(F, I, work, X, scal, dyn, hold, other, t0, h > 0.0, opts) != OK:
         code = refuse(info, SINGULAR, MSG_INCONSISTENT, t0, 0.0, 0.0)     # a drive's restart
@@ -263,6 +310,7 @@ def mechanism_step(F, I, S, SI, W, WI, t, h, u, du, y, info):
         _hold_inputs(I, dyn, hold)
     _outputs(F, I, dyn, X, scal[S_T], y_last, y, work, True)
     ga_report(OK, scal, opts, info)
+    _estimates(F, I, S, SI, y, y_last, scal[S_T], 1 if h > 0.0 else 2, changed, sloped, info)
     _counts(info, cnt, cnt0)
     return OK
 
@@ -287,6 +335,8 @@ def mechanism_run(F, I, S, SI, W, WI, u, du, times, out, info):
     _start_interval(F, I, work, X, scal, dyn, hold, other, t0, True, opts)
     status, reached = ga_run_with(F, I, I[I[H_OUT]:], F[I[H_OUTF]:], X, LU, piv, scal, cnt, opts, times, out, work)
     _hold_inputs(I, dyn, hold)
+    for i in range(reached):                      # the error estimates, sampled at every output time
+        _estimates(F, I, S, SI, out[i], y_last, times[i], 1, False, False, info)
     code = ga_report(status, scal, opts, info)
     _counts(info, cnt, cnt0)
     return code, reached

@@ -6,10 +6,11 @@ import pytest
 import scipy.linalg
 
 from ancf_model import drives
-from ancf_model.error_estimate import (HERMITE_DISPERSION, OutputErrorEstimate, hermite_dispersion_coefficient,
+from ancf_model.error_estimate import (HERMITE_DISPERSION, NOMINAL_VARIATION, OutputErrorEstimate,
+                                       add_estimate_output, calibration, hermite_dispersion_coefficient,
                                        period_error_coefficient)
 from ancf_model.integrators.generalized_alpha.method import ga_parameters
-from ancf_model.mechanisms import slider_crank
+from ancf_model.mechanisms import slider_crank, spin_up
 from ancf_model.simulation import Simulation
 
 OUT = "rod_midpoint_deflection"
@@ -112,7 +113,7 @@ def test_bad_arguments_are_refused():
         sim.enable_error_estimate("no_such_output")
     with pytest.raises(ValueError, match="h must be"):
         OutputErrorEstimate(OUT, 0.0, *ga_parameters(0.9))
-    with pytest.raises(ValueError, match="state has 16 floats"):
+    with pytest.raises(ValueError, match="state has 17 floats"):
         OutputErrorEstimate(OUT, 1e-3, *ga_parameters(0.9)).set_state(np.zeros(3))
 
 
@@ -158,3 +159,61 @@ def test_the_held_input_cost_against_the_input_with_its_slope():
     _, _, linear = _held_run(ramp, slope, 1e-2, 1.0, held=False)
     difference = np.max(np.abs(held - linear)) / np.max(np.abs(linear))
     assert difference / 2 < cost < 2 * difference, (cost, difference)
+
+
+def _with_estimate_output(calibration_coefficient, accuracy=0.03):
+    system = slider_crank("B", formulation="cma_average_strain", crank_elements=1, rod_elements=4, rod_modes=0,
+                          crank_torque="input")
+    add_estimate_output(system, OUT, 2e-3, 0.7, calibration_coefficient, 1e-3, accuracy)
+    return system
+
+
+def test_the_native_estimate_output_is_the_library_estimate():
+    """The estimate output the native step computes (what the FMUs give) is the ``OutputErrorEstimate`` of
+    ``enable_error_estimate`` with the same constants, sampled after every ``advance_to``: the same numbers,
+    including the held input's cost; Simulation.run's column is ``update_many`` over its rows."""
+    law = drives.crank_torque_law(0.03)
+    c = calibration("slider-crank", OUT, 0.006)
+    sim = Simulation(_with_estimate_output(c), rho_inf=0.7, h_max=2e-3)
+    estimate = sim.enable_error_estimate(OUT, scale=1e-3, calibration=c)
+    for k in range(300):
+        sim.set_input("crank_torque", law(k * 1.6e-3))
+        assert sim.advance_to((k + 1) * 1.6e-3).success
+        assert sim.outputs()[OUT + "_error_estimate"] == estimate.value
+    assert estimate.value > 0.0 and estimate.held_input_cost > 0.0
+    state = estimate.get_state()
+    sim.set_input("crank_torque", 0.01)
+    result = sim.run(0.8, dt_out=1e-3)
+    mirror = OutputErrorEstimate(OUT, 2e-3, *ga_parameters(0.7), scale=1e-3, calibration=c)
+    mirror.set_state(state)
+    mirror.update_many(result["t"][1:], result[OUT][1:])
+    assert result[OUT + "_error_estimate"][-1] == mirror.value
+
+
+def test_the_native_step_reports_the_passed_accuracy_once():
+    """info[INFO_WARNING] names the estimate's template on one step only (the FMUs log it as a warning)."""
+    from ancf_model.native.abi import INFO_WARNING, MSG_ESTIMATE_PASSED
+    sim = Simulation(_with_estimate_output(calibration("slider-crank", OUT, 0.006), accuracy=1e-3), rho_inf=0.7,
+                     h_max=2e-3)
+    reported = []
+    for k in range(400):
+        sim.set_input("crank_torque", 0.01)
+        assert sim.advance_to((k + 1) * 1.6e-3).success
+        reported.append(sim._native.info[INFO_WARNING])
+    assert reported.count(MSG_ESTIMATE_PASSED) == 1 and set(reported) <= {0.0, MSG_ESTIMATE_PASSED}
+
+
+@pytest.mark.parametrize("mechanism, case", [("slider-crank", None), ("spin-up-simo", "simo"), ("spin-up-wu", "wu")])
+def test_the_nominal_variation_is_the_references(mechanism, case):
+    """NOMINAL_VARIATION (the calibrated term's scale) against the total variation of a converged reference on
+    the nominal load, sampled at the FMU's communication step, relative to its peak."""
+    if case is None:
+        system, h, out, step, end = (slider_crank("E", crank_elements=3, rod_elements=32, rod_modes=0), 6.25e-5,
+                                     OUT, 1.6e-3, 1.6)
+    else:
+        system, h, out, step, end = spin_up(case, "D", elements=16, modes=0), 1e-3, "tip_transverse_deflection", \
+            1e-2, 30.0
+    result = Simulation(system, rho_inf=0.9, h_max=h).run(end, dt_out=step)
+    y = result[out]
+    assert np.sum(np.abs(np.diff(y))) / np.max(np.abs(y)) == pytest.approx(NOMINAL_VARIATION[(mechanism, out)],
+                                                                           rel=0.02)
