@@ -1,29 +1,24 @@
-"""A run-time estimate of the relative error of one output: ``OutputErrorEstimate``.
+"""A run-time estimate of the relative error of one output: ``OutputErrorEstimate``, and the same estimate
+as a model output that the native step computes (``add_estimate_output``: the FMUs').
 
-The estimate is of the error a lightly damped, oscillating response accumulates: a phase error. A
-component of the output that oscillates at frequency w with amplitude A and whose period the model gets
-wrong by the relative amount eps(w) drifts in phase by w eps t, so its error grows as eps(w) w A t. Two
-sources of eps are counted, both of the form c w^2:
+The estimate is the larger of two terms, each over the largest |y| so far (docs/error-estimate.md):
 
-* time discretisation: generalised-alpha's relative period error, eps_t = c_t (w h)^2 for the step h
-  (``period_error_coefficient``, from the method's amplification matrix);
-* the beam mesh: the dispersion of the cubic Hermite element with consistent mass, eps_s = (k l)^4 / 1440
-  for the element length l and the bending wavenumber k = sqrt(w / c), c = sqrt(E I / rho A), i.e.
-  eps_s = c_s w^2 with c_s = l^4 / (1440 c^2) (``hermite_dispersion_coefficient``).
+* the phase term: a component of the output that oscillates at frequency w with amplitude A, whose period
+  the model gets wrong by the relative amount eps(w) = c w^2, drifts in phase by w eps t, so its error grows
+  as c w^3 A t; summed over the components that is c times the output's third time derivative: the term
+  accumulates c |d(y'')| over the samples (y'' from second differences, low-passed by two first-order
+  stages at w_c = 0.5 / max(h, sample spacing): a component the step does not resolve saturates instead of
+  growing). c = c_t h^2 for generalised-alpha's period error (``period_error_coefficient``, from the
+  method's amplification matrix), plus, without a calibration, the cubic Hermite element's dispersion
+  c_s = l^4 / (1440 E I / rho A) (``hermite_dispersion_coefficient``);
+* the calibrated term: the configuration's measured error on the mechanism's nominal run (the selection
+  table, ``nominal_error``) per unit of that run's relative total variation (``NOMINAL_VARIATION``), times
+  the output's total variation so far (``calibration``): a relative stiffness or frequency error costs an
+  amplitude error and a phase drift that both grow with the path the output travels.
 
-With eps = (c_t h^2 + c_s) w^2 the growth eps w A summed over the components is (c_t h^2 + c_s) times the
-output's third time derivative in absolute value: the estimate accumulates (c_t h^2 + c_s) |d(y'')| over
-the samples of the output (y'' from its second differences) and divides by the largest |y| so far. y'' is
-low-passed first (two first-order stages at w_c = 0.5 / max(h, sample spacing)): a component the step does
-not resolve (w h > 1/2) has a phase error of order one, so its error saturates at twice its (small)
-amplitude instead of growing; without the filter those components, not the response, would set the
-estimate.
-
-What it does not cover: the error of the formulation itself (an approximate strain measure, the axial and
-bending coupling), which is neither a mesh nor a time-step effect; the mesh term of elements with modes
-(it is counted for conventional cubic elements only); and the error of holding an input over a
-communication step, which is estimated apart (``held_step``, ``held_input_cost``). docs/error-estimate.md
-states how the method was chosen and where it holds.
+What it does not cover: the error of holding an input over a communication step, which is estimated apart
+(``held_step``, ``held_input_cost``). docs/error-estimate.md states how the method was chosen and where it
+does not hold.
 """
 from __future__ import annotations
 
@@ -229,35 +224,41 @@ def _passed(s, flag, value, accuracy):
 
 @njit
 def _accumulate(s, times, values, h, coefficient, calibration, scale):
-    """The samples (times, values) into the state s: y'' from three samples, its low-pass, the accumulated
-    coefficient |d(y'')|, the total variation and the estimate (the module docstring)."""
+    """The samples (times, values) into the state s, one after another (``_sample``)."""
     for k in range(times.shape[0]):
-        t, y = times[k], values[k]
-        s[_YMAX] = max(s[_YMAX], abs(y))
-        n = int(s[_N])
-        if n >= 1:
-            if t - s[_T1] <= 0.0:
-                continue
-            s[_TV] += abs(y - s[_Y1])
-        if n >= 2:
-            d1, d2 = t - s[_T1], s[_T1] - s[_T2]
-            if d2 <= 0.0:
-                continue
-            acc = 2.0 * ((y - s[_Y1]) / d1 - (s[_Y1] - s[_Y2]) / d2) / (d1 + d2)
-            alpha = 1.0 - math.exp(-CUTOFF * d1 / max(h, d1))       # w_c = CUTOFF / max(h, spacing)
-            if n == 2:
-                s[_S1] = acc
-                s[_S2] = acc
-                s[_LP] = acc
-            s[_S1] += alpha * (acc - s[_S1])
-            s[_S2] += alpha * (s[_S1] - s[_S2])
-            s[_SUM] += coefficient * abs(s[_S2] - s[_LP])
-            s[_LP] = s[_S2]
-        peak = max(s[_YMAX], scale)
-        if peak > 0.0:
-            s[_EST] = max(s[_SUM], calibration * s[_TV]) / peak
-        s[_T2], s[_Y2], s[_T1], s[_Y1] = s[_T1], s[_Y1], t, y
-        s[_N] = min(n + 1, 3)
+        _sample(s, times[k], values[k], h, coefficient, calibration, scale)
+
+
+@njit
+def _sample(s, t, y, h, coefficient, calibration, scale):
+    """One sample into the state s: y'' from three samples, its low-pass, the accumulated coefficient
+    |d(y'')|, the total variation and the estimate (the module docstring). Allocates nothing (a native
+    entry calls it)."""
+    s[_YMAX] = max(s[_YMAX], abs(y))
+    n = int(s[_N])
+    if n >= 1:
+        if t - s[_T1] <= 0.0:
+            return
+        s[_TV] += abs(y - s[_Y1])
+    if n >= 2:
+        d1, d2 = t - s[_T1], s[_T1] - s[_T2]
+        if d2 <= 0.0:
+            return
+        acc = 2.0 * ((y - s[_Y1]) / d1 - (s[_Y1] - s[_Y2]) / d2) / (d1 + d2)
+        alpha = 1.0 - math.exp(-CUTOFF * d1 / max(h, d1))       # w_c = CUTOFF / max(h, spacing)
+        if n == 2:
+            s[_S1] = acc
+            s[_S2] = acc
+            s[_LP] = acc
+        s[_S1] += alpha * (acc - s[_S1])
+        s[_S2] += alpha * (s[_S1] - s[_S2])
+        s[_SUM] += coefficient * abs(s[_S2] - s[_LP])
+        s[_LP] = s[_S2]
+    peak = max(s[_YMAX], scale)
+    if peak > 0.0:
+        s[_EST] = max(s[_SUM], calibration * s[_TV]) / peak
+    s[_T2], s[_Y2], s[_T1], s[_Y1] = s[_T1], s[_Y1], t, y
+    s[_N] = min(n + 1, 3)
 
 
 #: what ``native_sample`` reports: nothing, the estimate passed the accuracy, the held input's cost did
@@ -271,9 +272,7 @@ def native_sample(s, data, t, y, changed, sloped):
     then ``update``), then the warnings: PASSED_ESTIMATE the first time the estimate passes
     data[D_ACCURACY], else PASSED_HELD the first time the held input's cost does (at most one a step)."""
     _held_step(s, changed and not sloped, y)
-    one_t, one_y = np.empty(1), np.empty(1)
-    one_t[0], one_y[0] = t, y
-    _accumulate(s, one_t, one_y, data[D_H], data[D_COEFFICIENT], data[D_CALIBRATION], data[D_SCALE])
+    _sample(s, t, y, data[D_H], data[D_COEFFICIENT], data[D_CALIBRATION], data[D_SCALE])
     if _passed(s, _WARNED, s[_EST], data[D_ACCURACY]):
         return PASSED_ESTIMATE
     if _passed(s, _HELD_WARNED, _held_cost(s, data[D_SCALE]), data[D_ACCURACY]):
@@ -286,9 +285,7 @@ def native_start(s, data, t, y):
     """A fresh estimate block at the first sample (``enable_error_estimate``)."""
     for k in range(s.shape[0]):
         s[k] = 0.0
-    one_t, one_y = np.empty(1), np.empty(1)
-    one_t[0], one_y[0] = t, y
-    _accumulate(s, one_t, one_y, data[D_H], data[D_COEFFICIENT], data[D_CALIBRATION], data[D_SCALE])
+    _sample(s, t, y, data[D_H], data[D_COEFFICIENT], data[D_CALIBRATION], data[D_SCALE])
 
 
 #: the size of a native state's estimate block
