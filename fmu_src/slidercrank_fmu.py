@@ -92,6 +92,11 @@ class SliderCrank(AncfSlaveBase):
         real_output("crank_speed", "rad/s", "Crank angular speed", nominal=5.0),
         real_output("slider_position", "m", "Slider position along the slide", nominal=0.4),
         real_output("slider_velocity", "m/s", "Slider velocity", nominal=0.5),
+        real_output("rod_midpoint_deflection_error_estimate", "1",
+                    "Estimated relative error of rod_midpoint_deflection so far, against the converged response to "
+                    "the input as received (max over the run relative to the output's peak, as accuracy; "
+                    "docs/error-estimate.md). The FMU logs a warning once when it passes accuracy",
+                    nominal=0.01),
     )
     #: the FMI 3.0 build's: the deflected shape as an array of n_points elements (the library's outputs
     #: rod_deflection[k] with shape_points = n_points)
@@ -109,6 +114,14 @@ class SliderCrank(AncfSlaveBase):
     CROSS_CHECK = record_cross_check(_RECORD)
 
     select = staticmethod(fmu_selection)
+    ERROR_ESTIMATE = "rod_midpoint_deflection"
+    ESTIMATE_PHYSICAL = ("crank_length", "rod_length", "area", "second_moment", "density", "E_crank", "E_rod",
+                         "motor_inertia", "crank_damping", "rod_damping")
+
+    @classmethod
+    def estimate_configuration(cls, described):
+        (elements, modes), crank = described["counts"]["rod"], described["counts"]["crank"][0]
+        return dict(formulation=described["formulation"], elements=elements, modes=modes, crank_elements=crank)
 
     @classmethod
     def selection_name(cls, mech):

@@ -99,6 +99,11 @@ class SpinUp(AncfSlaveBase):
         real_output("hub_speed", "rad/s", "Hub angular speed", nominal=5.0),
         real_output("hub_drive_torque", "N.m", "Torque the prescribed hub motion needs (for a motor controller)",
                     nominal=300.0),
+        real_output("tip_transverse_deflection_error_estimate", "1",
+                    "Estimated relative error of tip_transverse_deflection so far, against the converged response "
+                    "to the drive as received (max over the run relative to the output's peak, as accuracy; "
+                    "docs/error-estimate.md). The FMU logs a warning once when it passes accuracy",
+                    nominal=0.01),
     )
     #: the FMI 3.0 build's: the deflected shape as an array of n_points elements (the library's outputs
     #: beam_deflection[k] with shape_points = n_points)
@@ -117,6 +122,13 @@ class SpinUp(AncfSlaveBase):
     CROSS_CHECK = record_cross_check(_RECORD, unused_inputs=("hub_speed_command", "hub_torque"))
 
     select = staticmethod(fmu_selection)
+    ERROR_ESTIMATE = "tip_transverse_deflection"
+    ESTIMATE_PHYSICAL = ("length", "density", "area", "E", "second_moment", "damping")
+
+    @classmethod
+    def estimate_configuration(cls, described):
+        elements, modes = described["counts"]["beam"]
+        return dict(formulation=described["formulation"], elements=elements, modes=modes)
 
     @classmethod
     def selection_name(cls, mech):

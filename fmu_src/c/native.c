@@ -294,6 +294,22 @@ static int step_failed(Instance *c, const char *fname, double h, int64_t status)
     return ST_DISCARD;
 }
 
+/* a warning the step reports (an error estimate passed the stated accuracy: once, the state remembers it),
+ * logged with the template it names: ST_WARNING, else ST_OK */
+static int step_warning(Instance *c, const char *fname) {
+    Native *n = &c->nat;
+    const Plan *p = n->plan;
+    if (n->sizes[SZ_INFO] <= INFO_WARNING || !(n->info[INFO_WARNING] > 0.0)) return ST_OK;
+    char text[1024];
+    double named = p->has_info_message ? n->info[p->info_message] : 0.0;
+    if (p->has_info_message) n->info[p->info_message] = n->info[INFO_WARNING];
+    int ok = plan_format(p, (int64_t)n->info[INFO_WARNING], n->info, (size_t)n->sizes[SZ_INFO], text, sizeof text);
+    if (p->has_info_message) n->info[p->info_message] = named;
+    if (!ok) return ST_OK;
+    core_log(c, ST_WARNING, NULL, "%s: %s", fname, text);
+    return ST_WARNING;
+}
+
 int core_do_step(Instance *c, const char *fname, double t, double h) {
     if (!allowed(c, fname, P_STEP) || step_checks(c, fname, t, h) != ST_OK) return ST_ERROR;
     Native *n = &c->nat;
@@ -330,5 +346,5 @@ int core_do_step(Instance *c, const char *fname, double t, double h) {
     advance_inputs(c, h);
     c->run.time = c->run.time + h;
     c->run.last_ok = c->run.time;
-    return ST_OK;
+    return step_warning(c, fname);
 }

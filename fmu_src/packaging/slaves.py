@@ -89,7 +89,10 @@ def fmu_parameters(name: str, overrides: Optional[Dict[str, object]] = None, lib
 def check_against_library(cls, overrides):
     """The FMU's declared outputs/inputs exist in the library's model with the same units."""
     sub = configured(cls, overrides or {})
-    system = cls.make_system(**sub.configuration(sub.start_values(), [])[0])
+    mech, integ = sub.configuration(sub.start_values(), [])
+    system = cls.make_system(**mech)
+    if cls.ERROR_ESTIMATE is not None:                  # the estimate output the plan adds (slave.build_plan)
+        sub.add_error_estimate(system, sub.start_values(), mech, integ)
     signals = {**getattr(system, "input_signals", {}), **getattr(system, "output_signals", {})}
     problems = []
     for var in cls.declared():

@@ -60,6 +60,12 @@ class AncfSlaveBase(Fmi2Slave):
     INITIAL_DEPENDENCIES: Dict[str, Tuple[str, ...]] = {}
     #: the variables only the FMI 3.0 build has (structural parameters, array outputs), after VARIABLES
     FMI3_VARIABLES: Tuple[Var, ...] = ()
+    #: the library output whose run-time error estimate the FMU gives as ``<output>_error_estimate`` (declared
+    #: in VARIABLES), or None
+    ERROR_ESTIMATE: Optional[str] = None
+    #: the parameters of the mechanism itself (not of its loads): changed from their start values, the
+    #: selection's measurement no longer describes the model and the estimate has no calibrated term
+    ESTIMATE_PHYSICAL: Tuple[str, ...] = ()
 
     license = "MIT"
     copyright = "Copyright (c) the cms-ancf-fmu authors"
@@ -148,6 +154,30 @@ class AncfSlaveBase(Fmi2Slave):
         raise NotImplementedError
 
     @classmethod
+    def estimate_configuration(cls, described) -> Dict[str, Any]:
+        """The configuration of the built model as ``error_estimate.nominal_error`` takes it (formulation,
+        elements, modes and crank_elements of the body that carries ERROR_ESTIMATE)."""
+        raise NotImplementedError
+
+    @classmethod
+    def add_error_estimate(cls, system, values, mech, integ):
+        """The ERROR_ESTIMATE output on ``system`` (``ancf_model.error_estimate.add_estimate_output``), calibrated
+        on the selection's measurement of this configuration (none when ESTIMATE_PHYSICAL changed), warning
+        at the stated accuracy."""
+        from ancf_model.error_estimate import add_estimate_output, calibration, nominal_error
+        source = cls.ERROR_ESTIMATE
+        name = cls.selection_name(mech)
+        config = cls.estimate_configuration(getattr(system, "model_description", None) or {})
+        starts = cls.start_values(cls.is_fmi3(values))
+        error = None if any(values[k] != starts[k] for k in cls.ESTIMATE_PHYSICAL) else \
+            nominal_error(name, source, h_max=integ["h_max"], rho_inf=integ["rho_inf"], **config)
+        # the ratios are taken against the peak so far, floored at the output's nominal value (the first, tiny
+        # values of an output that starts from rest are not judged)
+        scale = next(v.nominal for v in cls.VARIABLES if v.kind == "output" and v.library_name == source)
+        add_estimate_output(system, source, integ["h_max"], integ["rho_inf"], calibration(name, source, error),
+                            scale, values["accuracy"])
+
+    @classmethod
     def resource_checks(cls, values, mech, integ, messages: List[Tuple[int, str]]):
         """Checks of the combination of parameters and of the resources (ancf_model.checks) before the model is
         built: raise FmiError to refuse, append (WARNING, text) to warn. Nothing by default."""
@@ -173,6 +203,8 @@ class AncfSlaveBase(Fmi2Slave):
         except (ValueError, TypeError) as exc:
             raise FmiError(f"{cls.__name__}: invalid parameters: {exc} (parameters changed from their start "
                            f"values: {cls._changed(values)})") from None
+        if cls.ERROR_ESTIMATE is not None:
+            cls.add_error_estimate(system, values, mech, integ)
         native = native_model(cls.__name__, cls.FAMILY, system, mech, integ, t0)
         vr = cls.value_references(fmi3)
         declared = cls.declared(fmi3)
