@@ -9,6 +9,7 @@
     python -m ancf_studies selection table                      # ancf_model/selection_table.py
     python -m ancf_studies selection select slider-crank rod_midpoint_deflection 0.03
     python -m ancf_studies step-control [--baseline main]           # docs/step_control.md
+    python -m ancf_studies error-estimate                            # docs/studies/error-estimate.md
     python -m ancf_studies cosim --master gauss-seidel --step 1e-3 --t-end 40 --out results/
     python -m ancf_studies cosim-report [--only map]            # docs/figures/cosim_results_*.md and charts
     python -m ancf_studies cosim-laws [--linear | --modes]      # docs/figures/cosim_results_laws*.md
@@ -23,7 +24,7 @@ from ancf_model.cli import OneLineParser, ProgressBar, add_run_arguments, count_
     positive, run_command
 from ancf_model.mechanisms import MECHANISMS
 
-from . import selection_gen, step_control
+from . import error_estimate_study, selection_gen, step_control
 from .cosim import command as cosim_command
 from .cosim import laws as cosim_laws
 from .cosim import report as cosim_report
@@ -73,6 +74,8 @@ def parser():
                                                              "or SpinUp"))
     cosim_report.add_arguments(sub.add_parser("cosim-report", help="the numbers and charts of docs/cosimulation.md"))
     cosim_laws.add_arguments(sub.add_parser("cosim-laws", help="controller laws against the undamped slider-crank"))
+    error_estimate_study.add_arguments(sub.add_parser("error-estimate", help="the run-time error estimate against "
+                                                                            "the true error: docs/studies/error-estimate.md"))
     return p
 
 
@@ -186,6 +189,7 @@ def _log(message):
 COMMANDS = {"run": cmd_run, "figures": cmd_figures, "study": cmd_study,
             "stability": lambda args: stability.command(args, log=lambda m: print(m, flush=True)),
             "selection": lambda args: selection_gen.command(args, log=_log), "step-control": step_control.command,
+            "error-estimate": error_estimate_study.command,
             "cosim": cosim_command.command, "cosim-report": cosim_report.command, "cosim-laws": cosim_laws.command}
 
 
