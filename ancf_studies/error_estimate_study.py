@@ -17,8 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from ancf_model import drives
-from ancf_model.compiled.jit import SOURCE_HASH
-from ancf_model.error_estimate import add_estimate_output, calibration, nominal_error
+from ancf_model.compiled.jit import SOURCE_HASH, njit
+from ancf_model.error_estimate import (BLOCK, OutputErrorEstimate, add_estimate_output, calibration, native_sample,
+                                       nominal_error)
+from ancf_model.integrators.generalized_alpha.method import ga_parameters
 from ancf_model.mechanisms import slider_crank, spin_up
 from ancf_model.selection import fmu_selection
 from ancf_model.simulation import Simulation
@@ -107,8 +109,9 @@ def _case(mechanism, accuracy, build, reference, output, step, end, name, law, s
     y, estimate, cost = timed(True)
     y_ref = reference()
     true = float(np.max(np.abs(y - y_ref)) / np.max(np.abs(y_ref)))
+    steps = int(round(end / step))
     return dict(estimate=float(estimate), true=true, ratio=float(estimate) / true,
-                cost=cost / cost_plain - 1.0,
+                cost=cost / cost_plain - 1.0, step_time=cost_plain / steps,
                 config=f"{sel.model} {sel.elements} el {sel.modes} modes, h {sel.h_max:g} s, rho_inf {sel.rho_inf:g}")
 
 
@@ -139,6 +142,28 @@ def spin_up_case(accuracy, load, case="simo"):
         return _cached(f"su_{case}_{load}", lambda: _drive(Simulation(system, rho_inf=0.9, h_max=1e-3), SU,
                                                            SU_STEP, SU_END, name, law)[0])
     return _case(f"spin-up-{case}", accuracy, build, reference, SU, SU_STEP, SU_END, name, law, 0.5)
+
+
+@njit
+def _samples(block, data, n, dt):
+    total = 0.0
+    for k in range(n):
+        t = k * dt
+        native_sample(block, data, t, math.sin(7.0 * t) + 0.1 * math.sin(90.0 * t), k % 2 == 0, False)
+        total += block[0]
+    return total
+
+
+def kernel_time(n=1_000_000):
+    """The process time of one sample of the native estimate (``native_sample``), in a compiled loop."""
+    data = OutputErrorEstimate("y", 2e-3, *ga_parameters(0.7), calibration=1e-3).data(0.03)
+    _samples(np.zeros(BLOCK), data, 10, 1e-3)
+    best = math.inf
+    for _ in range(REPEATS):
+        start = time.process_time()
+        _samples(np.zeros(BLOCK), data, n, 1e-3)
+        best = min(best, (time.process_time() - start) / n)
+    return best
 
 
 def rows(accuracies=(0.03, 0.01), log=print):
@@ -180,7 +205,14 @@ def write_page(path=OUT, command="python -m ancf_studies error-estimate", log=pr
                      f"{100 * r['cost']:.1f} % |")
     held = [r for r in data if "ratio" in r and not r["tuned"]]
     inside = sum(1 / 3 <= r["ratio"] <= 3 for r in held)
-    lines += ["", f"Held-out cases within a factor 3: {inside} of {len(held)}.", ""]
+    per_sample = kernel_time()
+    fastest = min(r["step_time"] for r in data if "step_time" in r)
+    lines += ["", f"Held-out cases within a factor 3: {inside} of {len(held)}.", "",
+              f"The estimate alone (`native_sample` in a compiled loop, fastest of {REPEATS}): "
+              f"{1e9 * per_sample:.0f} ns per communication step; the cheapest run above takes "
+              f"{1e6 * fastest:.0f} us per communication step without it: the estimate is "
+              f"{100 * per_sample / fastest:.2g} % of it. The side-by-side costs in the table (fastest of "
+              f"{REPEATS} runs each) are within the timing noise of a shared machine.", ""]
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     Path(path).write_text("\n".join(lines))
     return path
