@@ -160,3 +160,10 @@ def test_the_c_core_reads_the_warning_slot_of_this_abi():
     text = (Path(__file__).resolve().parents[2] / "fmu_src" / "c" / "native.h").read_text()
     assert int(re.search(r"#define NATIVE_ABI_VERSION (\d+)", text).group(1)) == abi.ABI_VERSION
     assert int(re.search(r"#define INFO_WARNING (\d+)", text).group(1)) == abi.INFO_WARNING
+
+
+def test_the_light_flavour_gives_the_same_estimate(fmus, light_fmus):
+    """A changed parameter (T_s) makes the builder run: the frozen one and the light flavour's python3 build
+    the same model with the same estimate."""
+    runs = [_fmu_run(built[1]["SpinUp"], SU, SU_STEP, 300, params=dict(T_s=5.0)) for built in (fmus, light_fmus)]
+    assert runs[0][1][-1] > 0.0 and np.array_equal(runs[0][1], runs[1][1])
