@@ -130,6 +130,7 @@ def test_the_prebuilt_plan_is_the_library_plan_bit_for_bit(fmus, name):
     else:
         mech, integ = fmu_parameters(name)
         system = cls.make_system(**mech)
+        cls.add_error_estimate(system, cls.start_values(), mech, integ)       # the FMU's estimate output
         ref = mechanism_plan(system, make_integrator(system, "generalized_alpha", **integ), 0.0)
     assert plan.family == ref.family
     for key in ("F", "I", "S0", "SI0"):

@@ -67,7 +67,8 @@ def test_model_description_tells_the_truth(fmus, name):
     assert (float(experiment.startTime), float(experiment.stopTime), float(experiment.stepSize)) == \
         (0.0, record.stop_time, record.step)
     assert float(var["accuracy"].start) == record.accuracy == 0.03
-    assert tuple(v.name for v in outputs) == record.outputs
+    # the record's outputs, then the run-time estimate of the first (docs/error-estimate.md)
+    assert tuple(v.name for v in outputs) == record.outputs + (f"{record.outputs[0]}_error_estimate",)
     assert 0.0 < float(var["accuracy"].min) <= 1e-300 and float(var["accuracy"].max) == 1.0
 
 

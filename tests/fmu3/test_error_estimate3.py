@@ -9,13 +9,16 @@ PASSED = "passed the stated accuracy"
 
 
 def test_fmi3_estimate_equals_fmi2_and_warns_once(fmus3):
-    """SliderCrank with 8 ms internal steps (no measured configuration: the phase term alone) under three
-    times the paper's torque passes accuracy = 0.03: one warning, and the estimates of both layers agree."""
-    law, step, n = drives.crank_torque_law(0.03), 1.6e-3, 400
-    fmi2 = Instance(fmus3[0]["SliderCrank"], params=dict(h_max=8e-3))
+    """A coarse explicit configuration (one rod element, 4 ms steps) cannot meet accuracy = 0.002: one
+    warning through the FMI 3.0 logger, and the estimates of both layers agree."""
+    law, step, n = drives.crank_torque_law(), 1.6e-3, 400
+    params = dict(model="B", rod_elements=1, crank_elements=1, h_max=4e-3, accuracy=0.002)
+    fmi2 = Instance(fmus3[0]["SliderCrank"], params=params)
     fmi3 = Instance3(fmus3[1]["SliderCrank"], init=False, logging_on=True)
     fmi3.fmu.enterInitializationMode(startTime=0.0)
-    fmi3.set(h_max=8e-3)
+    for name, value in params.items():
+        setter = {str: fmi3.fmu.setString, int: fmi3.fmu.setInt32, float: fmi3.fmu.setFloat64}[type(value)]
+        setter([fmi3.vr[name]], [value])
     fmi3.fmu.exitInitializationMode()
     try:
         for k in range(n):
@@ -24,7 +27,7 @@ def test_fmi3_estimate_equals_fmi2_and_warns_once(fmus3):
                 inst.step(step)
             assert fmi3.get([OUT])[0] == fmi2.get([OUT])[0]
         warned = [(s, c) for s, c, m in fmi3.messages if PASSED in m]
-        assert fmi3.get([OUT])[0] > 0.03 and warned == [(FMI_WARNING, "logStatusWarning")]
+        assert fmi3.get([OUT])[0] > 0.002 and warned == [(FMI_WARNING, "logStatusWarning")]
         assert len([m for s, c, m in fmi2.messages if PASSED in m]) == 1
     finally:
         fmi2.close()
