@@ -9,6 +9,7 @@ shape (n, band_rows(kl, ku)), so that the elimination's and the solve's inner lo
 memory (LAPACK's gbtrf layout, transposed); row i holds columns i - kl .. i + kl + ku, the last kl of them
 for the fill-in; the multipliers of column k stay in column k, and the solve applies the row interchanges
 as it goes.
+An iteration matrix and its factors carry one column more (``factor_columns``): the matrix's diagonal.
 ``kl = ku = n - 1`` is the dense case. A singular or non-finite matrix is a status, never an exception.
 The arithmetic is the dense band-limited elimination's, operation for operation (the same bits).
 """
@@ -23,6 +24,14 @@ def band_rows(kl, ku):
     return 2 * kl + ku + 1
 
 
+@njit(inline='always')
+def factor_columns(kl, ku):
+    """The columns of the storage of an iteration matrix and its factors: the band's (``band_rows``) and one
+    more, which holds the matrix's diagonal as it was before factoring (``lu_factor`` and ``lu_solve`` never
+    touch it; it stays with the row, whatever the pivoting)."""
+    return band_rows(kl, ku) + 1
+
+
 @njit
 def band_zero(AB):
     for r in range(AB.shape[0]):
@@ -32,8 +41,8 @@ def band_zero(AB):
 
 @njit
 def lu_factor(AB, piv, kl, ku):
-    """Factor the band matrix AB (n, band_rows(kl, ku)) in place. Returns False if it is singular or not
-    finite."""
+    """Factor the band matrix AB (n, band_rows(kl, ku) or more columns) in place. Returns False if it is
+    singular or not finite."""
     n = AB.shape[0]
     kv = kl + ku
     scale = 0.0

@@ -14,7 +14,7 @@ conversions, and the info slots of its arguments), so that a C caller formats th
 ``snprintf(buf, n, text, info[a0], info[a1], ...)`` and Python with ``format_message(info)``: the same text.
 """
 
-ABI_VERSION = 4
+ABI_VERSION = 5
 FAMILY_MECHANISM, FAMILY_CONTROLLER = 1, 2
 FAMILIES = {"mechanism": FAMILY_MECHANISM, "controller": FAMILY_CONTROLLER}
 
@@ -59,7 +59,7 @@ N_INFO = 24                # the slots after INFO_EXPECTED are reserved
 
 #: the unknowns of the Newton iteration's convergence test, by INFO_UNKNOWN (the generalized-alpha U_*)
 UNKNOWNS = ("the coordinates' increment", "the velocities' increment", "the multipliers' increment",
-            "the residual (in displacement units)")
+            "the residual (in displacement or force units)")
 _AT = " at t=%.6g (h=%.3g)"
 _HMIN = "step size %.3g below h_min=%.3g at t=%.6g: "
 _FAILED = (INFO_FAIL_T, INFO_FAIL_H)

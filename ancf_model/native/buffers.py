@@ -12,8 +12,8 @@ S (float64), the complete dynamic state (copying S and SI is a complete state):
     SI[SI_HOLD]   +3 n_in'  the input slots the accelerations hold for (a change at a step start is a
                             load jump, generalized_alpha.step.ga_load_jump); n_in' = max(1, n_in)
     SI[SI_Y]      +n_out    the outputs of the last step (the unwrapped angles continue from them)
-    SI[SI_LU]     +nb n     the LU factors of the Newton iteration matrix in band storage (``compiled.linalg``:
-                            n = nz + m rows of nb = 2 kl + ku + 1)
+    SI[SI_LU]     +nf n     the LU factors of the Newton iteration matrix in band storage (``compiled.linalg``:
+                            n = nz + m rows of nf = 2 kl + ku + 2, the last the matrix's diagonal)
 
 SI (int64):
 
@@ -33,7 +33,7 @@ import numpy as np
 
 from ..compiled.jit import njit
 from ..compiled.layout import H_GNNZ, H_KL, H_KU, H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ
-from ..compiled.linalg import band_rows
+from ..compiled.linalg import band_rows, factor_columns
 from ..drives import LAW_PARAMS
 from ..integrators.generalized_alpha.method import N_COUNTERS, N_SCALARS
 from .abi import ABI_VERSION
@@ -52,8 +52,9 @@ def dims(I):
 
 @njit
 def band_size(I):
-    """The rows of the band storage of the iteration matrix and the width of G's sparse rows."""
-    return band_rows(I[H_KL], I[H_KU]), I[H_GNNZ]
+    """The columns of the band storage of K, D and H, of the iteration matrix and its factors (its diagonal
+    included: ``linalg.factor_columns``), and the width of G's sparse rows."""
+    return band_rows(I[H_KL], I[H_KU]), factor_columns(I[H_KL], I[H_KU]), I[H_GNNZ]
 
 
 @njit
@@ -65,8 +66,8 @@ def offsets(I):
     o_hold = o_dyn + I[H_ND]
     o_y = o_hold + 3 * max(1, nin)
     o_lu = o_y + nout
-    nb, gw = band_size(I)
-    return o_x, o_dyn, o_hold, o_y, o_lu, o_lu + nb * n, SI_HEADER, SI_HEADER + n, SI_HEADER + n + N_COUNTERS
+    nb, nf, gw = band_size(I)
+    return o_x, o_dyn, o_hold, o_y, o_lu, o_lu + nf * n, SI_HEADER, SI_HEADER + n, SI_HEADER + n + N_COUNTERS
 
 
 @njit
@@ -85,10 +86,10 @@ def work_sizes(I, n_s, n_si):
     nz, m, n, nin, nout = dims(I)
     nq, nd = I[H_NQ], I[H_NDMAX]
     n_ctrl = max(1, I[H_NCTRL])
-    nb, gw = band_size(I)
+    nb, nf, gw = band_size(I)
     n_w = (8 * nz + 2 * m + nz + 3 * nb * n + max(1, m) * gw + 3 * m + 3 * n  # the step's vectors and matrices
            + 2 * nq + 3 * nd + 2 * nd * nd + 8 * nd + 16 + 3                  # the assembly's scratch
-           + n_ctrl * LAW_PARAMS + nz + nb * n + 3 * n + nz                   # controllers, load jump
+           + n_ctrl * LAW_PARAMS + nz + nf * n + 3 * n + nz                   # controllers, load jump
            + 3 * max(1, nin) + n_s)                                           # inputs, the copy of S
     return n_w, nd + n + n_si + N_COUNTERS
 
@@ -102,8 +103,8 @@ def state_views(I, S, SI):
     dyn = S[SI[SI_DYN]:SI[SI_HOLD]]
     hold = S[SI[SI_HOLD]:SI[SI_HOLD] + 3 * max(1, nin)]
     y_last = S[SI[SI_Y]:SI[SI_Y] + nout]
-    nb, gw = band_size(I)
-    LU = S[SI[SI_LU]:SI[SI_LU] + nb * n].reshape((n, nb))
+    nb, nf, gw = band_size(I)
+    LU = S[SI[SI_LU]:SI[SI_LU] + nf * n].reshape((n, nf))
     piv = SI[SI[SI_PIV]:SI[SI_PIV] + n]
     cnt = SI[SI[SI_CNT]:SI[SI_CNT] + N_COUNTERS]
     return scal, X, dyn, hold, y_last, LU, piv, cnt
@@ -126,7 +127,7 @@ def carve(F, I, body, dyn, W, WI, n_s, n_si):
     ``body`` = assembly.body_views(F, I)."""
     nz, m, n, nin, nout = dims(I)
     nq, nd = I[H_NQ], I[H_NDMAX]
-    nb, gw = band_size(I)
+    nb, nf, gw = band_size(I)
     o = 0
     z1, o = _take(W, o, nz)
     v1, o = _take(W, o, nz)
@@ -160,7 +161,7 @@ def carve(F, I, body, dyn, W, WI, n_s, n_si):
     drive, o = _take(W, o, 3)
     csave, o = _take2(W, o, max(1, I[H_NCTRL]), LAW_PARAMS)
     jQ1, o = _take(W, o, nz)
-    jA, o = _take2(W, o, n, nb)
+    jA, o = _take2(W, o, n, nf)
     jrhs, o = _take(W, o, n)
     jxp, o = _take(W, o, n)
     jdx, o = _take(W, o, n)

@@ -64,7 +64,7 @@ class NativeMechanism:
     def _blocks(self, S, SI):
         """(scal, X, dyn, hold, y_last, LU, piv, counters): views of the blocks of S and SI."""
         nz, m = self.model.nz, self.model.m
-        n, nb = self.model.band_shape
+        n, nb = self.model.factor_shape
         o = int(SI[SI_X])
         return (S[:N_SCALARS], S[o:o + 5 * nz + m], S[int(SI[SI_DYN]):int(SI[SI_HOLD])],
                 S[int(SI[SI_HOLD]):int(SI[SI_Y])], S[int(SI[SI_Y]):int(SI[SI_Y]) + len(self.names)],

@@ -17,7 +17,7 @@
 
 #include "plan.h"
 
-#define NATIVE_ABI_VERSION 4
+#define NATIVE_ABI_VERSION 5
 #define NATIVE_RAISED (-1000) /* the compiled code raised an exception: a defect, the instance is unusable */
 enum { SZ_S, SZ_SI, SZ_W, SZ_WI, SZ_IN, SZ_OUT, SZ_INFO, SZ_ABI, N_SIZES };
 /* largest buffer the core allocates, in 8-byte numbers (the builder's memory check refuses far less) */

@@ -83,7 +83,7 @@ def test_banded_iteration_matrix_is_the_dense_one(case):
     mptr, mcol, mval = system.mass_csr
     kl, ku = model.band
     pos = model.positions
-    LU, piv = model.zero_band(), np.zeros(n, dtype=np.int64)
+    LU, piv = np.zeros(model.factor_shape), np.zeros(n, dtype=np.int64)   # the diagonal column too
     assert ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, LU, piv, pos, system.damped, m > 0,
                                kl, ku)
     b = np.random.default_rng(1).standard_normal(n)

@@ -67,7 +67,7 @@ def test_the_steps_after_the_torque_cut_converge_at_the_full_step(reference, pre
 
 
 #: a fixed step too large for one interval of the damped slider-crank after its torque cut
-LONG_STEP = 6e-3
+LONG_STEP = 6.5e-3
 
 
 def _long_steps_across_the_cut(**options):
@@ -76,8 +76,8 @@ def _long_steps_across_the_cut(**options):
 
 
 def test_a_failed_fixed_step_is_halved_and_grows_back():
-    """6 ms steps are too large for one interval only, after the torque cut: there Newton fails, the step is
-    halved, and after four successes it grows back to 6 ms; the run completes with the shortened steps
+    """6.5 ms steps are too large for one interval only, after the torque cut: there Newton fails, the step is
+    halved, and after four successes it grows back to 6.5 ms; the run completes with the shortened steps
     counted. Without halving the same run stops there."""
     sim = _long_steps_across_the_cut()
     result = sim.run(1.6, dt_out=LONG_STEP)

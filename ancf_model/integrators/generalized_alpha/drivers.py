@@ -11,7 +11,7 @@ import numpy as np
 from ...compiled import assembly
 from ...compiled.jit import njit
 from ...compiled.layout import H_BRK, H_DAMPED, H_GNNZ, H_INPUTS, H_KL, H_KU, H_NBRK, H_NCTRL, H_NIN, H_NM, H_NZ
-from ...compiled.linalg import band_rows
+from ...compiled.linalg import band_rows, factor_columns
 from ...drives import LAW_PARAMS
 from .method import (OK, H_MIN, IMPLAUSIBLE, PLAUSIBLE_STRAIN, O_HMAX, O_HMIN, O_ADAPTIVE, O_HFIXED, O_HALVINGS,
                     O_BREAK, S_T, S_HPREV, S_HASPREV, S_LUVALID, S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_HCUR, S_RUN,
@@ -77,17 +77,18 @@ def applied_loads_entry(F, I, dyn, z, t, Q):
 @njit
 def ga_work(F, I, dyn):
     """The scratch arrays of ``ga_step`` for this system (allocated once per call from Python): K, D, H and
-    the load jump's matrix in band storage (``linalg``), G as sparse rows; all linear in the size."""
+    the load jump's matrix in band storage (``linalg``; the matrix with its diagonal column), G as sparse rows;
+    all linear in the size."""
     nz, m = I[H_NZ], I[H_NM]
     n = nz + m
-    nb = band_rows(I[H_KL], I[H_KU])
+    nb, nf = band_rows(I[H_KL], I[H_KU]), factor_columns(I[H_KL], I[H_KU])
     return (np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz),
             np.empty(nz), np.empty(nz), np.empty(nz), np.empty(m), np.empty(m),
             np.empty(nz), np.zeros((n, nb)), np.zeros((n, nb)), np.zeros((n, nb)),
             np.zeros((max(1, m), I[H_GNNZ])), np.empty(m), np.empty(m), np.empty(m),
             np.empty(n), np.empty(n), np.empty(n), assembly.views(F, I, dyn), assembly.work(I),
             np.empty((max(1, I[H_NCTRL]), LAW_PARAMS)),
-            np.empty(nz), np.zeros((n, nb)), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n),
+            np.empty(nz), np.zeros((n, nf)), np.empty(n, dtype=np.int64), np.empty(n), np.empty(n), np.empty(n),
             np.empty(nz))
 
 

@@ -10,7 +10,7 @@ from .method import (OK, O_AM, O_AF, O_GAMMA, O_BETA, O_HMAX, O_HMIN, O_TOL, O_N
                     PREDICTORS, N_OPTIONS, S_T, S_HPREV, S_HASPREV, S_LUH, S_LUVALID, S_HNEXT, S_ERR, S_LATE, S_HCUR,
                     S_RUN,
                     N_SCALARS, N_COUNTERS, COUNTER_NAMES, ga_parameters)
-from ...compiled.linalg import band_rows
+from ...compiled.linalg import factor_columns
 from .drivers import ga_advance, ga_input_jump, ga_run
 from .python_driver import PythonDriver
 from .report import ga_report
@@ -67,7 +67,7 @@ class GeneralizedAlpha(PythonDriver, Integrator):
         pos = self._model.positions if self._model is not None else np.arange(n, dtype=np.int64)
         self._sparse = (csr[0], csr[1], csr[2], kl, ku, pos)
         # the LU factors in band storage (``compiled.linalg``)
-        self._blank_lu = (np.zeros((n, band_rows(kl, ku))), np.zeros(n, dtype=np.int64))
+        self._blank_lu = (np.zeros((n, factor_columns(kl, ku))), np.zeros(n, dtype=np.int64))
 
     def restart(self, state, v=None):
         new = super().restart(state, v)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from ...compiled.jit import njit
-from ...compiled.linalg import band_zero, lu_factor, lu_solve
+from ...compiled.linalg import band_rows, band_zero, lu_factor, lu_solve
 from .method import CONTINUE, CONVERGED, GROWING, REJECT, U_LAMBDA, U_RESIDUAL, U_V, U_Z
 
 
@@ -27,10 +27,12 @@ def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, pi
                         ku):
     """S = [M c_abar + s (K + H) + gh D, G^T; G, 0] (s = beta h^2, gh = gamma h), its rows and columns
     in the band-narrowing order ``pos`` (natural index i sits at pos[i]), LU-factored in place. S, K, D
-    and H are in band storage (``linalg``), M as CSR rows, G as sparse rows (values G[r, k] on columns
-    gcol[r, k], -1 padded). s = 0 leaves K out. Returns False if singular or not finite."""
+    and H are in band storage (``linalg``; S with its diagonal in the last column, ``factor_columns``), M
+    as CSR rows, G as sparse rows (values G[r, k] on columns gcol[r, k], -1 padded). s = 0 leaves K out.
+    Returns False if singular or not finite."""
     nz = mptr.shape[0] - 1
     m = S.shape[0] - nz
+    nb = band_rows(kl, ku)
     band_zero(S)
     for i in range(nz):
         pi = pos[i]
@@ -38,7 +40,7 @@ def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, pi
             pj = pos[mcol[p]]
             S[pi, kl + pj - pi] = c_abar * mval[p]
     for r in range(S.shape[0]):
-        for c in range(S.shape[1]):
+        for c in range(nb):
             x = S[r, c]
             if s != 0.0:
                 x += s * K[r, c]
@@ -55,6 +57,8 @@ def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, pi
                 pj = pos[j]
                 S[pr, kl + pj - pr] = G[r, k]
                 S[pj, kl + pr - pj] = G[r, k]
+    for r in range(S.shape[0]):
+        S[r, nb] = S[r, kl]
     return lu_factor(S, piv, kl, ku)
 
 
@@ -121,7 +125,7 @@ def ga_undo(dx, s, dv_dz, z1, v1, ab1, lam1):
 
 
 @njit(inline='always')
-def ga_sizes(dx, rhs, pos, mptr, mcol, mval, Q, v1, lam1, s, dv_dz, ntol, h, step, tol, floor):
+def ga_sizes(LU, G, gcol, dx, rhs, pos, Q, v1, lam1, s, dv_dz, ntol, h, step, tol, floor):
     """The scaled sizes of a Newton iteration from its correction ``dx`` = [dz, s dlambda] and the right-hand
     side ``rhs`` it was solved from (-s r, -C, in the band order ``pos``), each against its tolerance, so that
     1 is converged. ``step`` is the step's displacement max |z1 - z0| and ``tol`` the coordinates' tolerance
@@ -130,14 +134,22 @@ def ga_sizes(dx, rhs, pos, mptr, mcol, mval, Q, v1, lam1, s, dv_dz, ntol, h, ste
       coordinates  max |dz| / tol,
       velocities   max |dv| / (newton_tol (max |v1| + step / h)), dv = dz gamma / (beta h): relative to the
                    velocities, with the step's mean velocity as the floor (a system starting from rest),
-      multipliers  max |dlambda| / (newton_tol max(max |lambda1|, max |Q|)): relative to the multipliers,
-                   with the generalised forces (the force level of the system) as the floor;
-    residual is that of the iterate the correction started from, in displacement units (mass-weighted):
-      max(s |r_i| / M_ii, |C_k|) / tol, r = M a1 - Q + G^T lambda (a coordinate without mass is left out):
-      the equations themselves, against which the increments of a matrix from an earlier iterate are checked.
+      multipliers  max |dlambda| / tol_lambda, tol_lambda = newton_tol max(max |lambda1|, max |Q|): relative
+                   to the multipliers, with the generalised forces (the force level of the system) as the floor;
+    residual is that of the iterate the correction started from, r = M a1 - Q + G^T lambda and C, the largest of
+      equations of motion  max s |r_i| / S_ii / tol: in displacement units, the displacement that cancels
+                   r_i alone through the diagonal S_ii of the iteration matrix (``LU``'s last column, at the
+                   matrix's iterate), i.e. what the next increment would be; a stiff coordinate's residual
+                   moves it little, so this is as strict as the increments, no stricter,
+      constraints  max |C_k| / tol (displacement units),
+      constraint rows  max |r_j| / tol_lambda over the coordinates j a constraint acts on (G's columns): a
+                   residual force there is carried by the multipliers, so it is an error of theirs, in force
+                   units: the multiplier outputs converge as the multipliers' increments say;
+    against the residual the increments of a matrix from an earlier iterate are checked.
     At round-off: |dz| <= ``floor`` (the multipliers and velocities come from the same solve)."""
     nz = Q.shape[0]
     m = lam1.shape[0]
+    nd = LU.shape[1] - 1
     dz = 0.0
     vmax = 0.0
     qmax = 0.0
@@ -146,17 +158,21 @@ def ga_sizes(dx, rhs, pos, mptr, mcol, mval, Q, v1, lam1, s, dv_dz, ntol, h, ste
         dz = max(dz, abs(dx[i]))
         vmax = max(vmax, abs(v1[i]))
         qmax = max(qmax, abs(Q[i]))
-        for p in range(mptr[i], mptr[i + 1]):
-            if mcol[p] == i:
-                if mval[p] > 0.0:
-                    res = max(res, abs(rhs[pos[i]]) / mval[p])
-                break
+        d = abs(LU[pos[i], nd])
+        if d > 0.0:
+            res = max(res, abs(rhs[pos[i]]) / d)
     dlam = 0.0
     lmax = qmax
+    force = 0.0
     for k in range(m):
         dlam = max(dlam, abs(dx[nz + k]) / s)
         lmax = max(lmax, abs(lam1[k]))
         res = max(res, abs(rhs[pos[nz + k]]))
+        for c in range(gcol.shape[1]):
+            j = gcol[k, c]
+            if j >= 0:
+                force = max(force, abs(rhs[pos[j]]))
+    force /= s
     tol_v = ntol * (vmax + step / h)
     if not tol_v > 0.0:
         tol_v = dv_dz * tol             # at rest: the coordinates' absolute floor, as a velocity
@@ -167,9 +183,11 @@ def ga_sizes(dx, rhs, pos, mptr, mcol, mval, Q, v1, lam1, s, dv_dz, ntol, h, ste
     if m and tol_lam > 0.0 and dlam * limit > tol_lam * size:
         worst, size, limit = U_LAMBDA, dlam, tol_lam
     increments = size / limit
-    residual = res / tol
+    residual, r_size, r_limit = res / tol, res, tol
+    if m and tol_lam > 0.0 and force / tol_lam > residual:
+        residual, r_size, r_limit = force / tol_lam, force, tol_lam
     if residual > increments:
-        worst, size, limit = U_RESIDUAL, res, tol
+        worst, size, limit = U_RESIDUAL, r_size, r_limit
     return increments, residual, dz <= floor, worst, size, limit
 
 

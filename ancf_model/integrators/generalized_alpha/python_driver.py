@@ -221,7 +221,7 @@ class PythonDriver:
             if not size < np.inf:
                 return (NON_FINITE,) + fail[1:]
             it += 1
-            size, residual, at_floor, *worst = ga_sizes(dx, rhs, pos, mptr, mcol, mval,
+            size, residual, at_floor, *worst = ga_sizes(LU, Gv, gcol, dx, rhs, pos,
                                                         np.ascontiguousarray(Q, dtype=float), v1, lam1, s,
                                                         gm / (bt * h), self.newton_tol, h, step, tol, floor)
             verdict, need, growth = ga_verdict(size, residual, previous, at_floor, fresh, growth, self.refresh_rate,

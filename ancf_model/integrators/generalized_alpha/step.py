@@ -85,7 +85,7 @@ def ga_step(F, I, t, h, t1, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, pi
             return NON_FINITE
         it += 1
         size, residual, at_floor, worst, worst_size, worst_tol = ga_sizes(
-            dx, rhs, pos, mptr, mcol, mval, Q, v1, lam1, s, gm / (bt * h), opts[O_NTOL], h, dmax, tol, floor)
+            LU, G, gcol, dx, rhs, pos, Q, v1, lam1, s, gm / (bt * h), opts[O_NTOL], h, dmax, tol, floor)
         verdict, need, growth = ga_verdict(size, residual, previous, at_floor, fresh, growth, opts[O_REFRESH], newton,
                                            max_it - it)
         if verdict == CONVERGED:
