@@ -11,7 +11,9 @@ for the fill-in; the multipliers of column k stay in column k, and the solve app
 as it goes.
 An iteration matrix and its factors carry one column more (``factor_columns``): the matrix's diagonal.
 ``kl = ku = n - 1`` is the dense case. A singular or non-finite matrix is a status, never an exception.
-The arithmetic is the dense band-limited elimination's, operation for operation (the same bits).
+The arithmetic is the dense band-limited elimination's, operation for operation (the same bits). The
+inner loops run over row slices (their start is >= 0 by the band's layout), so that the compiled loop
+neither checks for negative indices nor is kept from vectorising by that check.
 """
 import numpy as np
 
@@ -47,8 +49,10 @@ def lu_factor(AB, piv, kl, ku):
     kv = kl + ku
     scale = 0.0
     for i in range(n):
-        for j in range(max(0, i - kl), min(n, i + ku + 1)):
-            x = abs(AB[i, kl + j - i])
+        j0 = max(0, i - kl)
+        row = AB[i, kl + j0 - i:kl + min(n, i + ku + 1) - i]      # columns j0 .. min(n, i + ku + 1) - 1
+        for c in range(row.shape[0]):
+            x = abs(row[c])
             if not x < np.inf:
                 return False
             if x > scale:
@@ -66,18 +70,20 @@ def lu_factor(AB, piv, kl, ku):
         piv[k] = p
         if big <= tiny:
             return False
+        width = last_col - k                                  # columns k + 1 .. last_col
         if p != k:
-            for j in range(k, last_col + 1):
-                AB[k, kl + j - k], AB[p, kl + j - p] = AB[p, kl + j - p], AB[k, kl + j - k]
+            rk, rp = AB[k, kl:kl + width + 1], AB[p, kl + k - p:kl + k - p + width + 1]
+            for c in range(width + 1):
+                rk[c], rp[c] = rp[c], rk[c]
         inv = 1.0 / AB[k, kl]
+        rk = AB[k, kl + 1:kl + 1 + width]
         for i in range(k + 1, last_row + 1):
             f = AB[i, kl + k - i] * inv
             AB[i, kl + k - i] = f
             if f != 0.0:
-                oi = kl - i
-                ok = kl - k
-                for j in range(k + 1, last_col + 1):
-                    AB[i, oi + j] -= f * AB[k, ok + j]
+                ri = AB[i, kl + k + 1 - i:kl + k + 1 - i + width]
+                for c in range(width):
+                    ri[c] -= f * rk[c]
     return True
 
 
@@ -98,9 +104,10 @@ def lu_solve(AB, piv, b, x, kl, ku):
                 x[i] -= AB[i, kl + k - i] * xk
     for i in range(n - 1, -1, -1):
         s = x[i]
-        oi = kl - i
-        for j in range(i + 1, min(n, i + kv + 1)):
-            s -= AB[i, oi + j] * x[j]
+        width = min(n, i + kv + 1) - i - 1                    # columns i + 1 .. i + width
+        ri, xs = AB[i, kl + 1:kl + 1 + width], x[i + 1:i + 1 + width]
+        for c in range(width):
+            s -= ri[c] * xs[c]
         x[i] = s / AB[i, kl]
 
 
