@@ -2,6 +2,9 @@
 differences) and solves as numpy's dense solve does; a step of the banded path is a generalised-alpha step
 solved densely; every buffer of a model grows linearly with the elements, and so does the memory a build
 and a few steps take (numpy's allocations, traced)."""
+import json
+import subprocess
+import sys
 import tracemalloc
 
 import numpy as np
@@ -203,3 +206,43 @@ def test_memory_is_linear_in_the_elements():
     peaks = [_traced_peak(n) for n in (64, 128, 256)]
     for small, large in zip(peaks, peaks[1:]):
         assert large / small < 2.3, peaks
+
+
+_SIZE_RUN = r"""
+import json, resource, sys, time, tracemalloc
+from ancf_model.mechanisms import slider_crank
+from ancf_model.simulation import Simulation
+elements, steps = int(sys.argv[1]), int(sys.argv[2])
+Simulation(slider_crank("D", rod_elements=1, crank_torque=0.01), h_max=1e-3).run(2e-3, 1e-3)   # the kernels
+tracemalloc.start()
+sim = Simulation(slider_crank("D", rod_elements=elements, crank_torque=0.01), h_max=1e-3)
+assert sim.advance_to(1e-3).success
+traced = tracemalloc.get_traced_memory()[1]
+tracemalloc.stop()
+best = float("inf")
+for k in range(3):
+    c0, t0 = sim.integrator.counters["steps"], time.perf_counter()
+    assert sim.advance_to(sim.t + steps * 1e-3).success
+    best = min(best, (time.perf_counter() - t0) / (sim.integrator.counters["steps"] - c0))
+print(json.dumps({"rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, "traced": traced,
+                  "per_step": best}))
+"""
+
+
+def _size_run(elements, steps):
+    """(peak resident bytes of the process, traced peak of the build and the first step, best wall time per
+    step over ``steps`` steps) of the slider-crank (model D) with that many rod elements, in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", _SIZE_RUN, str(elements), str(steps)], capture_output=True,
+                         text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_2048_rod_elements_fit_in_400_mb_and_scale_linearly_from_256():
+    """The slider-crank (model D) with 2048 rod elements: the process's peak memory at most 400 MB, and the
+    memory (numpy's traced peak of the build and a first step) and the time per step within 1.3 times linear
+    between 256 and 2048 elements (8x the mesh: at most 10.4x). A test of the scaling, not of absolute time:
+    each size in its own process, the best of three runs of a few steps."""
+    small, large = _size_run(256, 20), _size_run(2048, 5)
+    assert large["rss"] <= 400e6, large
+    assert large["traced"] / small["traced"] <= 1.3 * 8, (small, large)
+    assert large["per_step"] / small["per_step"] <= 1.3 * 8, (small, large)

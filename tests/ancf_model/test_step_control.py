@@ -166,41 +166,99 @@ def test_the_hub_drive_torque_converges_as_the_deflection_does():
         assert difference(coarse, fine, "hub_drive_torque") < 1e-3, rho_inf
 
 
-def _torque_runs(h, t_end=7.5, rho_inf=0.7):
-    """The spin-up (Simo & Vu-Quoc, model D, 8 elements, 3 modes) at h and h/2 over its first 7.5 s (the
-    drive torque peaks at 7.5 s), both sampled at every step of the coarser run."""
-    def run(step):
+#: the spin-up's steps: the issue's h = 0.25 ms, its half as the reference, and two coarser ones
+SPIN_UP_STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
+
+
+@pytest.fixture(scope="module")
+def spin_up_runs():
+    """The spin-up (Simo & Vu-Quoc, model D, 8 elements, 3 modes) over its whole 30 s at rho_inf 0.7, at each of
+    ``SPIN_UP_STEPS``: outputs at every step (every 0.25 ms for the finest run), keyed by the step."""
+    def run(h):
         system = MECHANISMS["spin-up-simo"](model="D", elements=8, modes=3)
-        return Simulation(system, h_max=step, rho_inf=rho_inf).run(t_end, dt_out=h)
-    return run(h), run(h / 2)
+        return Simulation(system, h_max=h, rho_inf=0.7).run(30.0, dt_out=max(h, 2.5e-4))
+    return {h: run(h) for h in SPIN_UP_STEPS}
+
+
+def _on(result, reference):
+    """The reference's rows at the result's times (its output interval a multiple of the result's)."""
+    every = int(round((result["t"][1] - result["t"][0]) / (reference["t"][1] - reference["t"][0])))
+    out = reference[::every]
+    assert out.size == result.size and np.allclose(out["t"], result["t"], rtol=0, atol=1e-9)
+    return out
 
 
 def _difference(a, b, name):
     return np.max(np.abs(a[name] - b[name])) / np.max(np.abs(b[name]))
 
 
-def _high_frequency(result, name, h, f_cut=200.0):
+def _high_frequency(result, name, h, f_cut=200.0, peak=None):
     """RMS of the content of ``name`` above ``f_cut`` (the spin-up's bending modes are below 20 Hz; noise at
-    a period of a few steps is at 1/(4 h) and above), detrended and Hann-windowed, relative to its peak."""
+    a period of a few steps is at 1/(4 h) and above), detrended and Hann-windowed, relative to its peak (or
+    to ``peak``)."""
     y = result[name]
     n = y.size
     k = np.arange(n)
     w = np.hanning(n)
     spectrum = np.fft.rfft((y - np.polyval(np.polyfit(k, y, 3), k)) * w)
     f = np.fft.rfftfreq(n, h)
-    return np.sqrt(2.0 * np.sum(np.abs(spectrum[f > f_cut]) ** 2) / (n * np.sum(w ** 2))) / np.max(np.abs(y))
+    return np.sqrt(2.0 * np.sum(np.abs(spectrum[f > f_cut]) ** 2) / (n * np.sum(w ** 2))) / (peak or np.max(np.abs(y)))
 
 
-def test_the_hub_drive_torque_at_a_quarter_millisecond_has_no_step_frequency_noise():
-    """h = 0.25 ms against 0.125 ms: the drive torque (a multiplier) agrees within 0.1 % of its peak, or
-    within twice the tip deflection's relative difference, and its content above 200 Hz is below 1e-5 of its
-    peak in both runs: the multipliers and the residual are part of the Newton iteration's convergence test."""
-    coarse, fine = _torque_runs(2.5e-4)
-    tip = _difference(coarse, fine, "tip_transverse_deflection")
-    torque = _difference(coarse, fine, "hub_drive_torque")
-    assert torque < max(1e-3, 2.0 * tip), (torque, tip)
+def test_the_hub_drive_torque_at_a_quarter_millisecond_converges_over_30_s(spin_up_runs):
+    """h = 0.25 ms against 0.125 ms over the whole 30 s: the drive torque (a multiplier) agrees within 0.1 % of
+    its peak, as the tip deflection does, and in each quarter of the run its content above 200 Hz is below
+    3e-5 of its peak in both runs: the multipliers and the residual are part of the Newton iteration's
+    convergence test. (Noise at a period of about four steps, 1.2e-3 to 2.5e-3 of the peak, is what an
+    increment test on the coordinates alone left; what remains, after 15 s where the torque is small, is
+    about 1e-5 and falls with ``newton_tol``.)"""
+    coarse, fine = spin_up_runs[2.5e-4], spin_up_runs[1.25e-4]
+    fine = _on(coarse, fine)
+    assert _difference(coarse, fine, "tip_transverse_deflection") < 1e-3
+    assert _difference(coarse, fine, "hub_drive_torque") < 1e-3
     for result in (coarse, fine):
-        assert _high_frequency(result, "hub_drive_torque", 2.5e-4) < 1e-5
+        peak = np.max(np.abs(result["hub_drive_torque"]))
+        quarter = result.size // 4
+        for k in range(4):
+            part = result[k * quarter:(k + 1) * quarter + 1]
+            assert _high_frequency(part, "hub_drive_torque", 2.5e-4, peak=peak) < 3e-5, k
+
+
+@pytest.mark.parametrize("h", SPIN_UP_STEPS[:3])
+def test_the_hub_drive_torque_error_follows_the_deflection_error(spin_up_runs, h):
+    """At each coarser step, against the 0.125 ms run over 30 s: the drive torque's error relative to its
+    peak is within twice the tip deflection's, or within 0.1 %."""
+    result = spin_up_runs[h]
+    reference = _on(result, spin_up_runs[1.25e-4])
+    tip = _difference(result, reference, "tip_transverse_deflection")
+    torque = _difference(result, reference, "hub_drive_torque")
+    assert torque < max(1e-3, 2.0 * tip), (torque, tip)
+
+
+def _slider_crank_with_rotor(h, **options):
+    """The slider-crank (model D) driven through a rotor at the ground pin (``motor_inertia``, about the
+    crank's own inertia): the rotor's clamp is a constraint, and its multiplier, the torque the rotor passes
+    to the crank, an output. The paper's torque law, 1.6 s, outputs every 2 ms."""
+    from ancf_model.joints import HubClamp
+    from ancf_model.outputs import Multiplier
+    system = MECHANISMS["slider-crank"](model="D", motor_inertia=2.5e-4)
+    clamp = next(j for j in system.joints if isinstance(j, HubClamp))
+    system.add_output("crank_root_torque", Multiplier(clamp), "N.m", "Torque the rotor passes to the crank")
+    return Simulation(system, h_max=h, **options).run(1.6, dt_out=2e-3)
+
+
+def test_the_slider_crank_multiplier_converges_at_second_order():
+    """The slider-crank's multiplier output (the rotor's torque on the crank) at h = 1, 0.5 and 0.25 ms
+    against a run at 1/16 ms: its error relative to its peak falls by more than 2.5x per halving of h (second
+    order), and a 100 times tighter Newton tolerance changes it by less than 1 % of itself: its error is the
+    time discretisation's, not the iteration's. (It is not within twice the rod deflection's: the reaction
+    at the crank's root carries the crank's fast bending, which the steps resolve less well than the rod's
+    midpoint deflection; 18 to 28 times the deflection's relative error at these steps.)"""
+    reference = _slider_crank_with_rotor(1.25e-4)
+    errors = [_difference(_slider_crank_with_rotor(h), reference, "crank_root_torque") for h in (1e-3, 5e-4, 2.5e-4)]
+    assert errors[0] / errors[1] > 2.5 and errors[1] / errors[2] > 2.5, errors
+    tight = _difference(_slider_crank_with_rotor(5e-4, newton_tol=1e-9), reference, "crank_root_torque")
+    assert abs(tight - errors[1]) < 0.01 * errors[1], (tight, errors[1])
 
 
 def test_a_newton_failure_names_the_unknown_and_by_how_much():
