@@ -113,7 +113,8 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
         Q[i] = 0.0
     if tangent:
         band_zero(K)
-        band_zero(D)
+        if damped:
+            band_zero(D)                   # undamped, D is never written (and never read)
     for el in range(I[H_NEL]):
         row = I[H_EL] + EL_W * el
         body = I[row]

@@ -12,8 +12,9 @@ as it goes.
 An iteration matrix and its factors carry one column more (``factor_columns``): the matrix's diagonal.
 ``kl = ku = n - 1`` is the dense case. A singular or non-finite matrix is a status, never an exception.
 The arithmetic is the dense band-limited elimination's, operation for operation (the same bits). The
-inner loops run over row slices (their start is >= 0 by the band's layout), so that the compiled loop
-neither checks for negative indices nor is kept from vectorising by that check.
+inner loops run over row slices (their start is >= 0 by the band's layout) and the column accesses use
+unsigned indices, so that the compiled loops neither check for negative indices nor are kept from
+vectorising by that check.
 """
 import numpy as np
 
@@ -64,8 +65,9 @@ def lu_factor(AB, piv, kl, ku):
         p = k
         big = abs(AB[k, kl])
         for i in range(k + 1, last_row + 1):
-            if abs(AB[i, kl + k - i]) > big:
-                big = abs(AB[i, kl + k - i])
+            x = abs(AB[i, np.uint64(kl + k - i)])                 # column k of row i (>= 0: unsigned)
+            if x > big:
+                big = x
                 p = i
         piv[k] = p
         if big <= tiny:
@@ -78,8 +80,9 @@ def lu_factor(AB, piv, kl, ku):
         inv = 1.0 / AB[k, kl]
         rk = AB[k, kl + 1:kl + 1 + width]
         for i in range(k + 1, last_row + 1):
-            f = AB[i, kl + k - i] * inv
-            AB[i, kl + k - i] = f
+            c = np.uint64(kl + k - i)
+            f = AB[i, c] * inv
+            AB[i, c] = f
             if f != 0.0:
                 ri = AB[i, kl + k + 1 - i:kl + k + 1 - i + width]
                 for c in range(width):
@@ -101,7 +104,7 @@ def lu_solve(AB, piv, b, x, kl, ku):
         xk = x[k]
         if xk != 0.0:
             for i in range(k + 1, min(n, k + kl + 1)):
-                x[i] -= AB[i, kl + k - i] * xk
+                x[i] -= AB[i, np.uint64(kl + k - i)] * xk
     for i in range(n - 1, -1, -1):
         s = x[i]
         width = min(n, i + kv + 1) - i - 1                    # columns i + 1 .. i + width

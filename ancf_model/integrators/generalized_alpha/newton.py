@@ -39,16 +39,22 @@ def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, pi
         for p in range(mptr[i], mptr[i + 1]):
             pj = pos[mcol[p]]
             S[pi, kl + pj - pi] = c_abar * mval[p]
-    for r in range(S.shape[0]):
-        for c in range(nb):
-            x = S[r, c]
-            if s != 0.0:
-                x += s * K[r, c]
-            if constrained:
-                x += s * H[r, c]
-            if damped:
-                x += gh * D[r, c]
-            S[r, c] = x
+    n = S.shape[0]
+    for r in range(n):
+        c0, c1 = max(0, kl - r), min(kl + ku + 1, kl + n - r)   # K's band of row r, inside the matrix
+        Sr = S[r, c0:c1]
+        if s != 0.0:
+            Kr = K[r, c0:c1]
+            for c in range(c1 - c0):
+                Sr[c] += s * Kr[c]
+        if constrained:
+            Hr = H[r, c0:c1]
+            for c in range(c1 - c0):
+                Sr[c] += s * Hr[c]
+        if damped:
+            Dr = D[r, c0:c1]
+            for c in range(c1 - c0):
+                Sr[c] += gh * Dr[c]
     for r in range(m):
         pr = pos[nz + r]
         for k in range(gcol.shape[1]):
@@ -57,7 +63,7 @@ def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, pi
                 pj = pos[j]
                 S[pr, kl + pj - pr] = G[r, k]
                 S[pj, kl + pr - pj] = G[r, k]
-    for r in range(S.shape[0]):
+    for r in range(n):
         S[r, nb] = S[r, kl]
     return lu_factor(S, piv, kl, ku)
 
