@@ -127,7 +127,8 @@ def main(argv=None):
     for line in [head] + rows:
         print("  ".join(x.ljust(w) if k < 2 else x.rjust(w) for k, (x, w) in enumerate(zip(line, widths))))
     print("\nwall, cpu [ms]: Simulation.run of the default (construction excluded), its wall time and the CPU time "
-          "of its thread (other processes on the machine inflate the first, hardly the second); newton, factor: "
+          "of its thread (which leaves out the waits for a core, but not the slowdown by a busy sibling on a shared "
+          "core: on a loaded machine both are inflated, not necessarily alike); newton, factor: "
           "Newton iterations and factorizations of the iteration matrix per step of that run.")
     if failures:
         print("failures:\n" + "\n".join(failures))
