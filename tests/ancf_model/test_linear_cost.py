@@ -2,6 +2,9 @@
 differences) and solves as numpy's dense solve does; a step of the banded path is a generalised-alpha step
 solved densely; every buffer of a model grows linearly with the elements, and so does the memory a build
 and a few steps take (numpy's allocations, traced)."""
+import json
+import subprocess
+import sys
 import tracemalloc
 
 import numpy as np
@@ -83,7 +86,7 @@ def test_banded_iteration_matrix_is_the_dense_one(case):
     mptr, mcol, mval = system.mass_csr
     kl, ku = model.band
     pos = model.positions
-    LU, piv = model.zero_band(), np.zeros(n, dtype=np.int64)
+    LU, piv = np.zeros(model.factor_shape), np.zeros(n, dtype=np.int64)   # the diagonal column too
     assert ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, LU, piv, pos, system.damped, m > 0,
                                kl, ku)
     b = np.random.default_rng(1).standard_normal(n)
@@ -203,3 +206,51 @@ def test_memory_is_linear_in_the_elements():
     peaks = [_traced_peak(n) for n in (64, 128, 256)]
     for small, large in zip(peaks, peaks[1:]):
         assert large / small < 2.3, peaks
+
+
+_SIZE_RUN = r"""
+import json, resource, sys, time, tracemalloc
+from ancf_model.mechanisms import slider_crank
+from ancf_model.simulation import Simulation
+elements, steps = int(sys.argv[1]), int(sys.argv[2])
+Simulation(slider_crank("D", rod_elements=1, crank_torque=0.01), h_max=1e-3).run(2e-3, 1e-3)   # the kernels
+tracemalloc.start()
+sim = Simulation(slider_crank("D", rod_elements=elements, crank_torque=0.01), h_max=1e-3)
+assert sim.advance_to(1e-3).success
+traced = tracemalloc.get_traced_memory()[1]
+tracemalloc.stop()
+saved = sim.get_state()
+best = float("inf")
+for k in range(5):                          # the same steps again: the same iterations
+    sim.set_state(saved)
+    c0 = sim.integrator.counters["newton_iterations"]
+    t0 = time.thread_time()
+    assert sim.advance_to(sim.t + steps * 1e-3).success
+    cpu = time.thread_time() - t0
+    iterations = sim.integrator.counters["newton_iterations"] - c0
+    best = min(best, cpu)
+print(json.dumps({"rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, "traced": traced,
+                  "per_step": best / steps, "per_iteration": best / iterations, "newton": iterations / steps}))
+"""
+
+
+def _size_run(elements, steps):
+    """(peak resident bytes of the process, traced peak of the build and the first step, best CPU time per
+    step over ``steps`` steps, Newton iterations per step) of the slider-crank (model D) with that many rod
+    elements, in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", _SIZE_RUN, str(elements), str(steps)], capture_output=True,
+                         text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_2048_rod_elements_fit_in_400_mb_and_scale_linearly_from_256():
+    """The slider-crank (model D) with 2048 rod elements: the process's peak memory at most 400 MB, and the
+    memory (numpy's traced peak of the build and a first step) and the time of a Newton iteration within 1.3
+    times linear between 256 and 2048 elements (8x the mesh: at most 10.4x). A test of the scaling, not of
+    absolute time: each size in its own process, the same 10 steps five times from a saved state, the best in
+    CPU time (the machine may be shared). Per step the finer mesh also takes more iterations (about 5 against
+    3 in these first steps from rest): its harder Newton iteration, not cost beyond linear."""
+    small, large = _size_run(256, 10), _size_run(2048, 10)
+    assert large["rss"] <= 400e6, large
+    assert large["traced"] / small["traced"] <= 1.3 * 8, (small, large)
+    assert large["per_iteration"] / small["per_iteration"] <= 1.3 * 8, (small, large)
