@@ -296,8 +296,8 @@ def add_estimate_output(system, source, h, rho_inf, calibration=0.0, scale=0.0, 
     """Declare the output ``name`` (default ``<source>_error_estimate``): the estimate of ``source``'s relative
     error under generalised-alpha with step ``h`` and ``rho_inf`` (``OutputErrorEstimate``'s ``calibration``
     and ``scale``), computed by the native step after each communication step (``advance_to``, an FMU's
-    doStep) and at each output time of ``Simulation.run``; 0 for a system that runs from Python (a Python
-    time function). ``accuracy``: the native step reports (``abi.INFO_WARNING``) the first step on which
+    doStep) and at each output time of ``Simulation.run``; a simulation that would run from Python (a
+    Python time function evaluated per step) refuses it. ``accuracy``: the native step reports (``abi.INFO_WARNING``) the first step on which
     the estimate, or the held input's cost, passes it."""
     if source not in system.output_names:
         raise ValueError(f"source must be one of {list(system.output_names)}, got {source!r}")

@@ -36,6 +36,7 @@ from .integrators import METHODS, StepResult, make_integrator
 from .native.abi import OK
 from .native.engine import NativeMechanism
 from .native.plan import native_reason
+from .outputs import ErrorEstimate
 from .results import structured
 
 TWO_PI = 2.0 * math.pi
@@ -51,8 +52,11 @@ class Simulation:
         self.t0 = float(t0)
         self._unwrap = self.system.unwrapped_outputs()
         self._names = self.system.output_names
-        self._native = None if native_reason(self.system, self.integrator, in_process=True) else \
-            NativeMechanism(self.system, self.integrator, self.t0)
+        reason = native_reason(self.system, self.integrator, in_process=True)
+        if reason and any(isinstance(f, ErrorEstimate) for f, _ in self.system._outputs.values()):
+            raise ValueError(f"an error-estimate output needs the native step, and this simulation runs from "
+                             f"Python ({reason}): remove the output or use Simulation.enable_error_estimate")
+        self._native = None if reason else NativeMechanism(self.system, self.integrator, self.t0)
         self._last = {}
         self._estimate = None
         if self._native is not None:

@@ -19,7 +19,7 @@ S (float64), the complete dynamic state (copying S and SI is a complete state):
 
 SI (int64):
 
-    [0, SI_HEADER)          the header: the ABI version, then len(S), len(SI) and the offsets SI_X .. SI_CNT
+    [0, SI_HEADER)          the header: the ABI version, then len(S), len(SI), the offsets SI_X .. SI_CNT and SI_EST
     SI[SI_PIV]    +n        the pivots of the LU factors
     SI[SI_CNT]    +7        the counters (steps, rejected, Newton iterations, factorizations, force
                             evaluations, shortened steps, breakpoints; generalized_alpha.method C_*),
@@ -28,8 +28,8 @@ SI (int64):
 W (float64) and WI (int64), scratch (nothing in them survives a call): the arrays of one generalized-alpha
 step (``ga_work``'s, in its order), the load jump's and the consistent initial accelerations' (A, pivots,
 right-hand side), a copy of S and SI taken at the start of a step (to restore on failure), the counters at
-the start of a call. Every block is linear in n: the matrices are bands (nb x n), G is sparse rows
-(m x I[H_GNNZ]).
+the start of a call. Every block is linear in n: the matrices are bands (n x nb; the iteration matrix and its factors n x nf),
+G is sparse rows (m x I[H_GNNZ]).
 """
 import numpy as np
 

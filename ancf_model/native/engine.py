@@ -64,11 +64,11 @@ class NativeMechanism:
     def _blocks(self, S, SI):
         """(scal, X, dyn, hold, y_last, LU, piv, counters): views of the blocks of S and SI."""
         nz, m = self.model.nz, self.model.m
-        n, nb = self.model.factor_shape
+        n, nf = self.model.factor_shape
         o = int(SI[SI_X])
         return (S[:N_SCALARS], S[o:o + 5 * nz + m], S[int(SI[SI_DYN]):int(SI[SI_HOLD])],
                 S[int(SI[SI_HOLD]):int(SI[SI_Y])], S[int(SI[SI_Y]):int(SI[SI_Y]) + len(self.names)],
-                S[int(SI[SI_LU]):int(SI[SI_LU]) + nb * n].reshape(n, nb), SI[int(SI[SI_PIV]):int(SI[SI_PIV]) + n],
+                S[int(SI[SI_LU]):int(SI[SI_LU]) + nf * n].reshape(n, nf), SI[int(SI[SI_PIV]):int(SI[SI_PIV]) + n],
                 SI[int(SI[SI_CNT]):int(SI[SI_CNT]) + N_COUNTERS])
 
     @property

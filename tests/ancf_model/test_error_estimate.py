@@ -217,3 +217,13 @@ def test_the_nominal_variation_is_the_references(mechanism, case):
     y = result[out]
     assert np.sum(np.abs(np.diff(y))) / np.max(np.abs(y)) == pytest.approx(NOMINAL_VARIATION[(mechanism, out)],
                                                                            rel=0.02)
+
+
+def test_an_estimate_output_off_the_native_step_is_refused():
+    """A torque given as a Python function evaluated per step runs the system from Python, where the estimate
+    output is not computed: the simulation refuses it, naming why, rather than giving a column of zeros."""
+    system = slider_crank("B", formulation="cma_average_strain", crank_elements=1, rod_elements=4, rod_modes=0,
+                          crank_torque=drives.PythonLaw(lambda t: 0.01, evaluation="step"))
+    add_estimate_output(system, OUT, 2e-3, 0.7)
+    with pytest.raises(ValueError, match="needs the native step"):
+        Simulation(system, rho_inf=0.7, h_max=2e-3)

@@ -62,7 +62,8 @@ def _dense_iteration_matrix(system, z, v, lam, t, c_abar, s, gh):
 def test_banded_iteration_matrix_is_the_dense_one(case):
     """The iteration matrix assembled and factored in band storage: (1) its solve x = S^-1 b satisfies the
     matrix built densely from finite differences of the forces and constraints (residual at the level of
-    the differences); (2) it agrees with numpy's dense solve of the same matrix to round-off."""
+    the differences); (2) it agrees with numpy's dense solve of the same matrix to round-off; (3) the
+    diagonal column of its storage (``factor_columns``) is the matrix's diagonal after factoring."""
     system = CASES[case]()
     model = system.compiled
     nz, m = system.n_reduced, system.n_constraints
@@ -105,6 +106,8 @@ def test_banded_iteration_matrix_is_the_dense_one(case):
         S[:nz, nz:], S[nz:, :nz] = Gd.T, Gd
     x_dense = np.linalg.solve(S, b)
     assert np.abs(x - x_dense).max() <= 1e-12 * np.linalg.cond(S) * np.abs(x_dense).max()
+    # (3) the storage's last column keeps the matrix's diagonal through the pivoted factorisation
+    assert np.allclose(LU[pos, -1], np.diag(S), rtol=1e-12, atol=1e-12 * np.abs(S).max())
 
 
 def _dense_step(system, state, h, rho_inf, tol=1e-13):
@@ -248,8 +251,8 @@ def test_2048_rod_elements_fit_in_400_mb_and_scale_linearly_from_256():
     memory (numpy's traced peak of the build and a first step) and the time of a Newton iteration within 1.3
     times linear between 256 and 2048 elements (8x the mesh: at most 10.4x). A test of the scaling, not of
     absolute time: each size in its own process, the same 10 steps five times from a saved state, the best in
-    CPU time (the machine may be shared). Per step the finer mesh also takes more iterations (about 5 against
-    3 in these first steps from rest): its harder Newton iteration, not cost beyond linear."""
+    CPU time (the machine may be shared). Per step the finer mesh also takes more iterations in these first
+    steps from rest: its harder Newton iteration, not cost beyond linear."""
     small, large = _size_run(256, 10), _size_run(2048, 10)
     assert large["rss"] <= 400e6, large
     assert large["traced"] / small["traced"] <= 1.3 * 8, (small, large)

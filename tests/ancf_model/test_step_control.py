@@ -166,7 +166,7 @@ def test_the_hub_drive_torque_converges_as_the_deflection_does():
         assert difference(coarse, fine, "hub_drive_torque") < 1e-3, rho_inf
 
 
-#: the spin-up's steps: the issue's h = 0.25 ms, its half as the reference, and two coarser ones
+#: the spin-up's steps: h = 0.25 ms, its half as the reference, and two coarser ones
 SPIN_UP_STEPS = (1e-3, 5e-4, 2.5e-4, 1.25e-4)
 
 
@@ -209,9 +209,8 @@ def test_the_hub_drive_torque_at_a_quarter_millisecond_converges_over_30_s(spin_
     """h = 0.25 ms against 0.125 ms over the whole 30 s: the drive torque (a multiplier) agrees within 0.1 % of
     its peak, as the tip deflection does, and in each quarter of the run its content above 200 Hz is below
     3e-5 of its peak in both runs: the multipliers and the residual are part of the Newton iteration's
-    convergence test. (Noise at a period of about four steps, 1.2e-3 to 2.5e-3 of the peak, is what an
-    increment test on the coordinates alone left; what remains, after 15 s where the torque is small, is
-    about 1e-5 and falls with ``newton_tol``.)"""
+    convergence test. (Noise at a period of about four steps is what an increment test on the coordinates
+    alone left; what remains after 15 s, where the torque is small, falls with ``newton_tol``.)"""
     coarse, fine = spin_up_runs[2.5e-4], spin_up_runs[1.25e-4]
     fine = _on(coarse, fine)
     assert _difference(coarse, fine, "tip_transverse_deflection") < 1e-3
@@ -253,7 +252,7 @@ def test_the_slider_crank_multiplier_converges_at_second_order():
     order), and a 100 times tighter Newton tolerance changes it by less than 1 % of itself: its error is the
     time discretisation's, not the iteration's. (It is not within twice the rod deflection's: the reaction
     at the crank's root carries the crank's fast bending, which the steps resolve less well than the rod's
-    midpoint deflection; 18 to 28 times the deflection's relative error at these steps.)"""
+    midpoint deflection.)"""
     reference = _slider_crank_with_rotor(1.25e-4)
     errors = [_difference(_slider_crank_with_rotor(h), reference, "crank_root_torque") for h in (1e-3, 5e-4, 2.5e-4)]
     assert errors[0] / errors[1] > 2.5 and errors[1] / errors[2] > 2.5, errors

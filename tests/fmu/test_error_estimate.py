@@ -82,7 +82,7 @@ def test_spin_up_estimate_within_3x_of_the_true_error(fmus, case):
 
 def test_the_warning_is_logged_once_when_the_estimate_passes_the_accuracy(fmus):
     """A coarse explicit configuration (one rod element, 4 ms steps) cannot meet accuracy = 0.002: one warning,
-    through the FMI logger with the warning status, and doStep returns fmi2Warning on that step only."""
+    through the FMI logger with the warning status."""
     params = dict(model="B", rod_elements=1, crank_elements=1, h_max=4e-3, accuracy=0.002)
     law = drives.crank_torque_law()
     y, e, warnings = _fmu_run(fmus[1]["SliderCrank"], SC, SC_STEP, 500, params=params, name="crank_torque",
