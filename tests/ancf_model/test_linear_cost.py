@@ -212,7 +212,7 @@ def test_memory_is_linear_in_the_elements():
 
 
 _SIZE_RUN = r"""
-import json, resource, sys, time, tracemalloc
+import json, sys, time, tracemalloc
 from ancf_model.mechanisms import slider_crank
 from ancf_model.simulation import Simulation
 elements, steps = int(sys.argv[1]), int(sys.argv[2])
@@ -232,28 +232,27 @@ for k in range(5):                          # the same steps again: the same ite
     cpu = time.thread_time() - t0
     iterations = sim.integrator.counters["newton_iterations"] - c0
     best = min(best, cpu)
-print(json.dumps({"rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024, "traced": traced,
+print(json.dumps({"traced": traced,
                   "per_step": best / steps, "per_iteration": best / iterations, "newton": iterations / steps}))
 """
 
 
 def _size_run(elements, steps):
-    """(peak resident bytes of the process, traced peak of the build and the first step, best CPU time per
-    step over ``steps`` steps, Newton iterations per step) of the slider-crank (model D) with that many rod
-    elements, in a fresh process."""
+    """(traced peak of the build and the first step, best CPU time per step over ``steps`` steps, Newton
+    iterations per step) of the slider-crank (model D) with that many rod elements, in a fresh process."""
     out = subprocess.run([sys.executable, "-c", _SIZE_RUN, str(elements), str(steps)], capture_output=True,
                          text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def test_2048_rod_elements_fit_in_400_mb_and_scale_linearly_from_256():
-    """The slider-crank (model D) with 2048 rod elements: the process's peak memory at most 400 MB, and the
-    memory (numpy's traced peak of the build and a first step) and the time of a Newton iteration within 1.3
-    times linear between 256 and 2048 elements (8x the mesh: at most 10.4x). A test of the scaling, not of
-    absolute time: each size in its own process, the same 10 steps five times from a saved state, the best in
-    CPU time (the machine may be shared). Per step the finer mesh also takes more iterations in these first
+def test_2048_rod_elements_scale_linearly_from_256():
+    """The slider-crank (model D) with 2048 rod elements: the memory (numpy's traced peak of the build and a
+    first step) and the time of a Newton iteration within 1.3 times linear between 256 and 2048 elements (8x
+    the mesh: at most 10.4x). A test of the scaling, not of absolute time: each size in its own process, the
+    same 10 steps five times from a saved state, the best in CPU time (the machine may be shared). The
+    process's peak memory at this mesh is the FMU's test (tests/fmu/test_memory.py): a process here may be
+    numba compiling the kernels. Per step the finer mesh also takes more iterations in these first
     steps from rest: its harder Newton iteration, not cost beyond linear."""
     small, large = _size_run(256, 10), _size_run(2048, 10)
-    assert large["rss"] <= 400e6, large
     assert large["traced"] / small["traced"] <= 1.3 * 8, (small, large)
     assert large["per_iteration"] / small["per_iteration"] <= 1.3 * 8, (small, large)
