@@ -1,6 +1,8 @@
 """The FMU's memory at a fine mesh: SliderCrank (model D) with 2048 rod elements, built by the FMU's own
 builder and stepped through fmpy, in a process of its own that imports fmpy only (no numba: the FMU steps
-its ahead-of-time kernels), so that its peak is the FMU's."""
+its ahead-of-time kernels), so that its peak is the FMU's. The host's peak is Linux's VmHWM, which starts
+afresh at exec: getrusage's ru_maxrss would keep the peak of the forked test process (about 1 GB in a
+suite that compiled the kernels)."""
 import json
 import math
 import subprocess
@@ -27,7 +29,8 @@ for k in range(steps):
 y = fmu.getReal([vr["rod_midpoint_deflection"]])[0]
 fmu.terminate()
 fmu.freeInstance()
-print(json.dumps({"host": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+host = next(int(line.split()[1]) * 1024 for line in open("/proc/self/status") if line.startswith("VmHWM:"))
+print(json.dumps({"host": host,
                   "builder": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss * 1024, "y": y}))
 """
 
