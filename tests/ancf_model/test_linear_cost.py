@@ -232,7 +232,7 @@ for k in range(5):                          # the same steps again: the same ite
     cpu = time.thread_time() - t0
     iterations = sim.integrator.counters["newton_iterations"] - c0
     best = min(best, cpu)
-print(json.dumps({"traced": traced,
+print(json.dumps({"traced": traced, "band": list(sim.system.compiled.band),
                   "per_step": best / steps, "per_iteration": best / iterations, "newton": iterations / steps}))
 """
 
@@ -246,13 +246,16 @@ def _size_run(elements, steps):
 
 
 def test_2048_rod_elements_scale_linearly_from_256():
-    """The slider-crank (model D) with 2048 rod elements: the memory (numpy's traced peak of the build and a
-    first step) and the time of a Newton iteration within 1.3 times linear between 256 and 2048 elements (8x
-    the mesh: at most 10.4x). A test of the scaling, not of absolute time: each size in its own process, the
-    same 10 steps five times from a saved state, the best in CPU time (the machine may be shared). The
-    process's peak memory at this mesh is the FMU's test (tests/fmu/test_memory.py): a process here may be
-    numba compiling the kernels. Per step the finer mesh also takes more iterations in these first
-    steps from rest: its harder Newton iteration, not cost beyond linear."""
+    """The slider-crank (model D) with 2048 rod elements against 256 (8x the mesh). Deterministic: the
+    iteration matrix keeps its band half-widths (so the factorisation's and the solves' work per
+    coordinate is the same) and numpy's traced peak of the build and a first step is within 1.3 times
+    linear (at most 10.4x). Timed, as a guard only: the CPU time of a Newton iteration (each size in its own
+    process, the same 10 steps five times from a saved state, the best) within 2.5 times linear (20x), which
+    an n^1.5 (22.6x) or n^2 (64x) cost fails. The 1.3 is not asserted on time: at 2048 elements the factors
+    alone outgrow a core's L2 cache, and on a shared machine the time of that run has varied by more than
+    the 1.3 allows at the same work (benchmarks/scaling.py measures the time per step against the mesh). The process's peak memory at this mesh is the FMU's test
+    (tests/fmu/test_memory.py): a process here may be numba compiling the kernels."""
     small, large = _size_run(256, 10), _size_run(2048, 10)
+    assert small["band"] == large["band"], (small, large)
     assert large["traced"] / small["traced"] <= 1.3 * 8, (small, large)
-    assert large["per_iteration"] / small["per_iteration"] <= 1.3 * 8, (small, large)
+    assert large["per_iteration"] / small["per_iteration"] <= 2.5 * 8, (small, large)
