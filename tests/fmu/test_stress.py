@@ -2,6 +2,7 @@
 their ranges as well as inside: every run ends with OK, with a discard and fmi2Terminated, or with an error
 and its reason; never a hang (each worker process has a timeout), never a crash (the worker reports every
 run), never a NaN in an output. ANCF_STRESS_RUNS sets the number of runs (default 200)."""
+import concurrent.futures
 import json
 import math
 import os
@@ -118,10 +119,12 @@ def test_random_runs_end_with_ok_discard_or_an_error_with_its_reason(fmus):
     where = {n: (str(paths[n]), str(unzipped(paths[n]))) for n in ("SliderCrank", "SpinUp")}
     cases = _cases(RUNS)
     results, outcomes = [], {}
-    for first in range(0, len(cases), PER_WORKER):
-        batch = cases[first:first + PER_WORKER]
-        proc = subprocess.run([sys.executable, "-c", _WORKER, json.dumps(where), json.dumps(batch)],
-                              capture_output=True, text=True, timeout=60 + 10 * len(batch))
+    batches = [cases[first:first + PER_WORKER] for first in range(0, len(cases), PER_WORKER)]
+    with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
+        runs = list(pool.map(lambda batch: subprocess.run(
+            [sys.executable, "-c", _WORKER, json.dumps(where), json.dumps(batch)], capture_output=True, text=True,
+            timeout=60 + 20 * len(batch)), batches))
+    for first, batch, proc in zip(range(0, len(cases), PER_WORKER), batches, runs):
         done = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
         assert proc.returncode == 0 and len(done) == len(batch), (
             f"worker crashed (status {proc.returncode}) in case {first + len(done)}: {batch[len(done)]}\n"
