@@ -2,6 +2,7 @@
 
     python benchmarks/wall.py                          # against 645c7d9; about two minutes on 2 cores
     python benchmarks/wall.py --baseline main --rounds 3 --no-page
+    python benchmarks/wall.py --instructions            # also the instructions of each run (valgrind)
 
 The default run of a mechanism is ``Simulation(MECHANISMS[name](), h_max=m.h_max).run(m.t_end, m.dt_out)``
 (its paper's first model, its default step, time span and output interval: what ``ancf-model run NAME``
@@ -12,6 +13,11 @@ after the other in turn (``--rounds`` times), each process timing ``--repeat`` r
 process). The time of a tree is its best run over all rounds; the Newton iterations and factorizations
 are per step of the run. A mechanism that fails in a tree shows the failure instead of a time.
 Target: the slider-crank and spin-up defaults at most 1.05 times the baseline's wall time.
+
+``--instructions`` also counts the instructions of each default's run in both trees with valgrind, on the
+FMUs' path without numba (the native entries compiled ahead of time, stepped by a plain C host): a measure
+of the work that does not vary with the machine's load (benchmarks/instructions.py says what is counted).
+``--rounds 0`` leaves out the wall times.
 """
 import argparse
 import json
@@ -24,6 +30,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
+
+from instructions import count_tree, report  # noqa: E402
 
 BASELINE = "645c7d9"        # main before the step-control work
 NAMES = ("slider-crank", "spin-up-simo", "spin-up-wu", "cantilever", "four-bar")
@@ -93,6 +101,9 @@ def main(argv=None):
     parser.add_argument("--rounds", type=int, default=5, help="processes per tree, in turn (default %(default)s)")
     parser.add_argument("--repeat", type=int, default=5, help="timed runs per process (default %(default)s)")
     parser.add_argument("--mechanisms", default=",".join(NAMES), help="comma-separated (default: all)")
+    parser.add_argument("--instructions", action="store_true", help="also count each run's instructions (valgrind)")
+    parser.add_argument("--rep-strings", action="store_true",
+                        help="with --instructions: leave glibc's rep stosb/movsb on (counted once per byte)")
     args = parser.parse_args(argv)
     names = args.mechanisms.split(",")
     base = commit_of(args.baseline)
@@ -108,11 +119,20 @@ def main(argv=None):
         for _ in range(args.rounds):
             for key, t in trees.items():
                 merge(best[key], run_tree(t, names, args.repeat))
+        counts = {key: count_tree(t, names, scratch / f"ir-{key}", args.rep_strings) for key, t in trees.items()
+                  } if args.instructions else None
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
         shutil.rmtree(scratch, ignore_errors=True)
-    print(f"baseline {base}, this tree {commit_of('HEAD')} (with its uncommitted changes, if any); best of "
-          f"{args.rounds} x {args.repeat} runs\n")
+    print(f"baseline {base}, this tree {commit_of('HEAD')} (with its uncommitted changes, if any)")
+    if args.rounds > 0:
+        print_wall(best, names, args)
+    if counts is not None:
+        print_instructions(counts, names, args)
+
+
+def print_wall(best, names, args):
+    print(f"\nwall time: best of {args.rounds} x {args.repeat} runs\n")
     head = ("mechanism", "model", "steps", "wall base", "this", "ratio", "cpu base", "this", "ratio", "target",
             "newton base", "this", "factor base", "this")
     rows, failures = [], []
@@ -132,6 +152,27 @@ def main(argv=None):
           "Newton iterations and factorizations of the iteration matrix per step of that run.")
     if failures:
         print("failures:\n" + "\n".join(failures))
+
+
+def print_instructions(counts, names, args):
+    where = "glibc's rep stosb/movsb on" if args.rep_strings else "memset/memcpy on vector loops"
+    print(f"\ninstructions: {valgrind_version()} cachegrind, Ir of the C host over the default's run "
+          f"less the same host over no interval ({where})\n")
+    report(counts["baseline"], counts["this"], names, TARGETS)
+    print("\nintervals: output intervals of the run, one mechanism_step each (the FMUs' entry; the library's "
+          "run calls mechanism_run over the same grid); host vs run: the largest relative difference of the "
+          "host's last outputs from the library's run's, in either tree.\n"
+          "How to read: the instructions are the work of the run, the same from run to run (to a few "
+          "instructions) and free of the machine's load; a wall time also pays for cache misses, branch "
+          "mispredictions and the other jobs on the machine, so a ratio of wall times can differ from the ratio "
+          "of instructions. The C host runs the FMUs' code (compiled for a baseline x86-64 CPU, without AVX) "
+          "rather than the library's (compiled for this CPU): the counts are of the same arithmetic, not of "
+          "the same instructions.")
+
+
+def valgrind_version():
+    return subprocess.run(["valgrind", "--version"], capture_output=True, text=True).stdout.strip()
+
 
 if __name__ == "__main__":
     from page import benchmark_page  # noqa: E402
