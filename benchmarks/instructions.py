@@ -15,6 +15,13 @@ run to within a few instructions (of the loader). glibc's memset and memcpy swit
 ``rep movsb`` above a few kB, which valgrind counts once per byte while a core stores 32-64 bytes a cycle;
 the hosts run with the thresholds of those raised (GLIBC_TUNABLES) so that large fills count as the
 vector loops they compare with (``rep_strings`` keeps glibc's choice).
+
+``count_library`` (``wall.py --instructions --library``) counts the library's own run instead, for
+comparison: ``Simulation.run`` of the default on numba's kernels, in a process of the tree under callgrind
+with instrumentation off (``--instr-atstart=no``) except between two client requests around the run
+(a warm-up run before, uncounted). Valgrind's CPU is not the machine's, so numba's cache of a normal run
+does not serve it: the first such run of a library content compiles the kernels under valgrind (minutes
+to tens of minutes per tree); later runs load them in seconds.
 """
 import json
 import os
@@ -28,6 +35,34 @@ from pathlib import Path
 VALGRIND = ("nice", "-n", "10", "valgrind", "--tool=cachegrind", "--cache-sim=no")
 NO_REP_STRINGS = ("glibc.cpu.x86_rep_stosb_threshold=1000000000000:"
                   "glibc.cpu.x86_rep_movsb_threshold=1000000000000")
+
+TOGGLE_C = r"""
+#include <valgrind/callgrind.h>
+void ir_start(void) { CALLGRIND_ZERO_STATS; CALLGRIND_START_INSTRUMENTATION; }
+void ir_stop(const char *name) { CALLGRIND_STOP_INSTRUMENTATION; CALLGRIND_DUMP_STATS_AT(name); }
+"""
+
+LIBRARY_CHILD = r"""
+import ctypes, json, sys
+from ancf_model.mechanisms import MECHANISMS
+from ancf_model.simulation import Simulation
+lib = ctypes.CDLL(sys.argv[1])
+lib.ir_stop.argtypes = [ctypes.c_char_p]
+out = {}
+for name in sys.argv[2].split(","):
+    m = MECHANISMS[name]
+    try:
+        Simulation(m(), h_max=m.h_max).run(m.t_end, m.dt_out)      # loads the kernels; not counted
+    except Exception as error:
+        out[name] = str(error)
+        continue
+    sim = Simulation(m(), h_max=m.h_max)
+    lib.ir_start()
+    sim.run(m.t_end, m.dt_out)
+    lib.ir_stop(name.encode())
+    out[name] = "ok"
+print(json.dumps(out))
+"""
 
 CHILD = r"""
 import json, sys
@@ -98,6 +133,52 @@ def count(host, build, row, intervals, out_file, rep_strings):
         return None, None, (lines or ["the host failed"])[-1]
     total, per = cachegrind(out_file)
     return total, per, None
+
+
+def callgrind_totals(out_file):
+    """{trigger name: total Ir} of the dumps of a callgrind run (files out_file.1, .2, ...)."""
+    totals = {}
+    for path in sorted(Path(out_file).parent.glob(Path(out_file).name + ".*")):
+        text = Path(path).read_text()
+        name = re.search(r"^desc: Trigger: Client Request: (.*)$", text, re.M)
+        total = re.search(r"^totals: (\d+)$", text, re.M)
+        if name and total:
+            totals[name.group(1)] = int(total.group(1))
+    return totals
+
+
+def count_library(tree, names, scratch, rep_strings=False):
+    """{name: {"ir": Ir of Simulation.run} or {"error": ...}} for one tree (the module's docstring)."""
+    scratch.mkdir(parents=True)
+    toggle = scratch / "toggle.so"
+    (scratch / "toggle.c").write_text(TOGGLE_C)
+    cc = os.environ.get("CC", "cc")
+    subprocess.run([cc, "-O2", "-shared", "-fPIC", str(scratch / "toggle.c"), "-o", str(toggle)], check=True,
+                   capture_output=True)
+    env = dict(os.environ, PYTHONPATH=str(tree), PYTHONHASHSEED="0")
+    if not rep_strings:
+        env["GLIBC_TUNABLES"] = NO_REP_STRINGS
+    out_file = scratch / "library.cg"
+    proc = subprocess.run(["nice", "-n", "10", "valgrind", "--tool=callgrind", "--instr-atstart=no",
+                           f"--callgrind-out-file={out_file}", sys.executable, "-c", LIBRARY_CHILD, str(toggle),
+                           ",".join(names)], capture_output=True, text=True, env=env, cwd=str(tree))
+    if proc.returncode:
+        raise RuntimeError(f"{tree} under callgrind: {proc.stderr.strip()[-2000:]}")
+    status = json.loads(proc.stdout.strip().splitlines()[-1])
+    totals = callgrind_totals(out_file)
+    return {name: {"ir": totals[name]} if status[name] == "ok" and name in totals else
+            {"error": status[name] if status[name] != "ok" else "no callgrind dump"} for name in names}
+
+
+def report_library(base, this, names, targets):
+    """The library's run's instructions in both trees, side by side."""
+    print(f"{'mechanism':14}{'Ir base [M]':>12}{'this [M]':>10}{'ratio':>7}{'target':>8}")
+    for name in names:
+        b, t = base[name], this[name]
+        cells = [f"{r['ir'] / 1e6:.1f}" if "ir" in r else "fails" for r in (b, t)]
+        ratio = f"{t['ir'] / b['ir']:.3f}" if "ir" in b and "ir" in t else "-"
+        target = f"{targets[name]:.2f}" if name in targets else ""
+        print(f"{name:14}{cells[0]:>12}{cells[1]:>10}{ratio:>7}{target:>8}")
 
 
 def host_agreement(row, n_outputs):

@@ -1,8 +1,8 @@
-"""Wall-time benchmark: each mechanism's default run in this tree against a baseline commit, side by side.
+"""Wall time and instructions of each mechanism's default run in this tree against a baseline commit, side by side.
 
     python benchmarks/wall.py                          # against 645c7d9; about two minutes on 2 cores
     python benchmarks/wall.py --baseline main --rounds 3 --no-page
-    python benchmarks/wall.py --instructions            # also the instructions of each run (valgrind)
+    python benchmarks/wall.py --instructions --library  # also the instructions of each run (valgrind)
 
 The default run of a mechanism is ``Simulation(MECHANISMS[name](), h_max=m.h_max).run(m.t_end, m.dt_out)``
 (its paper's first model, its default step, time span and output interval: what ``ancf-model run NAME``
@@ -17,7 +17,8 @@ Target: the slider-crank and spin-up defaults at most 1.05 times the baseline's 
 ``--instructions`` also counts the instructions of each default's run in both trees with valgrind, on the
 FMUs' path without numba (the native entries compiled ahead of time, stepped by a plain C host): a measure
 of the work that does not vary with the machine's load (benchmarks/instructions.py says what is counted).
-``--rounds 0`` leaves out the wall times.
+With ``--library`` it also counts the library's own run on numba's kernels, under callgrind, for
+comparison. ``--rounds 0`` leaves out the wall times.
 """
 import argparse
 import json
@@ -31,7 +32,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
-from instructions import count_tree, report  # noqa: E402
+from instructions import count_library, count_tree, report, report_library  # noqa: E402
 
 BASELINE = "645c7d9"        # main before the step-control work
 NAMES = ("slider-crank", "spin-up-simo", "spin-up-wu", "cantilever", "four-bar")
@@ -104,6 +105,9 @@ def main(argv=None):
     parser.add_argument("--instructions", action="store_true", help="also count each run's instructions (valgrind)")
     parser.add_argument("--rep-strings", action="store_true",
                         help="with --instructions: leave glibc's rep stosb/movsb on (counted once per byte)")
+    parser.add_argument("--library", action="store_true",
+                        help="with --instructions: also count the library's run on numba's kernels (callgrind; "
+                             "the first run of a library content compiles them under valgrind, for minutes)")
     args = parser.parse_args(argv)
     names = args.mechanisms.split(",")
     base = commit_of(args.baseline)
@@ -121,6 +125,8 @@ def main(argv=None):
                 merge(best[key], run_tree(t, names, args.repeat))
         counts = {key: count_tree(t, names, scratch / f"ir-{key}", args.rep_strings) for key, t in trees.items()
                   } if args.instructions else None
+        library = {key: count_library(t, names, scratch / f"lib-{key}", args.rep_strings) for key, t in
+                   trees.items()} if args.instructions and args.library else None
     finally:
         subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
         shutil.rmtree(scratch, ignore_errors=True)
@@ -129,6 +135,10 @@ def main(argv=None):
         print_wall(best, names, args)
     if counts is not None:
         print_instructions(counts, names, args)
+    if library is not None:
+        print("\nthe library's run (Simulation.run on numba's kernels for valgrind's CPU; callgrind, Ir between two "
+              "client requests around the run, after a warm-up run)\n")
+        report_library(library["baseline"], library["this"], names, TARGETS)
 
 
 def print_wall(best, names, args):
