@@ -1,7 +1,8 @@
 """Instructions of the defaults' runs in two trees, counted by valgrind: ``wall.py --instructions``.
 
-The count must not include numba: under valgrind numba takes 10-25 minutes to load its kernels, and its
-compiler's work is not the run's. So each tree runs its default on the FMUs' path, where numba is absent:
+The count must not need numba: valgrind presents another CPU than the machine's (without AVX-512 here), so
+numba's cache of normal runs does not serve it and numba compiles every kernel again under valgrind, for
+10-25 minutes per tree. So each tree runs its default on the FMUs' path, where numba is absent:
 the tree's native entries compiled ahead of time (``fmu_src.packaging.native.build_native``, the FMUs'
 object, as a shared library; cached), stepped over the default's plan by the plain C host of the tree's
 tests (tests/c_host/native_host.c: ``mechanism_init`` at t0, then one ``mechanism_step`` per output
@@ -19,9 +20,8 @@ vector loops they compare with (``rep_strings`` keeps glibc's choice).
 ``count_library`` (``wall.py --instructions --library``) counts the library's own run instead, for
 comparison: ``Simulation.run`` of the default on numba's kernels, in a process of the tree under callgrind
 with instrumentation off (``--instr-atstart=no``) except between two client requests around the run
-(a warm-up run before, uncounted). Valgrind's CPU is not the machine's, so numba's cache of a normal run
-does not serve it: the first such run of a library content compiles the kernels under valgrind (minutes
-to tens of minutes per tree); later runs load them in seconds.
+(a warm-up run before, uncounted). The first such run of a library content compiles the kernels under
+valgrind, for valgrind's CPU (see above); later runs load them from numba's cache in seconds.
 """
 import json
 import os
