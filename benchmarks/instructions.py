@@ -21,7 +21,9 @@ vector loops they compare with (``rep_strings`` keeps glibc's choice).
 comparison: ``Simulation.run`` of the default on numba's kernels, in a process of the tree under callgrind
 with instrumentation off (``--instr-atstart=no``) except between two client requests around the run
 (a warm-up run before, uncounted). The first such run of a library content compiles the kernels under
-valgrind, for valgrind's CPU (see above); later runs load them from numba's cache in seconds.
+valgrind, for valgrind's CPU (see above); later runs load them from numba's cache in seconds. Kernels
+compiled in the process run other code than the same kernels loaded from the cache (their counts differ
+by a few per cent), so a process that compiled any is run once more and the second one counts.
 """
 import json
 import os
@@ -61,6 +63,9 @@ for name in sys.argv[2].split(","):
     sim.run(m.t_end, m.dt_out)
     lib.ir_stop(name.encode())
     out[name] = "ok"
+import gc
+from numba.core.registry import CPUDispatcher
+out["(compiled)"] = sum(sum(d.stats.cache_misses.values()) for d in gc.get_objects() if isinstance(d, CPUDispatcher))
 print(json.dumps(out))
 """
 
@@ -158,13 +163,16 @@ def count_library(tree, names, scratch, rep_strings=False):
     env = dict(os.environ, PYTHONPATH=str(tree), PYTHONHASHSEED="0")
     if not rep_strings:
         env["GLIBC_TUNABLES"] = NO_REP_STRINGS
-    out_file = scratch / "library.cg"
-    proc = subprocess.run(["nice", "-n", "10", "valgrind", "--tool=callgrind", "--instr-atstart=no",
-                           f"--callgrind-out-file={out_file}", sys.executable, "-c", LIBRARY_CHILD, str(toggle),
-                           ",".join(names)], capture_output=True, text=True, env=env, cwd=str(tree))
-    if proc.returncode:
-        raise RuntimeError(f"{tree} under callgrind: {proc.stderr.strip()[-2000:]}")
-    status = json.loads(proc.stdout.strip().splitlines()[-1])
+    for attempt in ("first", "again"):            # again once if kernels compiled: they run as loaded from the cache
+        out_file = scratch / f"library-{attempt}.cg"
+        proc = subprocess.run(["nice", "-n", "10", "valgrind", "--tool=callgrind", "--instr-atstart=no",
+                               f"--callgrind-out-file={out_file}", sys.executable, "-c", LIBRARY_CHILD, str(toggle),
+                               ",".join(names)], capture_output=True, text=True, env=env, cwd=str(tree))
+        if proc.returncode:
+            raise RuntimeError(f"{tree} under callgrind: {proc.stderr.strip()[-2000:]}")
+        status = json.loads(proc.stdout.strip().splitlines()[-1])
+        if not status.pop("(compiled)"):
+            break
     totals = callgrind_totals(out_file)
     return {name: {"ir": totals[name]} if status[name] == "ok" and name in totals else
             {"error": status[name] if status[name] != "ok" else "no callgrind dump"} for name in names}
