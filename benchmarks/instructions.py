@@ -158,8 +158,11 @@ def count_library(tree, names, scratch, rep_strings=False):
     toggle = scratch / "toggle.so"
     (scratch / "toggle.c").write_text(TOGGLE_C)
     cc = os.environ.get("CC", "cc")
-    subprocess.run([cc, "-O2", "-shared", "-fPIC", str(scratch / "toggle.c"), "-o", str(toggle)], check=True,
-                   capture_output=True)
+    built = subprocess.run([cc, "-O2", "-shared", "-fPIC", str(scratch / "toggle.c"), "-o", str(toggle)],
+                           capture_output=True, text=True)
+    if built.returncode:
+        raise RuntimeError(f"--library needs a C compiler ({cc}) and valgrind's valgrind/callgrind.h: "
+                           f"{built.stderr.strip()[-500:]}")
     env = dict(os.environ, PYTHONPATH=str(tree), PYTHONHASHSEED="0")
     if not rep_strings:
         env["GLIBC_TUNABLES"] = NO_REP_STRINGS
