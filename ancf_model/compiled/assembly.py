@@ -38,17 +38,18 @@ from .layout import (BODY_W, CON_W, CTRL_W, EL_W, H_BODY, H_CON, H_CTRL, H_DAMPE
                      H_NLOAD, H_NM, H_NQ, H_NVMAX, H_NZ, H_PERM, H_QFIX, H_SCALE, H_ZIDX, H_GCOL, H_GNNZ, LAW_W,
                      LOAD_W)
 from .linalg import band_zero
+from .views import shaped
 
 
 @njit
 def body_views(F, I):
     """(Ka, Kb, N1, N2, w) stacked over the bodies: shaped views of F."""
     nb, nv, ng = max(1, I[H_NBODY]), I[H_NVMAX], I[H_NGMAX]
-    Ka = F[I[H_KA]:I[H_KA] + nb * nv * nv].reshape((nb, nv, nv))
-    Kb = F[I[H_KB]:I[H_KB] + nb * nv * nv].reshape((nb, nv, nv))
-    N1 = F[I[H_N1]:I[H_N1] + nb * ng * nv].reshape((nb, ng, nv))
-    N2 = F[I[H_N2]:I[H_N2] + nb * ng * nv].reshape((nb, ng, nv))
-    w = F[I[H_GW]:I[H_GW] + nb * ng].reshape((nb, ng))
+    Ka = shaped(F, I[H_KA], (nb, nv, nv))
+    Kb = shaped(F, I[H_KB], (nb, nv, nv))
+    N1 = shaped(F, I[H_N1], (nb, ng, nv))
+    N2 = shaped(F, I[H_N2], (nb, ng, nv))
+    w = shaped(F, I[H_GW], (nb, ng))
     return Ka, Kb, N1, N2, w
 
 

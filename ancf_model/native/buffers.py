@@ -36,6 +36,7 @@ import numpy as np
 from ..compiled.jit import njit
 from ..compiled.layout import H_GNNZ, H_KL, H_KU, H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ, H_OUT
 from ..compiled.linalg import band_rows, factor_columns
+from ..compiled.views import shaped
 from ..drives import LAW_PARAMS
 from ..error_estimate import BLOCK
 from ..outputs import ERROR_ESTIMATE
@@ -116,10 +117,10 @@ def work_sizes(I, n_s, n_si):
 @njit
 def estimate_blocks(I, S, SI):
     """The estimate blocks of S, one row each (``estimate_outputs`` rows)."""
-    return S[SI[SI_EST]:SI[SI_LU]].reshape((estimate_outputs(I), BLOCK))
+    return shaped(S, SI[SI_EST], (estimate_outputs(I), BLOCK))
 
 
-@njit
+@njit(inline="always")
 def state_views(I, S, SI):
     """(scal, X, dyn, hold, y_last, LU, piv, cnt): the blocks of the state, as views."""
     nz, m, n, nin, nout = dims(I)
@@ -129,23 +130,23 @@ def state_views(I, S, SI):
     hold = S[SI[SI_HOLD]:SI[SI_HOLD] + 3 * max(1, nin)]
     y_last = S[SI[SI_Y]:SI[SI_Y] + nout]
     nb, nf, gw = band_size(I)
-    LU = S[SI[SI_LU]:SI[SI_LU] + nf * n].reshape((n, nf))
+    LU = shaped(S, SI[SI_LU], (n, nf))
     piv = SI[SI[SI_PIV]:SI[SI_PIV] + n]
     cnt = SI[SI[SI_CNT]:SI[SI_CNT] + N_COUNTERS]
     return scal, X, dyn, hold, y_last, LU, piv, cnt
 
 
-@njit
+@njit(inline="always")
 def _take(W, o, k):
     return W[o:o + k], o + k
 
 
-@njit
+@njit(inline="always")
 def _take2(W, o, rows, cols):
-    return W[o:o + rows * cols].reshape((rows, cols)), o + rows * cols
+    return shaped(W, o, (rows, cols)), o + rows * cols
 
 
-@njit
+@njit(inline="always")
 def carve(F, I, body, dyn, W, WI, n_s, n_si):
     """The scratch of ``drivers.ga_advance_with`` (``ga_work``'s tuple, in its order) as views of W and
     WI, and the native step's own: (work, S copy, SI copy, counters at the start, other inputs).

@@ -146,11 +146,10 @@ def _consistent(F, I, work, X, t):
 
 
 @njit
-def _outputs(F, I, dyn, X, t, y_last, y, work, unwrap):
+def _outputs(F, I, dyn, X, t, y_last, y, Wk, unwrap):
     """Every output at the state into y (and the state's last outputs); with ``unwrap`` the flagged angles
-    continue from the last outputs (``Simulation``'s unwrapping)."""
+    continue from the last outputs (``Simulation``'s unwrapping). ``Wk``: the assembly's scratch."""
     nz, m, n, nin, nout = dims(I)
-    Wk = work[22]
     assembly.outputs_into(F, I, dyn, I[I[H_OUT]:], F[I[H_OUTF]:], X[0:nz], X[nz:2 * nz], t, X[3 * nz:3 * nz + m],
                           Wk[0], Wk[1], y[0:nout])
     flags = I[I[H_UNWRAP]:I[H_UNWRAP] + nout]
@@ -233,7 +232,7 @@ def mechanism_init(F, I, S, SI, W, WI, t0, u, du, y, info):
     if not _consistent(F, I, work, X, t0):
         return refuse(info, SINGULAR, MSG_INCONSISTENT, t0, 0.0, 0.0)
     _hold_inputs(I, dyn, hold)
-    _outputs(F, I, dyn, X, t0, y_last, y, work, False)
+    _outputs(F, I, dyn, X, t0, y_last, y, work[22], False)
     _estimates(F, I, S, SI, y, y_last, t0, 0, False, False, info)
     ga_report(OK, scal, opts, info)
     return OK
@@ -299,7 +298,8 @@ def mechanism_step(F, I, S, SI, W, WI, t, h, u, du, y, info):
         cnt0[k] = cnt[k]
     changed, sloped = _inputs_changed(I, dyn, u, du)
     _set_inputs(I, dyn, u, du, t0)
-    if _start_interval(F, I, work, X, scal, dyn, hold, other, t0, h > 0.0, opts) != OK:
+    restart = I[H_NDRIVE] > 0 or (h > 0.0 and inputs_jumped(I, dyn, hold, t0))   # else steps 2, 3 do nothing
+    if restart and _start_interval(F, I, work, X, scal, dyn, hold, other, t0, h > 0.0, opts) != OK:
         code = refuse(info, SINGULAR, MSG_INCONSISTENT, t0, 0.0, 0.0)     # a drive's restart
         return _restore(S, SI, s_copy, si_copy, cnt, cnt0, info, code)
     if h > 0.0:
@@ -308,7 +308,7 @@ def mechanism_step(F, I, S, SI, W, WI, t, h, u, du, y, info):
             code = ga_report(status, scal, opts, info)
             return _restore(S, SI, s_copy, si_copy, cnt, cnt0, info, code)
         _hold_inputs(I, dyn, hold)
-    _outputs(F, I, dyn, X, scal[S_T], y_last, y, work, True)
+    _outputs(F, I, dyn, X, scal[S_T], y_last, y, work[22], True)
     ga_report(OK, scal, opts, info)
     _estimates(F, I, S, SI, y, y_last, scal[S_T], 1 if h > 0.0 else 2, changed, sloped, info)
     _counts(info, cnt, cnt0)

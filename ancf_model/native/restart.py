@@ -12,6 +12,7 @@ from ..compiled.jit import njit
 from ..compiled.layout import (DRIVE_W, H_DRIVE, H_GCOL, H_GNNZ, H_INPUTS, H_KL, H_KU, H_LAW, H_MCOL, H_MPTR,
                                H_MVAL, H_NDRIVE, H_NM, H_NZ, H_PERM, LAW_W)
 from ..compiled.linalg import lu_solve
+from ..compiled.views import shaped
 from ..integrators.generalized_alpha.drivers import ga_work
 from ..integrators.generalized_alpha.newton import ga_iteration_matrix
 from ..drives import HELD_SPEED, law_eval
@@ -27,7 +28,7 @@ def augmented_solve(F, I, G, top, bottom, A, piv, rhs, x):
     mcol = I[I[H_MCOL]:I[H_MCOL] + mptr[nz]]
     mval = F[I[H_MVAL]:I[H_MVAL] + mptr[nz]]
     pos = I[I[H_PERM]:I[H_PERM] + n]
-    gcol = I[I[H_GCOL]:I[H_GCOL] + max(1, m) * I[H_GNNZ]].reshape((max(1, m), I[H_GNNZ]))
+    gcol = shaped(I, I[H_GCOL], (max(1, m), I[H_GNNZ]))
     kl, ku = I[H_KL], I[H_KU]
     if not ga_iteration_matrix(mptr, mcol, mval, A, A, A, G, gcol, 1.0, 0.0, 0.0, A, piv, pos, False, False, kl, ku):
         return False

@@ -106,3 +106,27 @@ def test_iteration_matrix_band_of_the_mechanisms():
         model = system.compiled
         assert model.nz + model.m == size and max(model.band) <= band, (system.name, model.band)
         assert sorted(model.positions) == list(range(size))
+
+
+def test_shaped_views_are_the_reshaped_slices_and_share_the_buffer():
+    """``views.shaped`` in compiled code (its own array structure, not numba's reshape) gives the slice's
+    reshape, C-contiguous, of floats and ints, and writes through to the buffer it views."""
+    from numba import njit
+    from ancf_model.compiled.views import shaped
+
+    @njit(cache=False)
+    def views(a, k, o):
+        v2 = shaped(a, o, (3, 4))
+        v3 = shaped(a, o + 1, (2, 3, 2))
+        v2[1, 2] = -1.0
+        return v2.copy(), v3.copy(), shaped(k, 2, (2, 5))
+
+    a, k = np.arange(40.0), np.arange(20, dtype=np.int64)
+    expected2 = a[5:17].reshape(3, 4).copy()
+    expected2[1, 2] = -1.0
+    v2, v3, vk = views(a, k, 5)
+    assert np.array_equal(v2, expected2) and a[5 + 4 + 2] == -1.0
+    assert np.array_equal(v3, a[6:18].reshape(2, 3, 2))
+    assert np.array_equal(vk, k[2:12].reshape(2, 5)) and vk.flags.c_contiguous
+    vk[0, 0] = 99
+    assert k[2] == 99

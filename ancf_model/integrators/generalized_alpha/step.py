@@ -6,6 +6,7 @@ from ...compiled import assembly
 from ...compiled.jit import njit
 from ...compiled.layout import H_GCOL, H_GNNZ, H_KL, H_KU, H_MCOL, H_MPTR, H_MVAL, H_NM, H_NZ, H_PERM
 from ...compiled.linalg import band_zero, lu_solve
+from ...compiled.views import shaped
 from .method import (OK, DIVERGED, MAX_ITERATIONS, NON_FINITE, SINGULAR, CONVERGED, GROWING, REJECT,
                     O_AM, O_AF, O_GAMMA, O_BETA, O_TOL, O_NTOL, O_MAXIT, O_NEWTON, O_REFRESH, O_ADAPTIVE, O_SCALE,
                     S_LUH, S_LUVALID, S_ERR, S_LATE, S_INC, S_TOL, S_UNK, FRESH_STARTS, C_STEPS,
@@ -28,7 +29,7 @@ def ga_step(F, I, t, h, t1, z, v, a, lam, abar, a_prev, has_prev, h_prev, LU, pi
     mval = F[I[H_MVAL]:I[H_MVAL] + mptr[nz]]
     kl, ku = I[H_KL], I[H_KU]
     pos = I[I[H_PERM]:I[H_PERM] + nz + m]
-    gcol = I[I[H_GCOL]:I[H_GCOL] + max(1, m) * I[H_GNNZ]].reshape((max(1, m), I[H_GNNZ]))
+    gcol = shaped(I, I[H_GCOL], (max(1, m), I[H_GNNZ]))
     s = bt * h * h
     c_abar = (1.0 - am) / (1.0 - af)
     for i in range(nz):
@@ -146,7 +147,7 @@ def ga_load_jump(F, I, V, Wk, z, v, t, lam, a, abar, a_prev, Q0, Q1, A, piv, rhs
     mval = F[I[H_MVAL]:I[H_MVAL] + mptr[nz]]
     kl, ku = I[H_KL], I[H_KU]
     pos = I[I[H_PERM]:I[H_PERM] + nz + m]
-    gcol = I[I[H_GCOL]:I[H_GCOL] + max(1, m) * I[H_GNNZ]].reshape((max(1, m), I[H_GNNZ]))
+    gcol = shaped(I, I[H_GCOL], (max(1, m), I[H_GNNZ]))
     if m:
         assembly.constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, False, False)
     n = nz + m
