@@ -101,6 +101,16 @@ def state_layout(I, header):
 
 
 @njit
+def header_matches(I, SI):
+    """Whether SI starts with the header ``state_layout`` writes for I: then every view of the state
+    (``state_views``, ``estimate_blocks``) lies inside S and SI."""
+    o_x, o_dyn, o_hold, o_y, o_lu, n_s, o_piv, o_cnt, n_si = offsets(I)
+    return (SI.shape[0] >= SI_HEADER and SI[SI_ABI] == ABI_VERSION and SI[SI_NS] == n_s and SI[SI_NSI] == n_si
+            and SI[SI_X] == o_x and SI[SI_DYN] == o_dyn and SI[SI_HOLD] == o_hold and SI[SI_Y] == o_y
+            and SI[SI_LU] == o_lu and SI[SI_PIV] == o_piv and SI[SI_CNT] == o_cnt and SI[SI_EST] == o_y + dims(I)[4])
+
+
+@njit
 def work_sizes(I, n_s, n_si):
     """(len(W), len(WI)) for the model I whose state has the lengths n_s, n_si."""
     nz, m, n, nin, nout = dims(I)

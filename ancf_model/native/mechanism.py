@@ -43,8 +43,8 @@ from .abi import (ABI_VERSION, BAD_BUFFERS, FAMILY_MECHANISM, I_ABI, I_FAMILY, I
                   INFO_WARNING_VALUE, MSG_ESTIMATE_PASSED, MSG_HELD_PASSED, MSG_INCONSISTENT, N_INFO, N_SIZES, OK,
                   SINGULAR, SZ_ABI, SZ_NIN, SZ_NINFO, SZ_NOUT, SZ_NS, SZ_NSI, SZ_NW, SZ_NWI)
 from .checks import check_inputs, check_step, clear, refuse, refuse_buffers
-from .buffers import N_COUNTERS, SI_ABI, SI_CNT, SI_NS, SI_NSI, carve, dims, estimate_blocks, offsets, \
-    state_layout, state_views, work_sizes
+from .buffers import N_COUNTERS, SI_CNT, carve, dims, estimate_blocks, header_matches, offsets, state_layout, \
+    state_views, work_sizes
 from .restart import begin_drives, consistent_accelerations, project_velocity
 
 TWO_PI = 2.0 * math.pi
@@ -65,7 +65,7 @@ def _check(F, I, S, SI, W, WI, u, du, y, info, header):
     n_s, n_si, n_w, n_wi, nin, nout = mechanism_lengths(F, I)
     if n_s < 0 or S.shape[0] != n_s or SI.shape[0] != n_si or W.shape[0] < n_w or WI.shape[0] < n_wi \
             or u.shape[0] < nin or du.shape[0] < nin or y.shape[0] < nout \
-            or (header and (SI[SI_ABI] != ABI_VERSION or SI[SI_NS] != n_s or SI[SI_NSI] != n_si)):
+            or (header and not header_matches(I, SI)):
         return refuse_buffers(info)
     return check_inputs(u, du, nin, info)
 

@@ -14,7 +14,7 @@ from ancf_model.control import SampledController, speed_controller
 from ancf_model.drives import SpinUpSpeed, crank_torque_law
 from ancf_model.native.abi import (BAD_BUFFERS, BAD_INPUT, BAD_STEP, BAD_TIME, INFO_FAIL_T, INFO_NEWTON, INFO_STATUS,
                                    INFO_T, INFO_T_REACHED, OK, TEMPLATES, INFO_MESSAGE, format_message)
-from ancf_model.native.buffers import N_COUNTERS, SI_CNT
+from ancf_model.native.buffers import N_COUNTERS, SI_CNT, SI_EST
 from ancf_model.native.plan import build_controller_plan, build_plan
 from ancf_model.outputs import Coordinate, Velocity
 
@@ -145,6 +145,11 @@ def test_bad_arguments_are_refused_and_change_nothing(cfuncs):
         assert format_message(caller.info)                          # a message for each
     caller.step(0.5, 1e-3, [0.0])
     assert format_message(caller.info).startswith("t=0.5 is not the time of the state")
+    for slot in range(SI_EST + 1):                # a state whose header is not its model's (its views would not fit)
+        caller.SI[slot] += 1
+        assert caller.step(0.0, 1e-3, [0.0]) == BAD_BUFFERS, slot
+        caller.SI[slot] -= 1
+        assert np.array_equal(caller.S, S) and np.array_equal(caller.SI, SI)
     controller = build_controller_plan(SampledController(speed_controller()))
     caller.F, caller.I = controller.F, controller.I                    # the mechanism's step on a controller
     assert caller.step(0.0, 1e-3, [0.0]) == BAD_BUFFERS
