@@ -36,6 +36,7 @@ import numpy as np
 from ..compiled.jit import njit
 from ..compiled.layout import H_GNNZ, H_KL, H_KU, H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ, H_OUT
 from ..compiled.linalg import band_rows, factor_columns
+from ..compiled.views import shaped
 from ..drives import LAW_PARAMS
 from ..error_estimate import BLOCK
 from ..outputs import ERROR_ESTIMATE
@@ -100,6 +101,16 @@ def state_layout(I, header):
 
 
 @njit
+def header_matches(I, SI):
+    """Whether SI starts with the header ``state_layout`` writes for I: then every view of the state
+    (``state_views``, ``estimate_blocks``) lies inside S and SI."""
+    o_x, o_dyn, o_hold, o_y, o_lu, n_s, o_piv, o_cnt, n_si = offsets(I)
+    return (SI.shape[0] >= SI_HEADER and SI[SI_ABI] == ABI_VERSION and SI[SI_NS] == n_s and SI[SI_NSI] == n_si
+            and SI[SI_X] == o_x and SI[SI_DYN] == o_dyn and SI[SI_HOLD] == o_hold and SI[SI_Y] == o_y
+            and SI[SI_LU] == o_lu and SI[SI_PIV] == o_piv and SI[SI_CNT] == o_cnt and SI[SI_EST] == o_y + dims(I)[4])
+
+
+@njit
 def work_sizes(I, n_s, n_si):
     """(len(W), len(WI)) for the model I whose state has the lengths n_s, n_si."""
     nz, m, n, nin, nout = dims(I)
@@ -116,10 +127,10 @@ def work_sizes(I, n_s, n_si):
 @njit
 def estimate_blocks(I, S, SI):
     """The estimate blocks of S, one row each (``estimate_outputs`` rows)."""
-    return S[SI[SI_EST]:SI[SI_LU]].reshape((estimate_outputs(I), BLOCK))
+    return shaped(S, SI[SI_EST], (estimate_outputs(I), BLOCK))
 
 
-@njit
+@njit(inline="always")
 def state_views(I, S, SI):
     """(scal, X, dyn, hold, y_last, LU, piv, cnt): the blocks of the state, as views."""
     nz, m, n, nin, nout = dims(I)
@@ -129,23 +140,23 @@ def state_views(I, S, SI):
     hold = S[SI[SI_HOLD]:SI[SI_HOLD] + 3 * max(1, nin)]
     y_last = S[SI[SI_Y]:SI[SI_Y] + nout]
     nb, nf, gw = band_size(I)
-    LU = S[SI[SI_LU]:SI[SI_LU] + nf * n].reshape((n, nf))
+    LU = shaped(S, SI[SI_LU], (n, nf))
     piv = SI[SI[SI_PIV]:SI[SI_PIV] + n]
     cnt = SI[SI[SI_CNT]:SI[SI_CNT] + N_COUNTERS]
     return scal, X, dyn, hold, y_last, LU, piv, cnt
 
 
-@njit
+@njit(inline="always")
 def _take(W, o, k):
     return W[o:o + k], o + k
 
 
-@njit
+@njit(inline="always")
 def _take2(W, o, rows, cols):
-    return W[o:o + rows * cols].reshape((rows, cols)), o + rows * cols
+    return shaped(W, o, (rows, cols)), o + rows * cols
 
 
-@njit
+@njit(inline="always")
 def carve(F, I, body, dyn, W, WI, n_s, n_si):
     """The scratch of ``drivers.ga_advance_with`` (``ga_work``'s tuple, in its order) as views of W and
     WI, and the native step's own: (work, S copy, SI copy, counters at the start, other inputs).
