@@ -96,6 +96,7 @@ class FmuDefaults:
     accuracy: float = 0.03
     conditions: Tuple[Tuple[float, str], ...] = ()
     input: Optional[str] = None
+    accuracy_outputs: Tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

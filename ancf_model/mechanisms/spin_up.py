@@ -118,7 +118,8 @@ def spin_up(case="simo", model="B", drive="profile", *, formulation=None, elemen
 _OUTPUTS = ("tip_transverse_deflection", "tip_longitudinal_deflection")
 #: what the records of the two cases share: the FMU (its default case is simo), the selection grid and the sweep
 _FMU = FmuDefaults("SpinUp", stop_time=30.0, step=1e-2,
-                   outputs=_OUTPUTS + ("midpoint_transverse_deflection", "hub_angle", "hub_speed", "hub_drive_torque"))
+                   outputs=_OUTPUTS + ("midpoint_transverse_deflection", "hub_angle", "hub_speed", "hub_drive_torque"),
+                   accuracy_outputs=("tip_transverse_deflection", "midpoint_transverse_deflection"))
 _GRID = SelectionGrid(elements=(1, 2, 4, 8), modes=(0, 1, 2), steps=(1e-2, 5e-3, 2.5e-3), dt_out=0.05, ref_dt_out=0.05)
 _REFERENCE = ReferenceSettings((("beam", 16),), 1e-3)
 _SWEEP = StudySweep(cms_meshes=((1, 1), (1, 2), (1, 3), (2, 1), (2, 2), (2, 3), (4, 1), (4, 2), (4, 3)),
