@@ -146,14 +146,14 @@ def slider_crank_family():
         _sc("sine x1 1 Hz", "sinusoid", TRAINING, 1.0, biased_sine(1.0, 1.0)),
         _sc("sine x1 6 Hz", "sinusoid", TRAINING, 1.0, biased_sine(1.0, 6.0)),
         _sc("sine x0.5 30 Hz", "sinusoid", TRAINING, 0.5, biased_sine(0.5, 30.0)),
-        _sc("closed loop ramp to 6 rad/s", "closed loop", TRAINING, 1.0, closed_loop(6.0, 0.8, 8.0, 1.2, 1.0)),
+        _sc("closed loop ramp to 6 rad/s", "closed loop, ramp setpoint", TRAINING, 1.0, closed_loop(6.0, 0.8, 8.0, 1.2, 1.0)),
         # held out: other shapes
         _sc("smooth pulse x1.5", "smooth pulse", HELD_OUT, 1.5, smooth_pulse(1.5, 0.1, 0.9)),
         _sc("chirp x1.2 0.5-20 Hz", "chirp", HELD_OUT, 1.2, chirp(1.2, 0.5, 20.0)),
         _sc("pulse train x0.8 0.4 s", "pulse train", HELD_OUT, 0.8, pulse_train(0.8, 0.4, 0.5)),
         _sc("reversal x2.5", "reversal", HELD_OUT, 2.5, reversal(2.5, 0.6, 1.2)),
         _sc("kick x3 50 ms", "kick", HELD_OUT, 3.0, kick(3.0, 0.05)),
-        _sc("closed loop 10 then 5 rad/s", "closed loop", HELD_OUT, 2.0, closed_loop(10.0, 0.05, 5.0, 0.8, 2.0)),
+        _sc("closed loop 10 then 5 rad/s", "closed loop, step-down setpoint", HELD_OUT, 2.0, closed_loop(10.0, 0.05, 5.0, 0.8, 2.0)),
     )
 
 

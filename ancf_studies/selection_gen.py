@@ -308,6 +308,11 @@ def add_arguments(p):
     g.add_argument("--rho-inf", type=float, default=RHO_INF)
     t = sub.add_parser("table", help="write ancf_model/selection_table.py from the CSVs")
     t.add_argument("--study-dir", default=None, help="directory of <mechanism>.csv (default: docs/selection)")
+    fam = sub.add_parser("family", help="rows on the load family (docs/selection/family/<mechanism>.csv)")
+    fam.add_argument("mechanisms", nargs="+", choices=("slider-crank", "spin-up-simo", "spin-up-wu"))
+    sub.add_parser("holding", help="the error of holding the input (docs/selection/family/holding.csv)")
+    sub.add_parser("family-table", help="ancf_model/selection_table.py from the load family's rows")
+    sub.add_parser("family-page", help="docs/selection/family.md and its charts")
     s = sub.add_parser("select", help="print the cheapest configuration meeting a tolerance")
     s.add_argument("mechanism")
     s.add_argument("output", nargs="+")
@@ -323,6 +328,20 @@ def command(args, log):
             path = os.path.join(args.out, f"{mech}.csv")
             write_records(path, records)
             print(f"wrote {path} ({len(records)} rows)")
+    elif args.selection_command == "family":
+        from . import selection_family
+        selection_family.command(args.mechanisms, log=log)
+    elif args.selection_command == "holding":
+        from . import holding
+        print(f"wrote {holding.write(holding.generate(log=log))}")
+    elif args.selection_command == "family-table":
+        from . import selection_choice
+        for mech, src in selection_choice.write_table().items():
+            print(f"{mech}: {src}")
+        print(f"wrote {TABLE_MODULE}")
+    elif args.selection_command == "family-page":
+        from . import selection_page
+        print(f"wrote {selection_page.write_page()}")
     elif args.selection_command == "table":
         for mech, src in write_table(study_dir=args.study_dir).items():
             print(f"{mech}: {src}")
