@@ -6,7 +6,8 @@
     python -m ancf_studies study all --scheduler dask --workers 2
     python -m ancf_studies stability [--quick] [--out DIR]      # docs/stability.md and docs/stability/*.png
     python -m ancf_studies selection generate slider-crank      # docs/selection/slider-crank.csv
-    python -m ancf_studies selection table                      # ancf_model/selection_table.py
+    python -m ancf_studies selection family slider-crank        # docs/selection/family/slider-crank.csv
+    python -m ancf_studies selection family-table               # ancf_model/selection_table.py
     python -m ancf_studies selection select slider-crank rod_midpoint_deflection 0.03
     python -m ancf_studies step-control [--baseline main]           # docs/step_control.md
     python -m ancf_studies cosim --master gauss-seidel --step 1e-3 --t-end 40 --out results/

@@ -6,7 +6,10 @@ input, a function of t sampled at every communication point and held over the st
 does; SpinUp: its built-in hub drive law, Eq. 56, with the parameters of the load).
 
 The slider-crank's amplitudes are multiples ``a`` of the paper's peak torque ``M0`` (``record.loads``:
-0.01 N m), from 0.2 to 3. Its elastic modes start low (the soft rod's first bending mode is a few Hz, the
+0.01 N m), from 0.2 to 3, for as long as the soft rod's midpoint deflection stays within about a tenth of
+its length: a sustained torque of 2.5 M0 or the paper's law at 3 M0 bend it by 15-25 % of its length,
+where no configuration of the grid, nor the reference, converges to a few per cent (measured in this
+session; docs/selection/family.md), so large amplitudes come as short pulses. Its elastic modes start low (the soft rod's first bending mode is a few Hz, the
 crank's a few tens of Hz), so the sinusoids span 1 .. 30 Hz. The split is by shape, not by seed: the
 held-out loads are smooth pulses, chirps, pulse trains, a torque reversal, a short kick and a closed loop
 on another setpoint profile, none of which is in the training family. For the spin-up the training laws are
@@ -137,12 +140,12 @@ def slider_crank_family():
     return (
         _sc("paper x0.2", "paper law", TRAINING, 0.2, paper(0.2)),
         _sc("paper x1", "paper law", TRAINING, 1.0, paper(1.0)),
-        _sc("paper x3", "paper law", TRAINING, 3.0, paper(3.0)),
+        _sc("paper x2", "paper law", TRAINING, 2.0, paper(2.0)),
         _sc("step-cut x0.5 at 0.5 s", "step and cut", TRAINING, 0.5, step_cut(0.5, 0.5)),
-        _sc("step-cut x2 at 1.0 s", "step and cut", TRAINING, 2.0, step_cut(2.0, 1.0)),
+        _sc("step-cut x3 at 0.2 s", "step and cut", TRAINING, 3.0, step_cut(3.0, 0.2)),
         _sc("sustained x1", "sustained", TRAINING, 1.0, sustained(1.0)),
         _sc("ramp x0.5 over 1 s", "ramp", TRAINING, 0.5, ramp(0.5, 1.0)),
-        _sc("ramp x2.5 over 0.4 s", "ramp", TRAINING, 2.5, ramp(2.5, 0.4)),
+        _sc("ramp x1.5 over 1.2 s", "ramp", TRAINING, 1.5, ramp(1.5, 1.2)),
         _sc("sine x1 1 Hz", "sinusoid", TRAINING, 1.0, biased_sine(1.0, 1.0)),
         _sc("sine x1 6 Hz", "sinusoid", TRAINING, 1.0, biased_sine(1.0, 6.0)),
         _sc("sine x0.5 30 Hz", "sinusoid", TRAINING, 0.5, biased_sine(0.5, 30.0)),

@@ -8,7 +8,7 @@ on the training loads) and its training error E (the largest over the training l
 **The margin** at an accuracy level L is learned by leaving one training load out at a time: for every
 configuration c whose training error lies in the band [L/10, L] (those the choice at L is made among) and
 every training load l, the ratio of c's error on l to its largest error on the other training loads. The
-margin m(L) is the largest of those ratios (at least 1, and at least the margin of every looser level):
+margin m(L) is the 95 % quantile of those ratios (at least 1, and at least the margin of every looser level):
 how much worse a load outside the data was than everything the data had, over the configurations that
 matter at L. The choice at L is the cheapest
 configuration with E * m(L) <= L. The held-out loads are used for nothing but the check.
@@ -22,6 +22,8 @@ from __future__ import annotations
 import math
 import os
 import statistics
+
+import numpy as np
 from collections import defaultdict
 from typing import Dict, List, Optional, Tuple
 
@@ -32,6 +34,8 @@ from .selection_family import ACCURACY_OUTPUTS, FAMILY_DIR
 from .selection_gen import ROOT, TABLE_MODULE
 
 LEVELS = (0.1, 0.03, 0.01, 0.003, 0.001)
+#: the quantile of the leave-one-load-out ratios that is the margin
+MARGIN_QUANTILE = 0.95
 #: the held-out target: every held-out case within this factor of the accuracy
 PASS_FACTOR = 1.1
 MECHANISMS = ("slider-crank", "spin-up-simo", "spin-up-wu")
@@ -68,7 +72,8 @@ class Data:
         self.train_error = {k: max(e.get(l, math.inf) for l in self.training) for k, e in self.errors.items()}
 
     def margin(self, level) -> float:
-        """m(level): the largest leave-one-load-out ratio over the configurations in the band."""
+        """m(level): the ``MARGIN_QUANTILE`` quantile of the leave-one-load-out ratios over the configurations
+        in the band (at least 1)."""
         for low, high in ((level / 10, level), (level / 30, 3 * level), (0.0, math.inf)):
             band = [k for k, e in self.train_error.items() if low <= e <= high and math.isfinite(e)]
             if len(band) >= 3:
@@ -80,7 +85,7 @@ class Data:
                 rest = max(e[o] for o in self.training if o != load)
                 if rest > 0 and math.isfinite(e[load]):
                     ratios.append(e[load] / rest)
-        return max([1.0] + ratios)
+        return max(1.0, float(np.quantile(ratios, MARGIN_QUANTILE))) if ratios else 1.0
 
     def margins(self) -> Tuple[Tuple[float, float], ...]:
         """(level, margin) ascending; each no smaller than any looser level's, so that a looser accuracy

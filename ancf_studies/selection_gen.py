@@ -10,7 +10,8 @@ communication point, held or interpolated). ``write_table`` compiles the rows th
 ``ancf_model/selection_table.py`` (an FMU bundles only .py modules).
 
     python -m ancf_studies selection generate slider-crank spin-up-simo spin-up-wu   # docs/selection/*.csv
-    python -m ancf_studies selection table                                          # ancf_model/selection_table.py
+    python -m ancf_studies selection family slider-crank spin-up-simo spin-up-wu     # docs/selection/family/*.csv
+    python -m ancf_studies selection family-table                                   # ancf_model/selection_table.py
     python -m ancf_studies selection select slider-crank rod_midpoint_deflection 0.03
 """
 from __future__ import annotations
@@ -306,8 +307,9 @@ def add_arguments(p):
     g.add_argument("--out", default=OWN_DIR)
     g.add_argument("--repeats", type=int, default=3)
     g.add_argument("--rho-inf", type=float, default=RHO_INF)
-    t = sub.add_parser("table", help="write ancf_model/selection_table.py from the CSVs")
-    t.add_argument("--study-dir", default=None, help="directory of <mechanism>.csv (default: docs/selection)")
+    t = sub.add_parser("table", help="write ancf_model/selection_table.py: from the load family's rows (as "
+                                     "family-table), or with --study-dir from that directory's CSVs")
+    t.add_argument("--study-dir", default=None, help="directory of <mechanism>.csv in the older schema")
     fam = sub.add_parser("family", help="rows on the load family (docs/selection/family/<mechanism>.csv)")
     fam.add_argument("mechanisms", nargs="+", choices=("slider-crank", "spin-up-simo", "spin-up-wu"))
     sub.add_parser("holding", help="the error of holding the input (docs/selection/family/holding.csv)")
@@ -334,7 +336,7 @@ def command(args, log):
     elif args.selection_command == "holding":
         from . import holding
         print(f"wrote {holding.write(holding.generate(log=log))}")
-    elif args.selection_command == "family-table":
+    elif args.selection_command in ("family-table", "table") and not getattr(args, "study_dir", None):
         from . import selection_choice
         for mech, src in selection_choice.write_table().items():
             print(f"{mech}: {src}")
