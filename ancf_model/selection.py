@@ -17,9 +17,11 @@ time. ``conditions`` chooses which of them a selection must meet (all of them at
 configuration is the CPU time of its library run (median of repeats), or of its slowest FMU run when there
 is no library row.
 
-``fmu_selection`` is what an FMU's ``model = "auto"`` uses: the mechanism's converged outputs
-(``record.selection.outputs``) under the FMU's conditions (``record.fmu``), from the table. The FMUs bundle
-this module, ``selection_table.py`` and the mechanism records.
+``fmu_selection`` is what an FMU's ``model = "auto"`` uses: the outputs its accuracy is the error of
+(``record.fmu.accuracy_outputs``) in every training load of the studies' load family, with the margin the
+studies learned for the accuracy (``accuracy_margin``; the table's ``MARGINS``); below the table's reach a
+ValueError names the smallest accuracy it can promise (``promise``). The FMUs bundle this module,
+``selection_table.py`` and the mechanism records.
 """
 from __future__ import annotations
 
@@ -329,34 +331,102 @@ def _describe_key(key) -> str:
 
 
 def fmu_requirements(mechanism: str, records=None):
-    """The (condition, case) pairs an FMU's ``model = "auto"`` must meet: the library run in every measured
-    case (the model's own accuracy over the range of loads or speeds) and, in the nominal case, the FMU's
-    conditions (``record.fmu.conditions``; SliderCrank: the cross-check torque sampled and held over its
-    DefaultExperiment step and over 1 ms). The error of a held input grows with the speed of the motion,
-    whatever the model (docs/selection), so the FMU conditions are required at the nominal load only."""
+    """The (condition, case) pairs an FMU's ``model = "auto"`` must meet: every measured case (the training
+    loads of the selection's load family) under the condition it was measured in (SliderCrank: the input
+    held over the DefaultExperiment step, its reference driven by the same held input; SpinUp: its
+    built-in drive, no input)."""
     rows = table_records(mechanism) if records is None else records
-    cases = sorted({r.get("case") or "" for r in rows if r.get("mechanism", mechanism) == mechanism}) or [""]
-    fmu = RECORDS[mechanism].fmu if mechanism in RECORDS else None
-    return [(LIBRARY, c) for c in cases] + [(c, "") for c in (fmu.conditions if fmu is not None else ())]
+    rows = [r for r in rows if r.get("mechanism", mechanism) == mechanism]
+    pairs = sorted({(_condition(r), r.get("case") or "") for r in rows}, key=lambda p: (p[0][0] or 0.0, p[1]))
+    return pairs or [(LIBRARY, "")]
 
 
-def fmu_selection(mechanism: str, accuracy: float, records=None) -> Selection:
-    """The configuration an FMU's ``model = "auto"`` uses: ``select_model`` on the mechanism's converged
-    outputs under ``fmu_requirements``, with the reserve ``safety = 1.25`` (for the uncertainty of the
-    reference itself: independent references differ by a fraction of a per cent, docs/studies). From the
-    generated table
-    (``records`` None) it is computed once per (mechanism, accuracy): an FMU asks at import and at every
-    instantiation."""
-    if records is None and isinstance(accuracy, (int, float)):
+def accuracy_outputs(mechanism: str) -> Tuple[str, ...]:
+    """The outputs an FMU's ``accuracy`` is the relative error of (``record.fmu.accuracy_outputs``)."""
+    fmu = RECORDS[mechanism].fmu
+    return tuple(fmu.accuracy_outputs) if fmu is not None and fmu.accuracy_outputs else \
+        tuple(RECORDS[mechanism].selection.outputs)
+
+
+def margins(mechanism: str) -> Tuple[Tuple[float, float], ...]:
+    """((accuracy level, margin), ...) of the generated table, levels ascending ((): none)."""
+    try:
+        from . import selection_table
+    except ImportError:
+        return ()
+    return tuple(sorted(getattr(selection_table, "MARGINS", {}).get(mechanism, ())))
+
+
+def accuracy_margin(mechanism: str, accuracy: float, table=None) -> float:
+    """The margin the training errors are multiplied by at ``accuracy``: that of the smallest tabulated
+    level >= accuracy (the largest level's above it). The studies learn one per level from the training
+    loads by leaving one load out at a time (docs/selection/family.md); 1 without a table."""
+    table = margins(mechanism) if table is None else tuple(sorted(table))
+    if not table:
+        return 1.0
+    for level, margin in table:
+        if accuracy <= level:
+            return float(margin)
+    return float(table[-1][1])
+
+
+def promise(error: float, table) -> float:
+    """The smallest accuracy a configuration with training error ``error`` meets under the margins
+    ``table`` (``accuracy_margin``): the smallest a with error * margin(a) <= a (inf: none)."""
+    table = tuple(sorted(table)) or ((math.inf, 1.0),)
+    lower = 0.0
+    for level, margin in table + ((math.inf, table[-1][1]),):
+        need = error * margin                      # the interval (lower, level] has this margin
+        if need <= level:
+            return need if need > lower else lower * (1.0 + 1e-9)
+        lower = level
+    return math.inf
+
+
+def fmu_selection(mechanism: str, accuracy: float, records=None, table=None) -> Selection:
+    """The configuration an FMU's ``model = "auto"`` uses: ``select_model`` on ``accuracy_outputs`` in every
+    training load (``fmu_requirements``) with the learned margin (``accuracy_margin``) as the reserve.
+    Nothing meeting it is a ValueError naming the smallest accuracy that can be promised. From the
+    generated table (``records`` None) it is computed once per (mechanism, accuracy): an FMU asks at import
+    and at every instantiation."""
+    if records is None and table is None and isinstance(accuracy, (int, float)):
         return _table_fmu_selection(mechanism, accuracy)
-    return _fmu_selection(mechanism, accuracy, records)
+    return _fmu_selection(mechanism, accuracy, records, table)
 
 
-def _fmu_selection(mechanism, accuracy, records):
-    return select_model(mechanism, RECORDS[mechanism].selection.outputs, accuracy, records=records,
-                        require=fmu_requirements(mechanism, records), safety=1.25, name="accuracy")
+def _fmu_selection(mechanism, accuracy, records, table):
+    table = margins(mechanism) if table is None else tuple(sorted(table))
+    safety = accuracy_margin(mechanism, accuracy, table) if isinstance(accuracy, (int, float)) else 1.0
+    outputs = accuracy_outputs(mechanism)
+    require = fmu_requirements(mechanism, records)
+    try:
+        return select_model(mechanism, outputs, accuracy, records=records, require=require,
+                            safety=max(1.0, safety), name="accuracy")
+    except ValueError as exc:
+        if "cannot be met" not in str(exc):
+            raise
+        best_error = min((max(e.values()) for e in _all_errors(mechanism, outputs, require, records) if e),
+                         default=math.inf)
+        reach = _round_up(promise(best_error, table or ((math.inf, 1.0),)))
+        raise ValueError(f"accuracy = {accuracy:g} cannot be met for {' and '.join(outputs)} of {mechanism}: the "
+                         f"most accurate measured configuration has {100 * best_error:.3g} % on the training "
+                         f"loads, times the learned margin; choose accuracy >= {reach:.3g}") from None
+
+
+def _all_errors(mechanism, outputs, require, records):
+    """The errors of every configuration measured on every required (condition, case) pair."""
+    rows = table_records(mechanism) if records is None else records
+    groups: Dict[tuple, Dict[tuple, dict]] = {}
+    for r in rows:
+        if r.get("output") in outputs and r.get("mechanism", mechanism) == mechanism:
+            groups.setdefault(_key(r), {})[(r["output"],) + _condition(r) + (r.get("case") or "",)] = r
+    pairs = [(_norm_conditions([c])[0], k or "") for c, k in require]
+    for cell in groups.values():
+        measured = _measured(cell, outputs, pairs, ("",))
+        if measured is not None:
+            yield measured[0]
 
 
 @functools.lru_cache(maxsize=None)
 def _table_fmu_selection(mechanism, accuracy):
-    return _fmu_selection(mechanism, accuracy, None)
+    return _fmu_selection(mechanism, accuracy, None, None)

@@ -52,9 +52,10 @@ class SliderCrank(AncfSlaveBase):
     VARIABLES = (
         _MODEL_VAR,
         calculated(_MODEL_VAR, lambda ctx: ctx.mech["model"], "the selection for accuracy"),
-        real_param("accuracy", _ACCURACY, "1", "With model = auto: the largest error allowed, relative to the peak "
-                   "of the rod midpoint deflection, crank angle and slider position over the paper's run "
-                   "(measured against a converged reference; docs/model-selection.md)", kwarg=None, positive=True,
+        real_param("accuracy", _ACCURACY, "1", "With model = auto: the largest error allowed in rod_midpoint_deflection, "
+                   "max over the run relative to its peak, against the converged response to the torque as the FMU "
+                   "receives it (held over each communication step; the holding error is the master's choice of "
+                   "step: docs/selection/family.md)", kwarg=None, positive=True,
                    max=1.0),
         *chosen(str_param("formulation", "auto", "Elastic force formulation: pinned_frame, cma_average_strain, "
                           "cma_takahashi_shimizu, cma_nonlinear_strain or cma_constant_bending",

@@ -59,9 +59,9 @@ class SpinUp(AncfSlaveBase):
                   "profile datum left at 0", choices=tuple(sorted(SPIN_UP_CASES))),
         _MODEL_VAR,
         calculated(_MODEL_VAR, lambda ctx: ctx.mech["model"], "the selection for accuracy"),
-        real_param("accuracy", _ACCURACY, "1", "With model = auto: the largest error allowed, relative to the peak "
-                   "of the tip transverse and longitudinal deflections and the drive torque over the paper's run "
-                   "with the Eq. 56 profile (measured against a converged reference; docs/model-selection.md)",
+        real_param("accuracy", _ACCURACY, "1", "With model = auto: the largest error allowed in the tip and midpoint "
+                   "transverse deflections, max over the run relative to their peaks, against a converged "
+                   "reference (the selection's load family: docs/selection/family.md)",
                    kwarg=None, positive=True, max=1.0),
         *chosen(str_param("formulation", "auto", "Elastic force formulation: pinned_frame, cma_average_strain, "
                           "cma_takahashi_shimizu, cma_nonlinear_strain or cma_constant_bending",

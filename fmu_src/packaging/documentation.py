@@ -95,8 +95,9 @@ computed at the end of each step; no output depends directly on an input.</p>
 
 <h2>Accuracy and the communication step</h2>
 <p>With <code>model = auto</code> the FMU runs the cheapest measured configuration whose error stays within
-<code>accuracy</code> (default 3 % of the peak of each covered output over the paper's run, against a converged
-reference). Each doStep integrates with the generalized-alpha method in internal steps of at most
+<code>accuracy</code> (default 3 %: the error of the main output, max over the run relative to its peak, against
+the converged response to the input as the FMU receives it, held over each communication step; the error of
+holding the input is the master's choice of step, tabulated in docs/selection/family.md). Each doStep integrates with the generalized-alpha method in internal steps of at most
 <code>h_max_in_use</code> and lands exactly on the communication point, so the communication step is free.
 {html.escape(STEP_ADVICE.get(name, ""))}</p>
 <p>A step the integrator cannot complete (its step halving fails at its floor) is fmi2Discard: the state is the last

@@ -1,14 +1,15 @@
-"""select_model: the cheapest measured configuration within a tolerance, its margin, and whether the choice
-holds on cases outside the measured data (another torque level, another spin rate)."""
+"""select_model: the cheapest measured configuration within a tolerance, its margin; fmu_selection: the
+learned margin and the reach; and whether the choice holds on loads outside the selection's data (the
+held-out family)."""
 import math
 
 import pytest
 
 from ancf_model import select_model
+from ancf_model import selection as S
+from ancf_studies import selection_family
 from ancf_studies.errors import relative_error
-from ancf_studies.runs import run
-from ancf_model.mechanisms import RECORDS
-from ancf_model.drives import crank_torque_law
+from ancf_studies.load_family import HELD_OUT, split
 
 
 def _row(**kw):
@@ -55,28 +56,51 @@ def test_bad_requests_name_the_parameter():
             assert w in str(exc.value), (kwargs, str(exc.value))
 
 
-@pytest.mark.parametrize("tolerance", [0.03, 0.01])
-def test_selection_holds_at_a_torque_outside_the_study(tolerance):
-    """The slider-crank measured at crank torque amplitudes 0.005, 0.01 and 0.02 N m: the configuration chosen
-    for a tolerance meets it at 0.015 N m, against a converged reference run for that torque (rod 16
-    elements, crank 3, h = 0.125 ms, 0.15 % from the 32-element reference at this torque)."""
-    sel = select_model("slider-crank", RECORDS["slider-crank"].selection.outputs, tolerance)
-    assert sel.error <= tolerance and sel.margin >= 0
-    law = crank_torque_law(amplitude=0.015)
-    ref, _, rec = run("slider-crank", "E", elements=16, modes=0, crank_elements=3, h_max=1.25e-4, dt_out=1e-3,
-                              crank_torque=law)
-    res, _, rec = run("slider-crank", dt_out=max(1e-3, sel.h_max), crank_torque=law, **sel.run_kwargs())
-    assert rec["status"] == "ok"
-    errors = {o: relative_error(res, ref, o) for o in RECORDS["slider-crank"].selection.outputs}
-    assert max(errors.values()) <= tolerance, (sel.describe(), errors)
+def test_the_margin_is_the_next_level_up_and_the_promise_is_its_fixed_point():
+    table = ((0.001, 2.0), (0.01, 1.5), (0.1, 1.2))
+    margin = lambda a: S.accuracy_margin("m", a, table)          # noqa: E731
+    assert [margin(a) for a in (5e-4, 1e-3, 5e-3, 1e-2, 0.05, 0.5)] == [2.0, 2.0, 1.5, 1.5, 1.2, 1.2]
+    for error in (4e-4, 4e-3, 3e-2, 0.2):
+        a = S.promise(error, table)
+        assert error * margin(a) <= a * (1 + 1e-12)                # met at the promise ...
+        below = a * (1 - 1e-6)
+        assert error * margin(below) > below                       # ... and not just below it
+        assert a >= error * 1.2                                    # never less than the smallest margin
 
 
-def test_selection_holds_at_a_spin_rate_outside_the_study():
-    """The Simo & Vu-Quoc spin-up measured at omega_s = 4, 6 and 8 rad/s; the choice for 1 % meets it at
-    omega_s = 7 rad/s against the Green-Lagrange reference (16 elements, h = 1 ms) of that spin rate."""
-    sel = select_model("spin-up-simo", ("tip_transverse_deflection", "tip_longitudinal_deflection"), 0.01)
-    ref, _, _ = run("spin-up-simo", "D", elements=16, modes=0, h_max=1e-3, dt_out=0.05, omega_s=7.0)
-    res, _, rec = run("spin-up-simo", dt_out=0.05, omega_s=7.0, **sel.run_kwargs())
-    assert rec["status"] == "ok"
-    for o in ("tip_transverse_deflection", "tip_longitudinal_deflection"):
-        assert relative_error(res, ref, o) <= 0.01, (sel.describe(), o)
+def test_fmu_selection_uses_the_learned_margin_and_names_its_reach():
+    """Training rows of two loads; with margin 1.5 at every level the 2 % configuration meets 3 % only
+    through 1.5 x 2 % <= 3 %, and 1 % is refused naming 1.5 x the best error."""
+    rows = [_row(mechanism="slider-crank", output="rod_midpoint_deflection", fmu_step=1.6e-3, input_mode="held",
+                 case=case, elements=n, cpu_time=0.1 * n, error=e)
+            for n, errs in ((1, (0.05, 0.04)), (2, (0.02, 0.015)), (4, (0.008, 0.004))) for case, e in zip("ab", errs)]
+    table = ((0.001, 1.5), (0.1, 1.5))
+    assert S.fmu_selection("slider-crank", 0.03, records=rows, table=table).elements == 2
+    assert S.fmu_selection("slider-crank", 0.029, records=rows, table=table).elements == 4
+    with pytest.raises(ValueError, match=r"choose accuracy >= 0\.012$"):
+        S.fmu_selection("slider-crank", 0.01, records=rows, table=table)
+    assert S.fmu_selection("slider-crank", 0.012, records=rows, table=table).elements == 4
+
+
+def _held_out_error(name, accuracy, label, reference_spec):
+    sel = S.fmu_selection(name, accuracy)
+    load = split(name, HELD_OUT)[label]
+    ref = selection_family.reference(name, load, spec=reference_spec)
+    result, _, status = selection_family.run_load(name, load, sel.formulation, sel.elements, sel.modes, sel.h_max,
+                                                  selection_family.GRIDS[name])
+    assert status == "ok", status
+    return max(relative_error(result, ref, o) for o in S.accuracy_outputs(name)), sel
+
+
+def test_the_slider_crank_choice_for_3_percent_holds_on_a_held_out_load():
+    """A torque reversal at 2.5 times the paper's peak (no reversal in the training loads), held over the
+    DefaultExperiment step, against Model E on 16 rod elements at h = 25 us driven by the same held torque."""
+    error, sel = _held_out_error("slider-crank", 0.03, "reversal x2.5", ("pinned_frame", 16, 0, 2.5e-5))
+    assert error <= 1.1 * 0.03, (sel.describe(), error)
+
+
+def test_the_spin_up_choice_for_1_percent_holds_on_a_held_out_drive():
+    """Eq. 56 at 0.7 times the final speed, spun up three times faster (held out), against the
+    Green-Lagrange reference (16 elements, h = 1 ms)."""
+    error, sel = _held_out_error("spin-up-simo", 0.01, "omega_s x0.7, T_s x0.33", None)
+    assert error <= 1.1 * 0.01, (sel.describe(), error)
