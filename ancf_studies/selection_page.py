@@ -60,7 +60,8 @@ def chart(name, data, path):
     a2.loglog(cpu, med, "s-", color="C0", label="held-out: median")
     for a, c, h in zip(acc, cpu, hi):
         a2.annotate(f"{a:.2g}", (c, h), textcoords="offset points", xytext=(4, 4), fontsize=7)
-    a2.set_xlabel("CPU time per simulated second [s/s] (library run of the configuration)")
+    plt.setp(a2.get_xticklabels(which="both"), rotation=35, fontsize=7)
+    a2.set_xlabel("CPU time per simulated second [s/s] of the chosen configuration")
     a2.set_ylabel("achieved error on the held-out loads")
     a2.set_title("work-precision (labels: stated accuracy)")
     a2.legend(fontsize=8)
@@ -85,10 +86,22 @@ def _grid_lines():
         meshes = "; ".join(f"{f} {e} el {m} modes at h = {', '.join(f'{h:g}' for h in steps)} s"
                            for f, e, m, steps in g.meshes)
         t = _timing(name)
-        when = f"; generated in {t['wall_seconds']:.0f} s wall ({t['rows']} rows)" if t else ""
+        when = f"; generated in {t['wall_seconds']:.0f} s wall ({t['rows']} rows; {t.get('note', '')})" if t else ""
         ref = g.reference
         lines.append(f"* **{FMU_OF[name]}** ({len(family(name))} loads{when}): {meshes}. Reference: {ref[0]} "
                      f"{ref[1]} el, h = {ref[3]:g} s, driven by the same input.")
+    return lines
+
+
+def _reference_lines(datas):
+    """Per load: the error of the grid's finest mesh at its smallest step against the reference (half the
+    reference's elements): what the reference itself may be off by, at most about as much."""
+    lines = ["| FMU | load | split | finest configuration | its error against the reference |", "|---|---|---|---|---|"]
+    for name, data in datas.items():
+        finest = max(data.errors, key=lambda k: (k[1] == GRIDS[name].reference[0], k[2], -k[6]))
+        for load in data.training + data.held_out:
+            lines.append(f"| {FMU_OF[name]} | {load} | {data.split[load]} | {describe(finest)} | "
+                         f"{_pct(data.errors[finest].get(load))} |")
     return lines
 
 
@@ -140,10 +153,10 @@ def _holding_lines():
     return lines
 
 
-def write_page(path=PAGE):
-    datas = {name: load(name) for name in MECHANISMS}
+def write_page(path=PAGE, directory=FAMILY_DIR):
+    datas = {name: load(name, directory) for name in MECHANISMS}
     for name, data in datas.items():
-        chart(name, data, _chart_path(name))
+        chart(name, data, os.path.join(os.path.dirname(path), os.path.basename(_chart_path(name))))
     lines = ["# The accuracy dial on the load family", "", provenance_markdown("python -m ancf_studies selection "
                                                                                "family-page"), "",
              "## What accuracy means", "",
@@ -157,11 +170,15 @@ def write_page(path=PAGE):
              "Defined in `ancf_studies/load_family.py`. The held-out loads are other shapes, never seen by the "
              "selection.", ""] + _family_table() + [
              "", "## The grid", ""] + _grid_lines() + [
+             "", "### How converged the references are", "",
+             "The grid's finest mesh of the reference's formulation at its smallest step, against the reference "
+             "(twice its elements): an accuracy much below this cannot be verified on that load.", ""]
+    lines += _reference_lines(datas) + [
              "", "## The margin", "",
              "At an accuracy level L the margin m(L) is learned by leaving one training load out at a time: for "
              "each configuration whose training error lies in [L/10, L] and each training load, the ratio of its "
-             "error on that load to its largest error on the other training loads; m(L) is the largest such "
-             "ratio (at least 1, and at least the margin of every looser level, so that a looser accuracy never "
+             "error on that load to its largest error on the other training loads; m(L) is the 95 % quantile of "
+             "those ratios (at least 1, and at least the margin of every looser level, so that a looser accuracy never "
              "costs more). The choice at L is the cheapest configuration whose training error times "
              "m(L) is at most L; an accuracy between two levels uses the margin of the next level above it. The "
              "held-out loads are only the check: the pass rate is the share of held-out loads on which the chosen "
