@@ -18,12 +18,10 @@ from ancf_model import selection  # noqa: E402
 from ancf_studies import selection_gen  # noqa: E402
 
 
-#: the outputs the stated accuracy covers (the crank speed and slider velocity carry the links' unresolved
-#: vibration after the torque cut, and are not covered; README)
+#: the outputs the stated accuracy is the error of (``record.fmu.accuracy_outputs``); against exudyn with the
+#: continuous torque law the crank angle and slider position are checked too
 SC_STATED = ("rod_midpoint_deflection", "crank_angle", "slider_position")
-
-
-SU_STATED = ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_drive_torque")
+SU_STATED = selection.accuracy_outputs("spin-up-simo")
 
 
 @pytest.fixture(scope="module")
@@ -100,7 +98,7 @@ def test_accuracy_set_after_an_output_read_in_initialization_mode_is_the_one_use
 
 def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):
     """accuracy = 0.06 picks a cheaper configuration, which meets 6 % at 1 ms with the sampled torque; an
-    accuracy that no measured configuration meets is an FMI error that names it and the smallest possible."""
+    accuracy below the table's reach is an FMI error that names it and the smallest possible."""
     _, paths = fmus
     inp = read_csv(str(write_input_file("SliderCrank", Path(paths["SliderCrank"]).parent / "sc_in_acc.csv",
                                                   1.6, 1.6e-3)))
@@ -114,9 +112,9 @@ def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):
     inst = Instance(paths["SliderCrank"], init=False)
     try:
         with pytest.raises(FMICallException) as exc:
-            inst.initialize({"accuracy": 0.001})
+            inst.initialize({"accuracy": 1e-5})
         assert exc.value.status == FMI_ERROR
         text = " ".join(inst.errors())
-        assert "accuracy = 0.001 is invalid" in text and "choose accuracy >=" in text, text
+        assert "accuracy = 1e-05 is invalid" in text and "choose accuracy >=" in text, text
     finally:
         inst.fmu.freeInstance()
