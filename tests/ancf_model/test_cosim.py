@@ -67,6 +67,12 @@ from fmu_support import FMI_ERROR, Instance, built_fmus  # noqa: E402
 from ancf_model.control import SPEED_CONTROL_DEFAULTS, speed_controller  # noqa: E402
 from ancf_model.cosim import (CoSimulationError, VariableStep, monolithic, revolution_mean,  # noqa: E402
                               settling, speed_loop, vibration)
+from ancf_model.cosim.loops import plant_defaults  # noqa: E402
+
+#: the plant the loop-failure tests below were set up on (a coarse Model B, 2 ms steps: what model = "auto"
+#: chose at accuracy 0.03 before the selection's load family); pinned, so that they do not follow the selection
+COARSE_PLANT = dict(model="B", formulation="cma_average_strain", rod_elements=4, rod_modes=0, crank_elements=1,
+                    h_max=2e-3, rho_inf=0.7)
 
 
 @pytest.fixture(scope="module")
@@ -145,15 +151,17 @@ def _columns(result, names=("SliderCrank.crank_speed", "SliderCrank.crank_angle"
 
 def test_gauss_seidel_at_the_internal_step_is_the_monolithic_loop(dist):
     """Gauss-Seidel with the controller first, at a communication step equal to the plant's internal step
-    (1 ms): the controller samples the crank speed at t and its command drives the plant over the same
-    step, as the monolithic loop does at every internal step: the same numbers, through the FMUs and
-    in-process."""
+    (its h_max at the default accuracy): the controller samples the crank speed at t and its command drives
+    the plant over the same step, as the monolithic loop does at every internal step: the same numbers,
+    through the FMUs and in-process."""
     t_end = 0.5
-    mono = _columns(monolithic("SliderCrank", t_end, dt_out=1e-3))
+    step = plant_defaults("SliderCrank")["h_max"]
+    assert abs(t_end / step - round(t_end / step)) < 1e-9
+    mono = _columns(monolithic("SliderCrank", t_end, dt_out=step))
     for backend in ("library", "fmu"):
         cosim = speed_loop(backend=backend, fmu_dir=dist)
         try:
-            got = _columns(cosim.run(t_end, 1e-3, scheme="gauss_seidel"))
+            got = _columns(cosim.run(t_end, step, scheme="gauss_seidel"))
         finally:
             cosim.close()
         assert np.abs(mono).max(axis=0).min() > 0
@@ -192,7 +200,8 @@ def test_a_rejected_step_and_its_retry_equal_the_smaller_step(dist):
     a few tens of microseconds: SliderCrank discards every step there, however short, and the run ends with
     that reason."""
     def loop(limit):
-        cosim = speed_loop(controller=dict(setpoint="input", kp=1.0, ki=0.0, t_filter=0.0, torque_limit=limit),
+        cosim = speed_loop(plant=COARSE_PLANT,
+                           controller=dict(setpoint="input", kp=1.0, ki=0.0, t_filter=0.0, torque_limit=limit),
                            backend="fmu", fmu_dir=dist)
         cosim.bounds = {}
         cosim.slaves["SpeedController"].set({"speed_setpoint": 1e6})
@@ -232,7 +241,7 @@ def test_a_diverging_cosimulation_ends_with_a_message_and_finite_rows(dist, tmp_
     (what the command line writes to the CSV) are all finite. (With the default 0.01 N m limit the same loop
     ends in a bounded limit cycle.)"""
     from ancf_model.cosim import finite_rows
-    cosim = speed_loop(plant=dict(rho_inf=0.9, h_max=1e-3),
+    cosim = speed_loop(plant=dict(COARSE_PLANT, rho_inf=0.9, h_max=1e-3),
                        controller=dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1, torque_limit=1.0), backend="fmu",
                        fmu_dir=dist)
     try:
@@ -304,7 +313,8 @@ def test_the_default_loop_does_not_grow_over_100_s(scheme, step):
         return v[80:100].max() / v[40:60].max()
     assert growth(None) < 1.0
     if (scheme, step) == ("jacobi", 1e-2):
-        assert growth(dict(kp=2e-3, ki=1e-3, t_filter=0.5, filter_order=1), dict(rho_inf=0.9, h_max=1e-3)) > 1.2
+        assert growth(dict(kp=2e-3, ki=1e-3, t_filter=0.5, filter_order=1),
+                      dict(COARSE_PLANT, rho_inf=0.9, h_max=1e-3)) > 1.2
 
 
 def test_the_spin_up_loop_tracks_eq56_and_deflects_as_the_prescribed_motion():
