@@ -7,9 +7,9 @@ does; SpinUp: its built-in hub drive law, Eq. 56, with the parameters of the loa
 
 The slider-crank's amplitudes are multiples ``a`` of the paper's peak torque ``M0`` (``record.loads``:
 0.01 N m), from 0.2 to 3, for as long as the soft rod's midpoint deflection stays within about a tenth of
-its length: a sustained torque of 2.5 M0 or the paper's law at 3 M0 bend it by 15-25 % of its length,
-where no configuration of the grid, nor the reference, converges to a few per cent (measured in this
-session; docs/selection/family.md), so large amplitudes come as short pulses. Its elastic modes start low (the soft rod's first bending mode is a few Hz, the
+its length: a sustained torque of 2.5 M0 or the paper's law at 3 M0 bend it far more, where neither the
+grid's configurations nor the reference converge to a few per cent, so large amplitudes come as short
+pulses. Its elastic modes start low (the soft rod's first bending mode is a few Hz, the
 crank's a few tens of Hz), so the sinusoids span 1 .. 30 Hz. The split is by shape, not by seed: the
 held-out loads are smooth pulses, chirps, pulse trains, a torque reversal, a short kick and a closed loop
 on another setpoint profile, none of which is in the training family. For the spin-up the training laws are

@@ -17,8 +17,9 @@ from ancf_studies import holding, selection_family  # noqa: E402
 from ancf_studies.load_family import HELD_OUT, split  # noqa: E402
 from ancf_studies.selection_choice import PASS_FACTOR  # noqa: E402
 
-#: the reference of each accuracy: Model E on 16 rod elements at h = 25 us is within about 0.5 % of the
-#: 32-element one (docs/selection/family.md), enough to check 3 %; below, the selection's own reference
+#: the reference of each accuracy: Model E on 16 rod elements at h = 25 us, a small fraction of 3 % from the
+#: 32-element one (docs/selection/family.md, "How converged the references are"); below 3 %, the selection's
+#: own reference
 REFERENCE = {0.03: ("pinned_frame", 16, 0, 2.5e-5)}
 
 
