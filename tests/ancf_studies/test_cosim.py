@@ -93,19 +93,25 @@ def test_the_linearised_plant_has_the_rigid_slider_crank_inertia():
     assert 2 * math.pi * 5 < w[1] < 2 * math.pi * 9                             # the rod's first mode, 7.4 Hz
 
 
+#: the plant these loop studies were set up on (a coarse Model B, 2 ms steps: what model = "auto" chose at
+#: accuracy 0.03 before the selection's load family); pinned, so that they do not follow the selection
+COARSE_PLANT = dict(model="B", formulation="cma_average_strain", rod_elements=4, rod_modes=0, crank_elements=1,
+                    h_max=2e-3, rho_inf=0.7)
+
+
 def test_the_linear_loop_predicts_where_gauss_seidel_breaks():
-    """The user's gains (kp 0.01, ki 0.1, 20 ms filter) around the slider-crank at the FMU's mesh: the
+    """The user's gains (kp 0.01, ki 0.1, 20 ms filter) around the slider-crank (``COARSE_PLANT``): the
     linearised loop (at the dead centre, generalised-alpha with the plant's rho_inf and h_max) predicts the
     co-simulation with Gauss-Seidel at 1 and 2 ms: where it grows, the crank speed's vibration passes 0.1 rad/s
     (2.5 % of the 4 rad/s setpoint) within 5 s or the master reports divergence; where it decays, it stays
     below. Integrated as the FMU used to (rho_inf 0.9, 1 ms steps) the loop is stable at 1 ms and grows at
-    2 ms; at the FMU's default (rho_inf 0.7) it is stable at both."""
+    2 ms; at rho_inf 0.7 and 2 ms steps it is stable at both."""
     from ancf_studies.cosim.linear import growth_rate, plant_modes
     from ancf_model.cosim.loops import _split_plant
     from ancf_model.mechanisms import slider_crank
     user = dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1)
     predicted = {}
-    for label, plant in (("previous", dict(rho_inf=0.9, h_max=1e-3)), ("default", {})):
+    for label, plant in (("previous", dict(COARSE_PLANT, rho_inf=0.9, h_max=1e-3)), ("default", COARSE_PLANT)):
         mech, integ = _split_plant("SliderCrank", plant)
         s = slider_crank(crank_torque="input", **mech).finalize()
         modes = plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed")
@@ -158,7 +164,7 @@ def test_below_the_boundary_the_cosimulation_matches_the_monolithic_loop_and_abo
     from ancf_model.cosim.loops import _split_plant
     from ancf_studies.cosim.study import _error
     from ancf_model.mechanisms import slider_crank
-    plant = {"motor_inertia": 2.5e-3}
+    plant = dict(COARSE_PLANT, motor_inertia=2.5e-3)
     ctrl = dict(kp=0.01, ki=0.1, t_filter=0.02, filter_order=1, torque_limit=1.0)
     s = slider_crank(crank_torque="input", **_split_plant("SliderCrank", plant)[0]).finalize()
     modes = rigid(plant_modes(s, s.initial_state()[0], "crank_torque", "crank_speed"))
