@@ -1,6 +1,6 @@
 """The FMUs' defaults (model = "auto", accuracy = 0.03) meet their stated accuracy when driven as users drive
-them, through fmpy, against an independent converged reference; ``accuracy`` chooses another configuration,
-and one that no measured configuration meets is an FMI error naming it."""
+them, through fmpy, against an independent converged reference; ``accuracy`` chooses another configuration (an accuracy below
+the table's reach: test_accuracy_family.py)."""
 import subprocess
 from pathlib import Path
 
@@ -9,10 +9,9 @@ import pytest
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import read_model_description, simulate_fmu  # noqa: E402
-from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 
-from fmu_support import FMI_ERROR, Instance, fmpy_command, max_rel_error  # noqa: E402
+from fmu_support import Instance, fmpy_command, max_rel_error  # noqa: E402
 from fmu_src.packaging.cross_check import write_input_file  # noqa: E402
 from ancf_model import selection  # noqa: E402
 from ancf_studies import selection_gen  # noqa: E402
@@ -97,8 +96,8 @@ def test_accuracy_set_after_an_output_read_in_initialization_mode_is_the_one_use
 
 
 def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):
-    """accuracy = 0.06 picks a cheaper configuration, which meets 6 % at 1 ms with the sampled torque; an
-    accuracy below the table's reach is an FMI error that names it and the smallest possible."""
+    """accuracy = 0.06 picks a cheaper configuration, which meets 6 % at 1 ms with the sampled torque (an
+    accuracy below the table's reach: test_accuracy_family.py)."""
     _, paths = fmus
     inp = read_csv(str(write_input_file("SliderCrank", Path(paths["SliderCrank"]).parent / "sc_in_acc.csv",
                                                   1.6, 1.6e-3)))
@@ -109,12 +108,4 @@ def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):
                           start_values={"accuracy": 0.06})
     errors = _errors(result, slider_crank_reference, SC_STATED)
     assert max(errors.values()) < 0.06, errors
-    inst = Instance(paths["SliderCrank"], init=False)
-    try:
-        with pytest.raises(FMICallException) as exc:
-            inst.initialize({"accuracy": 1e-5})
-        assert exc.value.status == FMI_ERROR
-        text = " ".join(inst.errors())
-        assert "accuracy = 1e-05 is invalid" in text and "choose accuracy >=" in text, text
-    finally:
-        inst.fmu.freeInstance()
+
