@@ -36,6 +36,7 @@ from .integrators import METHODS, StepResult, make_integrator
 from .native.abi import OK
 from .native.engine import NativeMechanism
 from .native.plan import native_reason
+from .outputs import ErrorEstimate
 from .results import structured
 
 TWO_PI = 2.0 * math.pi
@@ -51,8 +52,11 @@ class Simulation:
         self.t0 = float(t0)
         self._unwrap = self.system.unwrapped_outputs()
         self._names = self.system.output_names
-        self._native = None if native_reason(self.system, self.integrator, in_process=True) else \
-            NativeMechanism(self.system, self.integrator, self.t0)
+        reason = native_reason(self.system, self.integrator, in_process=True)
+        if reason and any(isinstance(f, ErrorEstimate) for f, _ in self.system._outputs.values()):
+            raise ValueError(f"an error-estimate output needs the native step, and this simulation runs from "
+                             f"Python ({reason}): remove the output or use Simulation.enable_error_estimate")
+        self._native = None if reason else NativeMechanism(self.system, self.integrator, self.t0)
         self._last = {}
         self._estimate = None
         if self._native is not None:
@@ -82,12 +86,14 @@ class Simulation:
         else:
             self._state = state
 
-    def enable_error_estimate(self, output, mesh=True, scale=0.0):
+    def enable_error_estimate(self, output, mesh=True, scale=0.0, calibration=0.0):
         """Estimate the relative error of ``output`` from now on (``error_estimate``; ``mesh``: with the beam
-        mesh's term; ``scale``: the smallest peak the ratios are taken against, ``OutputErrorEstimate``);
+        mesh's term; ``scale``: the smallest peak the ratios are taken against; ``calibration``: the
+        calibrated term's coefficient, ``error_estimate.calibration``; ``OutputErrorEstimate``);
         returns the ``OutputErrorEstimate``. ValueError for an unknown output or a method other than
         generalized_alpha."""
-        self._estimate = OutputErrorEstimate.for_output(self.system, self.integrator, output, mesh, scale)
+        self._estimate = OutputErrorEstimate.for_output(self.system, self.integrator, output, mesh, scale,
+                                                        calibration)
         self._estimated = self._names.index(output)
         self._held_before = self._inputs_now()[0]
         self._estimate.update(self.t, self.outputs()[output])

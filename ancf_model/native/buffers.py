@@ -12,12 +12,14 @@ S (float64), the complete dynamic state (copying S and SI is a complete state):
     SI[SI_HOLD]   +3 n_in'  the input slots the accelerations hold for (a change at a step start is a
                             load jump, generalized_alpha.step.ga_load_jump); n_in' = max(1, n_in)
     SI[SI_Y]      +n_out    the outputs of the last step (the unwrapped angles continue from them)
-    SI[SI_LU]     +nb n     the LU factors of the Newton iteration matrix in band storage (``compiled.linalg``:
-                            n = nz + m rows of nb = 2 kl + ku + 1)
+    SI[SI_EST]    +n_e B    the estimate block of each error-estimate output (``error_estimate``: B =
+                            error_estimate.BLOCK floats each, in the order of the outputs)
+    SI[SI_LU]     +nf n     the LU factors of the Newton iteration matrix in band storage (``compiled.linalg``:
+                            n = nz + m rows of nf = 2 kl + ku + 2, the last the matrix's diagonal)
 
 SI (int64):
 
-    [0, SI_HEADER)          the header: the ABI version, then len(S), len(SI) and the offsets SI_X .. SI_CNT
+    [0, SI_HEADER)          the header: the ABI version, then len(S), len(SI), the offsets SI_X .. SI_CNT and SI_EST
     SI[SI_PIV]    +n        the pivots of the LU factors
     SI[SI_CNT]    +7        the counters (steps, rejected, Newton iterations, factorizations, force
                             evaluations, shortened steps, breakpoints; generalized_alpha.method C_*),
@@ -26,20 +28,22 @@ SI (int64):
 W (float64) and WI (int64), scratch (nothing in them survives a call): the arrays of one generalized-alpha
 step (``ga_work``'s, in its order), the load jump's and the consistent initial accelerations' (A, pivots,
 right-hand side), a copy of S and SI taken at the start of a step (to restore on failure), the counters at
-the start of a call. Every block is linear in n: the matrices are bands (nb x n), G is sparse rows
-(m x I[H_GNNZ]).
+the start of a call. Every block is linear in n: the matrices are bands (n x nb; the iteration matrix and its factors n x nf),
+G is sparse rows (m x I[H_GNNZ]).
 """
 import numpy as np
 
 from ..compiled.jit import njit
-from ..compiled.layout import H_GNNZ, H_KL, H_KU, H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ
-from ..compiled.linalg import band_rows
+from ..compiled.layout import H_GNNZ, H_KL, H_KU, H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ, H_OUT
+from ..compiled.linalg import band_rows, factor_columns
 from ..drives import LAW_PARAMS
+from ..error_estimate import BLOCK
+from ..outputs import ERROR_ESTIMATE
 from ..integrators.generalized_alpha.method import N_COUNTERS, N_SCALARS
 from .abi import ABI_VERSION
 
 # header slots of SI
-SI_ABI, SI_NS, SI_NSI, SI_X, SI_DYN, SI_HOLD, SI_Y, SI_LU, SI_PIV, SI_CNT = range(10)
+SI_ABI, SI_NS, SI_NSI, SI_X, SI_DYN, SI_HOLD, SI_Y, SI_LU, SI_PIV, SI_CNT, SI_EST = range(11)
 SI_HEADER = 12
 
 
@@ -52,21 +56,36 @@ def dims(I):
 
 @njit
 def band_size(I):
-    """The rows of the band storage of the iteration matrix and the width of G's sparse rows."""
-    return band_rows(I[H_KL], I[H_KU]), I[H_GNNZ]
+    """The columns of the band storage of K, D and H, of the iteration matrix and its factors (its diagonal
+    included: ``linalg.factor_columns``), and the width of G's sparse rows."""
+    return band_rows(I[H_KL], I[H_KU]), factor_columns(I[H_KL], I[H_KU]), I[H_GNNZ]
+
+
+@njit
+def estimate_outputs(I):
+    """How many of the outputs are error estimates (``outputs.ErrorEstimate``)."""
+    nz, m, n, nin, nout = dims(I)
+    if I[H_OUT] < 0:
+        return 0
+    count = 0
+    for k in range(nout):
+        if I[I[H_OUT] + 6 * k] == ERROR_ESTIMATE:
+            count += 1
+    return count
 
 
 @njit
 def offsets(I):
-    """(X, dyn, hold, y, LU, len(S), pivots, counters, len(SI)): where the blocks of S and SI start."""
+    """(X, dyn, hold, y, LU, len(S), pivots, counters, len(SI)): where the blocks of S and SI start (the
+    estimate blocks follow y, before LU)."""
     nz, m, n, nin, nout = dims(I)
     o_x = N_SCALARS
     o_dyn = o_x + 5 * nz + m
     o_hold = o_dyn + I[H_ND]
     o_y = o_hold + 3 * max(1, nin)
-    o_lu = o_y + nout
-    nb, gw = band_size(I)
-    return o_x, o_dyn, o_hold, o_y, o_lu, o_lu + nb * n, SI_HEADER, SI_HEADER + n, SI_HEADER + n + N_COUNTERS
+    o_lu = o_y + nout + BLOCK * estimate_outputs(I)
+    nb, nf, gw = band_size(I)
+    return o_x, o_dyn, o_hold, o_y, o_lu, o_lu + nf * n, SI_HEADER, SI_HEADER + n, SI_HEADER + n + N_COUNTERS
 
 
 @njit
@@ -77,6 +96,7 @@ def state_layout(I, header):
     header[SI_NS], header[SI_NSI] = n_s, n_si
     header[SI_X], header[SI_DYN], header[SI_HOLD], header[SI_Y], header[SI_LU] = o_x, o_dyn, o_hold, o_y, o_lu
     header[SI_PIV], header[SI_CNT] = o_piv, o_cnt
+    header[SI_EST] = o_y + dims(I)[4]
 
 
 @njit
@@ -85,12 +105,18 @@ def work_sizes(I, n_s, n_si):
     nz, m, n, nin, nout = dims(I)
     nq, nd = I[H_NQ], I[H_NDMAX]
     n_ctrl = max(1, I[H_NCTRL])
-    nb, gw = band_size(I)
+    nb, nf, gw = band_size(I)
     n_w = (8 * nz + 2 * m + nz + 3 * nb * n + max(1, m) * gw + 3 * m + 3 * n  # the step's vectors and matrices
            + 2 * nq + 3 * nd + 2 * nd * nd + 8 * nd + 16 + 3                  # the assembly's scratch
-           + n_ctrl * LAW_PARAMS + nz + nb * n + 3 * n + nz                   # controllers, load jump
+           + n_ctrl * LAW_PARAMS + nz + nf * n + 3 * n + nz                   # controllers, load jump
            + 3 * max(1, nin) + n_s)                                           # inputs, the copy of S
     return n_w, nd + n + n_si + N_COUNTERS
+
+
+@njit
+def estimate_blocks(I, S, SI):
+    """The estimate blocks of S, one row each (``estimate_outputs`` rows)."""
+    return S[SI[SI_EST]:SI[SI_LU]].reshape((estimate_outputs(I), BLOCK))
 
 
 @njit
@@ -102,8 +128,8 @@ def state_views(I, S, SI):
     dyn = S[SI[SI_DYN]:SI[SI_HOLD]]
     hold = S[SI[SI_HOLD]:SI[SI_HOLD] + 3 * max(1, nin)]
     y_last = S[SI[SI_Y]:SI[SI_Y] + nout]
-    nb, gw = band_size(I)
-    LU = S[SI[SI_LU]:SI[SI_LU] + nb * n].reshape((n, nb))
+    nb, nf, gw = band_size(I)
+    LU = S[SI[SI_LU]:SI[SI_LU] + nf * n].reshape((n, nf))
     piv = SI[SI[SI_PIV]:SI[SI_PIV] + n]
     cnt = SI[SI[SI_CNT]:SI[SI_CNT] + N_COUNTERS]
     return scal, X, dyn, hold, y_last, LU, piv, cnt
@@ -126,7 +152,7 @@ def carve(F, I, body, dyn, W, WI, n_s, n_si):
     ``body`` = assembly.body_views(F, I)."""
     nz, m, n, nin, nout = dims(I)
     nq, nd = I[H_NQ], I[H_NDMAX]
-    nb, gw = band_size(I)
+    nb, nf, gw = band_size(I)
     o = 0
     z1, o = _take(W, o, nz)
     v1, o = _take(W, o, nz)
@@ -160,7 +186,7 @@ def carve(F, I, body, dyn, W, WI, n_s, n_si):
     drive, o = _take(W, o, 3)
     csave, o = _take2(W, o, max(1, I[H_NCTRL]), LAW_PARAMS)
     jQ1, o = _take(W, o, nz)
-    jA, o = _take2(W, o, n, nb)
+    jA, o = _take2(W, o, n, nf)
     jrhs, o = _take(W, o, n)
     jxp, o = _take(W, o, n)
     jdx, o = _take(W, o, n)

@@ -2,6 +2,9 @@
 differences) and solves as numpy's dense solve does; a step of the banded path is a generalised-alpha step
 solved densely; every buffer of a model grows linearly with the elements, and so does the memory a build
 and a few steps take (numpy's allocations, traced)."""
+import json
+import subprocess
+import sys
 import tracemalloc
 
 import numpy as np
@@ -59,7 +62,8 @@ def _dense_iteration_matrix(system, z, v, lam, t, c_abar, s, gh):
 def test_banded_iteration_matrix_is_the_dense_one(case):
     """The iteration matrix assembled and factored in band storage: (1) its solve x = S^-1 b satisfies the
     matrix built densely from finite differences of the forces and constraints (residual at the level of
-    the differences); (2) it agrees with numpy's dense solve of the same matrix to round-off."""
+    the differences); (2) it agrees with numpy's dense solve of the same matrix to round-off; (3) the
+    diagonal column of its storage (``factor_columns``) is the matrix's diagonal after factoring."""
     system = CASES[case]()
     model = system.compiled
     nz, m = system.n_reduced, system.n_constraints
@@ -83,7 +87,7 @@ def test_banded_iteration_matrix_is_the_dense_one(case):
     mptr, mcol, mval = system.mass_csr
     kl, ku = model.band
     pos = model.positions
-    LU, piv = model.zero_band(), np.zeros(n, dtype=np.int64)
+    LU, piv = np.zeros(model.factor_shape), np.zeros(n, dtype=np.int64)   # the diagonal column too
     assert ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, LU, piv, pos, system.damped, m > 0,
                                kl, ku)
     b = np.random.default_rng(1).standard_normal(n)
@@ -102,6 +106,8 @@ def test_banded_iteration_matrix_is_the_dense_one(case):
         S[:nz, nz:], S[nz:, :nz] = Gd.T, Gd
     x_dense = np.linalg.solve(S, b)
     assert np.abs(x - x_dense).max() <= 1e-12 * np.linalg.cond(S) * np.abs(x_dense).max()
+    # (3) the storage's last column keeps the matrix's diagonal through the pivoted factorisation
+    assert np.allclose(LU[pos, -1], np.diag(S), rtol=1e-12, atol=1e-12 * np.abs(S).max())
 
 
 def _dense_step(system, state, h, rho_inf, tol=1e-13):
@@ -203,3 +209,53 @@ def test_memory_is_linear_in_the_elements():
     peaks = [_traced_peak(n) for n in (64, 128, 256)]
     for small, large in zip(peaks, peaks[1:]):
         assert large / small < 2.3, peaks
+
+
+_SIZE_RUN = r"""
+import json, sys, time, tracemalloc
+from ancf_model.mechanisms import slider_crank
+from ancf_model.simulation import Simulation
+elements, steps = int(sys.argv[1]), int(sys.argv[2])
+Simulation(slider_crank("D", rod_elements=1, crank_torque=0.01), h_max=1e-3).run(2e-3, 1e-3)   # the kernels
+tracemalloc.start()
+sim = Simulation(slider_crank("D", rod_elements=elements, crank_torque=0.01), h_max=1e-3)
+assert sim.advance_to(1e-3).success
+traced = tracemalloc.get_traced_memory()[1]
+tracemalloc.stop()
+saved = sim.get_state()
+best = float("inf")
+for k in range(5):                          # the same steps again: the same iterations
+    sim.set_state(saved)
+    c0 = sim.integrator.counters["newton_iterations"]
+    t0 = time.thread_time()
+    assert sim.advance_to(sim.t + steps * 1e-3).success
+    cpu = time.thread_time() - t0
+    iterations = sim.integrator.counters["newton_iterations"] - c0
+    best = min(best, cpu)
+print(json.dumps({"traced": traced, "band": list(sim.system.compiled.band),
+                  "per_step": best / steps, "per_iteration": best / iterations, "newton": iterations / steps}))
+"""
+
+
+def _size_run(elements, steps):
+    """(traced peak of the build and the first step, best CPU time per step over ``steps`` steps, Newton
+    iterations per step) of the slider-crank (model D) with that many rod elements, in a fresh process."""
+    out = subprocess.run([sys.executable, "-c", _SIZE_RUN, str(elements), str(steps)], capture_output=True,
+                         text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_2048_rod_elements_scale_linearly_from_256():
+    """The slider-crank (model D) with 2048 rod elements against 256 (8x the mesh). Deterministic: the
+    iteration matrix keeps its band half-widths (so the factorisation's and the solves' work per
+    coordinate is the same) and numpy's traced peak of the build and a first step is within 1.3 times
+    linear (at most 10.4x). Timed, as a guard only: the CPU time of a Newton iteration (each size in its own
+    process, the same 10 steps five times from a saved state, the best) within 2.5 times linear (20x), which
+    an n^1.5 (22.6x) or n^2 (64x) cost fails. The 1.3 is not asserted on time: at 2048 elements the factors
+    alone outgrow a core's L2 cache, and on a shared machine the time of that run has varied by more than
+    the 1.3 allows at the same work (benchmarks/scaling.py measures the time per step against the mesh). The process's peak memory at this mesh is the FMU's test
+    (tests/fmu/test_memory.py): a process here may be numba compiling the kernels."""
+    small, large = _size_run(256, 10), _size_run(2048, 10)
+    assert small["band"] == large["band"], (small, large)
+    assert large["traced"] / small["traced"] <= 1.3 * 8, (small, large)
+    assert large["per_iteration"] / small["per_iteration"] <= 2.5 * 8, (small, large)
