@@ -47,19 +47,25 @@ class Grid:
     dt_out: float
 
 
-#: the grids (sized in docs/selection/family.md: the generation time on this machine)
-_SC_STEPS = (1.6e-3, 4e-4, 1e-4, 2.5e-5)
-_SU_STEPS = (1e-2, 5e-3, 2.5e-3, 1.25e-3)
+#: the grids (sized in docs/selection/family.md: the generation time on this machine). Steps go in factors of
+#: 2 through the FMUs' default steps (SliderCrank 2 ms, run at the 1.6 ms communication step; SpinUp 10 ms)
+#: and SpinUp's up to 40 ms (its first bending mode is below 1 Hz). Left out as dominated in the previous
+#: generation: Model B with 2 modes on 8 and 16 elements (the errors of 1 mode at a higher cost) and
+#: SliderCrank steps below 62.5 us (the errors there are the reference's own).
+_SC_STEPS = (2e-3, 1e-3, 5e-4, 2.5e-4, 1.25e-4)
+_SU_STEPS = (4e-2, 2e-2, 1e-2, 5e-3, 2.5e-3)
 GRIDS = {
     "slider-crank": Grid(
-        meshes=tuple(("pinned_frame", e, 0, _SC_STEPS + ((6.25e-6,) if e >= 16 else ())) for e in (4, 8, 16))
-        + (("cma_average_strain", 4, 2, _SC_STEPS),)
-        + tuple(("cma_average_strain", e, m, _SC_STEPS) for e in (8, 16) for m in (1, 2)),
+        meshes=tuple(("pinned_frame", e, 0, _SC_STEPS + ((6.25e-5,) if e >= 16 else ())) for e in (4, 8, 16))
+        + tuple(("cma_average_strain", 4, m, _SC_STEPS) for m in (0, 2))
+        + tuple(("cma_average_strain", e, m, _SC_STEPS + ((6.25e-5,) if e >= 16 else ()))
+                for e in (8, 16) for m in (0, 1)),
         reference=("pinned_frame", 32, 0, 3.90625e-6), t_end=1.6, dt_out=FMU_STEP),
     **{name: Grid(
-        meshes=tuple(("cma_nonlinear_strain", e, 0, _SU_STEPS) for e in (1, 2, 4, 8))
+        meshes=tuple(("cma_nonlinear_strain", e, m, _SU_STEPS + ((1.25e-3,) if e >= 8 else ()))
+                     for e in (1, 2, 4, 8) for m in (0, 1, 2))
         + tuple(("cma_average_strain", e, m, _SU_STEPS) for e in (1, 2, 4) for m in (1, 2)),
-        reference=("cma_nonlinear_strain", 16, 0, 1e-3), t_end=30.0, dt_out=0.05)
+        reference=("cma_nonlinear_strain", 16, 0, 1e-3), t_end=30.0, dt_out=0.04)
        for name in ("spin-up-simo", "spin-up-wu")},
 }
 
@@ -97,7 +103,7 @@ def reference(name, load, grid=None, fmu_step=FMU_STEP, spec=None):
     mechanism, load label, step and reference)."""
     grid = GRIDS[name] if grid is None else grid
     formulation, elements, modes, h = grid.reference if spec is None else spec
-    step = f"_dt{fmu_step:g}" if name == "slider-crank" else ""
+    step = f"_dt{fmu_step:g}" if name == "slider-crank" else f"_out{grid.dt_out:g}"
     key = f"{name}_{load.label}_{formulation}{elements}_{modes}_h{h:g}_t{grid.t_end:g}{step}".replace(" ", "_")
     key = "".join(c if c.isalnum() or c in "._-" else "_" for c in key)
     path = os.path.join(CACHE_DIR, key + ".npy")
