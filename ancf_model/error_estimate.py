@@ -313,11 +313,13 @@ def add_estimate_output(system, source, h, rho_inf, calibration=0.0, scale=0.0, 
 
 
 def nominal_error(mechanism, output, formulation, elements, modes, h_max, rho_inf, crank_elements=None):
-    """The measured error of ``output`` of a configuration on the mechanism's nominal run (a library run of
-    the record's loads), from the selection table (``selection.table_records``); None if it has no row."""
-    from .selection import table_records
+    """The measured error of ``output`` of a configuration on the mechanism's nominal run (the record's loads:
+    the case ``selection.nominal_case`` names, under the condition the table measured it in), from the
+    selection table (``selection.table_records``); None if it has no row."""
+    from .selection import nominal_case, table_records
+    case = nominal_case(mechanism)
     for row in table_records(mechanism):
-        if (row["output"] == output and row["fmu_step"] is None and row["case"] == "" and row["status"] == "ok"
+        if (row["output"] == output and (row["case"] or "") == case and row["status"] == "ok"
                 and row["formulation"] == formulation and row["elements"] == elements and row["modes"] == modes
                 and (crank_elements is None or row["crank_elements"] == crank_elements)
                 and math.isclose(row["h_max"], h_max, rel_tol=1e-9) and math.isclose(row["rho_inf"], rho_inf,

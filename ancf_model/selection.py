@@ -109,6 +109,16 @@ def table_records(mechanism: str) -> List[dict]:
     return rows
 
 
+def nominal_case(mechanism: str) -> str:
+    """The table's case of the mechanism's nominal run (the record's loads; ``selection_table.NOMINAL_CASES``),
+    "" for a table without one (its library rows of the record's loads)."""
+    try:
+        from . import selection_table
+    except ImportError:
+        return ""
+    return getattr(selection_table, "NOMINAL_CASES", {}).get(mechanism, "")
+
+
 #: per configuration in selection_table.py: these fields, then one error per ERROR_KEYS entry (None: not
 #: measured, -1: the run failed); cpu_time is the configuration's cost as select_model ranks it
 TABLE_CONFIG = ("model", "formulation", "elements", "modes", "crank_elements", "method", "h_max", "rho_inf", "tol",

@@ -183,6 +183,11 @@ def family(mechanism) -> Tuple[Load, ...]:
     raise ValueError(f"mechanism must be slider-crank, spin-up-simo or spin-up-wu, got {mechanism!r}")
 
 
+#: the load of each mechanism that is its record's nominal run (the paper's torque law; Eq. 56 at the paper's
+#: speed and spin-up time): the run the FMUs' error estimate is calibrated on
+NOMINAL = {"slider-crank": "paper x1", "spin-up-simo": "omega_s x1, T_s x1", "spin-up-wu": "omega_s x1, T_s x1"}
+
+
 def split(mechanism, which) -> Dict[str, Load]:
     """label -> load of one split ("training" or "held-out")."""
     return {ld.label: ld for ld in family(mechanism) if ld.split == which}

@@ -28,7 +28,7 @@ from collections import defaultdict
 from typing import Dict, List, Optional, Tuple
 
 from ancf_model.selection import _round_up, accuracy_margin, model_letter, promise, read_records
-from .load_family import HELD_OUT, TRAINING
+from .load_family import HELD_OUT, NOMINAL, TRAINING
 from .provenance import commit
 from .selection_family import ACCURACY_OUTPUTS, FAMILY_DIR
 from .selection_gen import ROOT, TABLE_MODULE, write_table_module
@@ -145,7 +145,8 @@ def describe(key) -> str:
 # ------------------------------------------------------------------ the FMUs' table
 def write_table(mechanisms=MECHANISMS, directory=FAMILY_DIR, path=TABLE_MODULE):
     """``selection_table.py``: per configuration its errors on the training loads (never the held-out ones)
-    under the FMU's condition, its cost, and the learned margins per accuracy level."""
+    under the FMU's condition, its cost, the learned margins per accuracy level and the nominal load's case
+    (``NOMINAL_CASES``: the error estimate's calibration run)."""
     from ancf_model.selection import _condition, TABLE_CONFIG
     table, keys_of, used, margins_of = {}, {}, {}, {}
     for name in mechanisms:
@@ -168,5 +169,6 @@ def write_table(mechanisms=MECHANISMS, directory=FAMILY_DIR, path=TABLE_MODULE):
                               "rows; do not", "edit.", "", f"Written at commit {commit()}.", "",
                               "The measured configurations ``select_model`` and the FMUs' ``model = \"auto\"`` choose "
                               "from (their", "errors on the training loads only) and the margins learned per accuracy "
-                              "level:"], used, keys_of, table, MARGINS=margins_of)
+                              "level:"], used, keys_of, table, MARGINS=margins_of,
+                       NOMINAL_CASES={name: NOMINAL[name] for name in mechanisms})
     return used
