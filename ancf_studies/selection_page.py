@@ -154,11 +154,11 @@ def _holding_lines():
 
 
 def write_page(path=PAGE, directory=FAMILY_DIR):
+    stamp = provenance_markdown("python -m ancf_studies selection family-page")   # before the charts change the tree
     datas = {name: load(name, directory) for name in MECHANISMS}
     for name, data in datas.items():
         chart(name, data, os.path.join(os.path.dirname(path), os.path.basename(_chart_path(name))))
-    lines = ["# The accuracy dial on the load family", "", provenance_markdown("python -m ancf_studies selection "
-                                                                               "family-page"), "",
+    lines = ["# The accuracy dial on the load family", "", stamp, "",
              "## What accuracy means", "",
              "`accuracy` is the relative error of the FMU's main output (SliderCrank: `rod_midpoint_deflection`; "
              "SpinUp: `tip_transverse_deflection`, with `midpoint_transverse_deflection` held to the same level): "
