@@ -10,6 +10,8 @@ import os
 
 import numpy as np
 
+from ancf_model.mechanisms import RECORDS
+
 from . import holding
 from .load_family import family
 from .provenance import provenance_markdown
@@ -90,6 +92,13 @@ def _grid_lines():
         ref = g.reference
         lines.append(f"* **{FMU_OF[name]}** ({len(family(name))} loads{when}): {meshes}. Reference: {ref[0]} "
                      f"{ref[1]} el, h = {ref[3]:g} s, driven by the same input.")
+    lines += ["", "A SliderCrank row's step h is the largest internal step: each communication step of "
+              f"{1e3 * FMU_STEP:g} ms is cut into equal sub-steps no longer than h (h = 2 ms runs at "
+              f"{1e3 * FMU_STEP:g} ms). A SpinUp row is a library run with its output every "
+              f"{GRIDS['spin-up-simo'].dt_out:g} s, which every step divides; in the FMU an h longer than the "
+              f"communication step runs at the communication step ({1e3 * RECORDS['spin-up-simo'].fmu.step:g} ms in "
+              "its DefaultExperiment), with the error and the cost of the row at that step, not those of the "
+              "chosen row."]
     return lines
 
 
