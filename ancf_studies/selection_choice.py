@@ -1,7 +1,8 @@
 """The choice on the load family's data: the learned margin, the configuration per accuracy, how it does on
 the held-out loads against the oracle, and the FMUs' table.
 
-The data are ``selection_family``'s rows (docs/selection/family/<mechanism>.csv). Per configuration:
+The data are ``selection_family``'s rows (docs/selection/family/<mechanism>.csv) that the FMU runs as
+measured (``in_fmu_table``: SpinUp's steps up to its DefaultExperiment step). Per configuration:
 its error on each load (the largest over the accuracy outputs), its cost (the median CPU time of its runs
 on the training loads) and its training error E (the largest over the training loads).
 
@@ -30,7 +31,7 @@ from typing import Dict, List, Optional, Tuple
 from ancf_model.selection import _round_up, accuracy_margin, model_letter, promise, read_records
 from .load_family import HELD_OUT, NOMINAL, TRAINING
 from .provenance import commit
-from .selection_family import ACCURACY_OUTPUTS, FAMILY_DIR
+from .selection_family import ACCURACY_OUTPUTS, FAMILY_DIR, in_fmu_table
 from .selection_gen import ROOT, TABLE_MODULE, write_table_module
 
 LEVELS = (0.1, 0.03, 0.01, 0.003, 0.001)
@@ -133,7 +134,8 @@ class Data:
 
 
 def load(name, directory=FAMILY_DIR) -> Data:
-    return Data(name, read_records(family_csv(name, directory)))
+    """The rows the choice is made on: those the FMU runs as measured (``in_fmu_table``)."""
+    return Data(name, [r for r in read_records(family_csv(name, directory)) if in_fmu_table(name, r)])
 
 
 def describe(key) -> str:

@@ -70,6 +70,14 @@ GRIDS = {
 }
 
 
+def in_fmu_table(name, row) -> bool:
+    """Whether a row is one the FMU runs as measured: every SliderCrank row (an FMU run at its communication
+    step); a SpinUp row (a library run) when its step is no longer than the FMU's DefaultExperiment step,
+    within which every doStep sub-steps. Longer steps are data for masters with longer communication steps,
+    not the FMU's table."""
+    return name == "slider-crank" or row["h_max"] <= RECORDS[name].fmu.step * (1.0 + 1e-9)
+
+
 def _crank(name, formulation, modes):
     """The crank's elements of the slider-crank's model (the mechanism's default for that letter)."""
     if name != "slider-crank":

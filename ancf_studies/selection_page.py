@@ -97,8 +97,8 @@ def _grid_lines():
               f"{1e3 * FMU_STEP:g} ms). A SpinUp row is a library run with its output every "
               f"{GRIDS['spin-up-simo'].dt_out:g} s, which every step divides; in the FMU an h longer than the "
               f"communication step runs at the communication step ({1e3 * RECORDS['spin-up-simo'].fmu.step:g} ms in "
-              "its DefaultExperiment), with the error and the cost of the row at that step, not those of the "
-              "chosen row."]
+              "its DefaultExperiment), so the choice, the margins and the FMUs' table use the SpinUp rows up to "
+              "that step only; the longer steps are in the CSVs for masters with longer communication steps."]
     return lines
 
 

@@ -77,9 +77,10 @@ def test_spin_up_defaults_meet_3_percent_through_fmpy(fmus):
 
 def test_accuracy_set_after_an_output_read_in_initialization_mode_is_the_one_used(fmus):
     """A host that reads an output in initialization mode (which builds the model with the accuracy set so
-    far, 0.03) and then sets accuracy = 0.06 gets the configuration chosen for 0.06."""
+    far, 0.03) and then sets accuracy = 0.01 gets the configuration chosen for 0.01 (the default's is the
+    cheapest measured one, so a looser accuracy may choose the same)."""
     _, paths = fmus
-    chosen = selection.fmu_selection("slider-crank", 0.06)
+    chosen = selection.fmu_selection("slider-crank", 0.01)
     default = selection.fmu_selection("slider-crank", 0.03)
     assert (chosen.elements, chosen.h_max) != (default.elements, default.h_max)
     inst = Instance(paths["SliderCrank"], init=False)
@@ -87,7 +88,7 @@ def test_accuracy_set_after_an_output_read_in_initialization_mode_is_the_one_use
         inst.fmu.setupExperiment(startTime=0.0)
         inst.fmu.enterInitializationMode()
         inst.get(["rod_midpoint_deflection"])
-        inst.set(accuracy=0.06)
+        inst.set(accuracy=0.01)
         inst.fmu.exitInitializationMode()
         in_use = (inst.fmu.getInteger([inst.vr["rod_elements_in_use"]])[0], inst.get(["h_max_in_use"])[0])
         assert in_use == (chosen.elements, chosen.h_max), in_use
