@@ -1,6 +1,6 @@
 """The FMUs' defaults (model = "auto", accuracy = 0.03) meet their stated accuracy when driven as users drive
-them, through fmpy, against an independent converged reference; ``accuracy`` chooses another configuration,
-and one that no measured configuration meets is an FMI error naming it."""
+them, through fmpy, against an independent converged reference; ``accuracy`` chooses another configuration (an accuracy below
+the table's reach: test_accuracy_family.py)."""
 import subprocess
 from pathlib import Path
 
@@ -9,21 +9,18 @@ import pytest
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import read_model_description, simulate_fmu  # noqa: E402
-from fmpy.fmi1 import FMICallException  # noqa: E402
 from fmpy.util import read_csv  # noqa: E402
 
-from fmu_support import FMI_ERROR, Instance, fmpy_command, max_rel_error  # noqa: E402
+from fmu_support import Instance, fmpy_command, max_rel_error  # noqa: E402
 from fmu_src.packaging.cross_check import write_input_file  # noqa: E402
 from ancf_model import selection  # noqa: E402
 from ancf_studies import selection_gen  # noqa: E402
 
 
-#: the outputs the stated accuracy covers (the crank speed and slider velocity carry the links' unresolved
-#: vibration after the torque cut, and are not covered; README)
+#: the outputs the stated accuracy is the error of (``record.fmu.accuracy_outputs``); against exudyn with the
+#: continuous torque law the crank angle and slider position are checked too
 SC_STATED = ("rod_midpoint_deflection", "crank_angle", "slider_position")
-
-
-SU_STATED = ("tip_transverse_deflection", "tip_longitudinal_deflection", "hub_drive_torque")
+SU_STATED = selection.accuracy_outputs("spin-up-simo")
 
 
 @pytest.fixture(scope="module")
@@ -80,9 +77,10 @@ def test_spin_up_defaults_meet_3_percent_through_fmpy(fmus):
 
 def test_accuracy_set_after_an_output_read_in_initialization_mode_is_the_one_used(fmus):
     """A host that reads an output in initialization mode (which builds the model with the accuracy set so
-    far, 0.03) and then sets accuracy = 0.06 gets the configuration chosen for 0.06."""
+    far, 0.03) and then sets accuracy = 0.01 gets the configuration chosen for 0.01 (the default's is the
+    cheapest measured one, so a looser accuracy may choose the same)."""
     _, paths = fmus
-    chosen = selection.fmu_selection("slider-crank", 0.06)
+    chosen = selection.fmu_selection("slider-crank", 0.01)
     default = selection.fmu_selection("slider-crank", 0.03)
     assert (chosen.elements, chosen.h_max) != (default.elements, default.h_max)
     inst = Instance(paths["SliderCrank"], init=False)
@@ -90,7 +88,7 @@ def test_accuracy_set_after_an_output_read_in_initialization_mode_is_the_one_use
         inst.fmu.setupExperiment(startTime=0.0)
         inst.fmu.enterInitializationMode()
         inst.get(["rod_midpoint_deflection"])
-        inst.set(accuracy=0.06)
+        inst.set(accuracy=0.01)
         inst.fmu.exitInitializationMode()
         in_use = (inst.fmu.getInteger([inst.vr["rod_elements_in_use"]])[0], inst.get(["h_max_in_use"])[0])
         assert in_use == (chosen.elements, chosen.h_max), in_use
@@ -99,8 +97,8 @@ def test_accuracy_set_after_an_output_read_in_initialization_mode_is_the_one_use
 
 
 def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):
-    """accuracy = 0.06 picks a cheaper configuration, which meets 6 % at 1 ms with the sampled torque; an
-    accuracy that no measured configuration meets is an FMI error that names it and the smallest possible."""
+    """accuracy = 0.06 picks a cheaper configuration, which meets 6 % at 1 ms with the sampled torque (an
+    accuracy below the table's reach: test_accuracy_family.py)."""
     _, paths = fmus
     inp = read_csv(str(write_input_file("SliderCrank", Path(paths["SliderCrank"]).parent / "sc_in_acc.csv",
                                                   1.6, 1.6e-3)))
@@ -111,12 +109,4 @@ def test_accuracy_chooses_the_configuration(fmus, slider_crank_reference):
                           start_values={"accuracy": 0.06})
     errors = _errors(result, slider_crank_reference, SC_STATED)
     assert max(errors.values()) < 0.06, errors
-    inst = Instance(paths["SliderCrank"], init=False)
-    try:
-        with pytest.raises(FMICallException) as exc:
-            inst.initialize({"accuracy": 0.001})
-        assert exc.value.status == FMI_ERROR
-        text = " ".join(inst.errors())
-        assert "accuracy = 0.001 is invalid" in text and "choose accuracy >=" in text, text
-    finally:
-        inst.fmu.freeInstance()
+
