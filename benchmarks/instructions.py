@@ -1,8 +1,8 @@
 """Instructions of the defaults' runs in two trees, counted by valgrind: ``wall.py --instructions``.
 
 The count must not need numba: valgrind presents another CPU than the machine's (without AVX-512 here), so
-numba's cache of normal runs does not serve it and numba compiles every kernel again under valgrind, for
-10-25 minutes per tree. So each tree runs its default on the FMUs' path, where numba is absent:
+numba's cache of normal runs does not serve it and numba compiles every kernel again under valgrind, which
+takes long. So each tree runs its default on the FMUs' path, where numba is absent:
 the tree's native entries compiled ahead of time (``fmu_src.packaging.native.build_native``, the FMUs'
 object, as a shared library; cached), stepped over the default's plan by the plain C host of the tree's
 tests (tests/c_host/native_host.c: ``mechanism_init`` at t0, then one ``mechanism_step`` per output
@@ -11,9 +11,9 @@ interpreter with PYTHONPATH on the tree.
 
 Counted: the instructions (cachegrind's Ir, ``--cache-sim=no``) of the host over the whole default run,
 less those of the same host over no interval (loading, reading the plan, init), so the steps only, like
-the wall times (construction excluded). The count of a C program on a fixed plan is the same from run to
-run to within a few instructions (of the loader). glibc's memset and memcpy switch to ``rep stosb`` /
-``rep movsb`` above a few kB, which valgrind counts once per byte while a core stores 32-64 bytes a cycle;
+the wall times (construction excluded). The count of a C program on a fixed plan repeats from run to run
+but for the loader's few instructions. glibc's memset and memcpy switch to ``rep stosb`` / ``rep movsb``
+above a threshold, which valgrind counts once per byte while a core stores many bytes a cycle;
 the hosts run with the thresholds of those raised (GLIBC_TUNABLES) so that large fills count as the
 vector loops they compare with (``rep_strings`` keeps glibc's choice).
 
@@ -21,9 +21,9 @@ vector loops they compare with (``rep_strings`` keeps glibc's choice).
 comparison: ``Simulation.run`` of the default on numba's kernels, in a process of the tree under callgrind
 with instrumentation off (``--instr-atstart=no``) except between two client requests around the run
 (a warm-up run before, uncounted). The first such run of a library content compiles the kernels under
-valgrind, for valgrind's CPU (see above); later runs load them from numba's cache in seconds. Kernels
-compiled in the process run other code than the same kernels loaded from the cache (their counts differ
-by a few per cent), so a process that compiled any is run once more and the second one counts.
+valgrind, for valgrind's CPU (see above); later runs load them from numba's cache. Kernels compiled in the
+process run other code than the same kernels loaded from the cache (their counts differ), so a process
+that compiled any is run once more and the second one counts; if that one compiled too, it is an error.
 """
 import json
 import os
@@ -176,6 +176,9 @@ def count_library(tree, names, scratch, rep_strings=False):
         status = json.loads(proc.stdout.strip().splitlines()[-1])
         if not status.pop("(compiled)"):
             break
+        if attempt == "again":
+            raise RuntimeError(f"{tree}: kernels compiled again in the second callgrind run (is numba's cache "
+                               "writable?): its count would not be of the cached kernels")
     totals = callgrind_totals(out_file)
     return {name: {"ir": totals[name]} if status[name] == "ok" and name in totals else
             {"error": status[name] if status[name] != "ok" else "no callgrind dump"} for name in names}
@@ -213,8 +216,11 @@ def count_tree(tree, names, scratch, rep_strings=False):
     build = json.loads(proc.stdout.strip().splitlines()[-1])
     host = scratch / "native_host"
     cc = os.environ.get("CC", "cc")
-    subprocess.run([cc, "-O2", f"-I{build['include']}", str(Path(tree, "tests", "c_host", "native_host.c")), "-o",
-                    str(host), "-ldl"], check=True, capture_output=True)
+    built = subprocess.run([cc, "-O2", f"-I{build['include']}", str(Path(tree, "tests", "c_host", "native_host.c")),
+                            "-o", str(host), "-ldl"], capture_output=True, text=True)
+    if built.returncode:
+        raise RuntimeError(f"--instructions needs a C compiler ({cc}) for the C host of {tree}: "
+                           f"{built.stderr.strip()[-500:]}")
     out = {}
     for name, row in build["runs"].items():
         if "error" in row:

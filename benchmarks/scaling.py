@@ -155,8 +155,9 @@ def table(name, rows, coordinates):
         note = f"  (Newton tolerance {r['tolerance']:g})" if r.get("tolerance", 1e-8) != 1e-8 else ""
         if not r["ok"]:
             note = f"  (failed after {r['steps']} steps: {r.get('status', '')})"
-        print(f"  {r['n']:6d} {coords:7d} {r['build']:8.2f} {r['init']:8.2f} {r['steps']:5d} "
-              f"{r['newton'] / steps:7.2f} {r['factorizations'] / steps:7.2f} "
+        counts = (f"{r['newton'] / steps:7.2f} {r['factorizations'] / steps:7.2f}" if r["newton"] else
+                  f"{'-':>7} {'-':>7}")                 # the FMU does not report its iterations
+        print(f"  {r['n']:6d} {coords:7d} {r['build']:8.2f} {r['init']:8.2f} {r['steps']:5d} {counts} "
               f"{1e3 * r['per_step']:9.3f} {tr:>10} {per_it} {r['peak_mb']:8.0f} {r['peak_mb'] - floor:6.0f}{note}")
     big = [r for r in rows if r["ok"]][-2:]
     if len(big) == 2 and coordinates.get(big[1]["n"]) and coordinates.get(big[0]["n"]):
@@ -173,6 +174,8 @@ def where_not_linear(name, rows):
         prev = {b["n"]: a["n"] for a, b in zip(rows, rows[1:])}
 
         def why(n):
+            if not its.get(n):
+                return "Newton iterations not reported"
             grown = its[n] / its[prev[n]] if its.get(prev[n]) else 1.0
             return (f"{grown:.2f}x the Newton iterations per step" if grown > 1.2 else
                     "at the same Newton iterations per step: the cost per iteration")

@@ -109,6 +109,8 @@ def main(argv=None):
                         help="with --instructions: also count the library's run on numba's kernels (callgrind; "
                              "the first run of a library content compiles them under valgrind, for minutes)")
     args = parser.parse_args(argv)
+    if args.library and not args.instructions:
+        parser.error("--library counts instructions: give it with --instructions")
     names = args.mechanisms.split(",")
     base = commit_of(args.baseline)
     scratch = Path(tempfile.mkdtemp(prefix="wall-baseline-"))
@@ -175,7 +177,8 @@ def print_instructions(counts, names, args):
           "How to read: the instructions are the work of the run, the same from run to run (to a few "
           "instructions) and free of the machine's load; a wall time also pays for cache misses, branch "
           "mispredictions and the other jobs on the machine, so a ratio of wall times can differ from the ratio "
-          "of instructions. The C host runs the FMUs' code (compiled for a baseline x86-64 CPU, without AVX) "
+          "of instructions. The target (1.05) is the wall time's; on the instructions it is the part of it "
+          "that the machine's load cannot blur (the work), not the whole of it. The C host runs the FMUs' code (compiled for a baseline x86-64 CPU, without AVX) "
           "rather than the library's (compiled for this CPU): the counts are of the same arithmetic, not of "
           "the same instructions.")
 

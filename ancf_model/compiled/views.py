@@ -4,8 +4,9 @@ as a C-contiguous array of that shape, sharing a's memory.
 In plain Python it is a slice and a reshape. In compiled code it fills the view's array structure directly
 (data pointer, shape, strides): numba's ``reshape`` calls into its runtime for every view, and the native
 step builds dozens of views of its buffers per call. The compiled view does not check the bounds: the
-callers take views of buffers whose lengths they checked (``native.mechanism``) or computed
-(``layout``).
+native step takes views of S, SI, W and WI after checking their lengths and SI's header against the model
+(``native.mechanism``); the views of F and I (the bodies' blocks, G's columns) trust the model's own offsets,
+as the plan that built them wrote them.
 """
 from .jit import HAVE_NUMBA
 
@@ -27,7 +28,7 @@ if HAVE_NUMBA:
     @intrinsic
     def _shaped(typingctx, a, offset, shape):
         ndim = len(shape)
-        result = types.Array(a.dtype, ndim, "C")
+        result = types.Array(a.dtype, ndim, "C", readonly=not a.mutable)
 
         def codegen(context, builder, sig, args):
             aryty, offty, shapety = sig.args
@@ -48,7 +49,7 @@ if HAVE_NUMBA:
 
     @overload(shaped, jit_options={"cache": True})
     def _shaped_overload(a, offset, shape):
-        if isinstance(a, types.Array) and a.layout == "C" and a.ndim == 1 and isinstance(shape, types.BaseTuple) \
-                and all(isinstance(d, types.Integer) for d in shape):
+        if isinstance(a, types.Array) and a.layout == "C" and a.ndim == 1 and isinstance(offset, types.Integer) \
+                and isinstance(shape, types.BaseTuple) and all(isinstance(d, types.Integer) for d in shape):
             return lambda a, offset, shape: _shaped(a, offset, shape)
         return None

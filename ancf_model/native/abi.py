@@ -106,6 +106,8 @@ def _templates():
             ("holding the inputs over the communication step costs an estimated %.3g of the output, more than "
              "the stated accuracy %.3g (at t=%.6g): give the inputs' derivatives or take shorter communication "
              "steps", (INFO_WARNING_VALUE, INFO_WARNING_LIMIT, INFO_T))]
+    out.append(("the state's header (SI) is not this model's layout: the state of another model, or a corrupted "
+                "one", ()))
     return tuple(out)
 
 
@@ -121,9 +123,11 @@ MSG_BAD_BUFFERS, MSG_BAD_TIME, MSG_BAD_STEP, MSG_BAD_INPUT, MSG_INCONSISTENT, MS
 MSG_NEWTON = 19
 #: warnings of a successful step (INFO_WARNING), after the Newton failures' templates
 MSG_ESTIMATE_PASSED, MSG_HELD_PASSED = 35, 36
+#: a state whose header does not match its model's layout
+MSG_BAD_HEADER = 37
 #: an axial strain beyond which no beam model here holds (a step that reaches it fails: the model tears)
 PLAUSIBLE_STRAIN = 1.0
-assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 37
+assert TEMPLATES[MSG_H_MIN_AFTER + DIVERGED][0].endswith("diverged at t=%.6g") and len(TEMPLATES) == 38
 
 
 def format_message(info) -> str:

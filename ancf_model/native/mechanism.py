@@ -40,7 +40,8 @@ from ..integrators.generalized_alpha.report import ga_report
 from ..integrators.generalized_alpha.step import ga_load_jump
 from .abi import (ABI_VERSION, BAD_BUFFERS, FAMILY_MECHANISM, I_ABI, I_FAMILY, I_NF, I_NI, INFO_FACTORIZATIONS,
                   INFO_NEWTON, INFO_REJECTED, INFO_STEPS, INFO_T, INFO_WARNING, INFO_WARNING_LIMIT,
-                  INFO_WARNING_VALUE, MSG_ESTIMATE_PASSED, MSG_HELD_PASSED, MSG_INCONSISTENT, N_INFO, N_SIZES, OK,
+                  INFO_WARNING_VALUE, MSG_BAD_HEADER, MSG_ESTIMATE_PASSED, MSG_HELD_PASSED, MSG_INCONSISTENT, N_INFO,
+                  N_SIZES, OK,
                   SINGULAR, SZ_ABI, SZ_NIN, SZ_NINFO, SZ_NOUT, SZ_NS, SZ_NSI, SZ_NW, SZ_NWI)
 from .checks import check_inputs, check_step, clear, refuse, refuse_buffers
 from .buffers import N_COUNTERS, SI_CNT, carve, dims, estimate_blocks, header_matches, offsets, state_layout, \
@@ -64,9 +65,10 @@ def _check(F, I, S, SI, W, WI, u, du, y, info, header):
         return BAD_BUFFERS
     n_s, n_si, n_w, n_wi, nin, nout = mechanism_lengths(F, I)
     if n_s < 0 or S.shape[0] != n_s or SI.shape[0] != n_si or W.shape[0] < n_w or WI.shape[0] < n_wi \
-            or u.shape[0] < nin or du.shape[0] < nin or y.shape[0] < nout \
-            or (header and not header_matches(I, SI)):
+            or u.shape[0] < nin or du.shape[0] < nin or y.shape[0] < nout:
         return refuse_buffers(info)
+    if header and not header_matches(I, SI):
+        return refuse(info, BAD_BUFFERS, MSG_BAD_HEADER, 0.0, 0.0, 0.0)
     return check_inputs(u, du, nin, info)
 
 

@@ -148,6 +148,7 @@ def test_bad_arguments_are_refused_and_change_nothing(cfuncs):
     for slot in range(SI_EST + 1):                # a state whose header is not its model's (its views would not fit)
         caller.SI[slot] += 1
         assert caller.step(0.0, 1e-3, [0.0]) == BAD_BUFFERS, slot
+        assert format_message(caller.info).startswith("the state's header (SI) is not this model's layout"), slot
         caller.SI[slot] -= 1
         assert np.array_equal(caller.S, S) and np.array_equal(caller.SI, SI)
     controller = build_controller_plan(SampledController(speed_controller()))
