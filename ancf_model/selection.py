@@ -418,9 +418,11 @@ def _fmu_selection(mechanism, accuracy, records, table):
         best_error = min((max(e.values()) for e in _all_errors(mechanism, outputs, require, records) if e),
                          default=math.inf)
         reach = _round_up(promise(best_error, table or ((math.inf, 1.0),)))
+        margin = accuracy_margin(mechanism, reach, table) if table else 1.0
         raise ValueError(f"accuracy = {accuracy:g} cannot be met for {' and '.join(outputs)} of {mechanism}: the "
                          f"most accurate measured configuration has {100 * best_error:.3g} % on the training "
-                         f"loads, times the learned margin; choose accuracy >= {reach:.3g}") from None
+                         f"loads; with the learned margin {margin:.3g} the smallest accuracy it can promise is "
+                         f"{reach:.3g}: choose accuracy >= {reach:.3g}") from None
 
 
 def _all_errors(mechanism, outputs, require, records):

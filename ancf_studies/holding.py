@@ -6,7 +6,7 @@ is run twice: with the torque as a continuous function of time, and sampled at e
 and held over the step (as ``fmpy simulate`` does). Their difference, max over the run of |y_held - y| /
 max |y| of rod_midpoint_deflection, is the holding error; the configuration's own discretisation error is
 common to both runs and cancels to first order. ``step_for(accuracy)`` is the largest tabulated
-communication step whose holding error is within the accuracy on every load.
+communication step whose holding error is within the accuracy on every training load.
 
     python -m ancf_studies selection holding          # docs/selection/family/holding.csv
 """
@@ -18,7 +18,7 @@ import time
 from typing import Dict, List
 
 from .errors import relative_error
-from .load_family import family
+from .load_family import TRAINING, family
 from .runs import run
 from .selection_family import FAMILY_DIR
 from .selection_gen import fmu_run
@@ -77,8 +77,8 @@ def worst_by_step(rows) -> Dict[float, float]:
 
 
 def step_for(accuracy, rows=None) -> float:
-    """The largest tabulated communication step whose holding error is <= ``accuracy`` on every load (nan:
-    none)."""
-    worst = worst_by_step(read() if rows is None else rows)
+    """The largest tabulated communication step whose holding error is <= ``accuracy`` on every training load
+    (nan: none); the held-out loads only check it."""
+    worst = worst_by_step([r for r in (read() if rows is None else rows) if r["split"] == TRAINING])
     ok = [s for s, e in worst.items() if e <= accuracy]
     return max(ok) if ok else math.nan

@@ -7,8 +7,8 @@ its error on each load (the largest over the accuracy outputs), its cost (the me
 on the training loads) and its training error E (the largest over the training loads).
 
 **The margin** at an accuracy level L is learned by leaving one training load out at a time: for every
-configuration c whose training error lies in the band [L/10, L] (those the choice at L is made among) and
-every training load l, the ratio of c's error on l to its largest error on the other training loads. The
+configuration c whose training error lies in the band [L/10, L] (those the choice at L is made among; where
+fewer than 3 lie there, [L/30, 3 L], then all configurations) and every training load l, the ratio of c's error on l to its largest error on the other training loads. The
 margin m(L) is the 95 % quantile of those ratios (at least 1, and at least the margin of every looser level):
 how much worse a load outside the data was than everything the data had, over the configurations that
 matter at L. The choice at L is the cheapest
@@ -74,7 +74,8 @@ class Data:
 
     def margin(self, level) -> float:
         """m(level): the ``MARGIN_QUANTILE`` quantile of the leave-one-load-out ratios over the configurations
-        in the band (at least 1)."""
+        whose training error lies in [level / 10, level] (at least 1); where fewer than 3 lie there, in
+        [level / 30, 3 level], and where fewer than 3 lie there too, over all configurations."""
         for low, high in ((level / 10, level), (level / 30, 3 * level), (0.0, math.inf)):
             band = [k for k, e in self.train_error.items() if low <= e <= high and math.isfinite(e)]
             if len(band) >= 3:

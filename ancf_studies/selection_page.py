@@ -154,11 +154,12 @@ def _holding_lines():
     worst = holding.worst_by_step(rows)
     lines.append("| **worst** | | " + " | ".join(f"**{_pct(worst[s])}**" for s in steps) + " |")
     lines += ["", "The communication step a master should use (the largest above whose holding error is within the "
-              "accuracy on every load):", "", "| accuracy | communication step |", "|---|---|"]
+              "accuracy on every training load; the held-out loads' worst beside it):", "", "| accuracy | communication step | held-out worst at that step |", "|---|---|---|"]
+    held_out = holding.worst_by_step([r for r in rows if r["split"] != "training"])
     for level in LEVELS:
         s = holding.step_for(level, rows)
-        lines.append(f"| {level:g} | " + (f"{1e3 * s:g} ms" if math.isfinite(s) else
-                                          f"below {1e3 * steps[0]:g} ms (or give the slope)") + " |")
+        lines.append(f"| {level:g} | " + (f"{1e3 * s:g} ms | {_pct(held_out.get(s))}" if math.isfinite(s) else
+                                          f"below {1e3 * steps[0]:g} ms (or give the slope) | -") + " |")
     return lines
 
 
@@ -185,7 +186,8 @@ def write_page(path=PAGE, directory=FAMILY_DIR):
     lines += _reference_lines(datas) + [
              "", "## The margin", "",
              "At an accuracy level L the margin m(L) is learned by leaving one training load out at a time: for "
-             "each configuration whose training error lies in [L/10, L] and each training load, the ratio of its "
+             "each configuration whose training error lies in [L/10, L] (where fewer than 3 lie there, [L/30, 3 L], "
+             "then all configurations) and each training load, the ratio of its "
              "error on that load to its largest error on the other training loads; m(L) is the 95 % quantile of "
              "those ratios (at least 1, and at least the margin of every looser level, so that a looser accuracy never "
              "costs more). The choice at L is the cheapest configuration whose training error times "

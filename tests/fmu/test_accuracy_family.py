@@ -36,22 +36,15 @@ def _reach(mechanism):
     return 0.0
 
 
+BELOW_REACH = pytest.mark.xfail(strict=True, reason="below SliderCrank's reach: even its finest configurations "
+                                "miss 0.003 on the step-cut training load, so the FMU refuses it (tested apart)")
+
+
 @pytest.mark.parametrize("accuracy, label", [(0.03, "chirp x1.2 0.5-20 Hz"), (0.01, "smooth pulse x1.5"),
-                                             (0.003, "kick x3 50 ms")])
-def test_slider_crank_meets_its_accuracy_on_a_held_out_load_or_refuses_it(fmus, accuracy, label):
-    """Within 1.1 x the accuracy; or, below the table's reach, fmi2Error naming the reach (never a run that
-    silently misses it)."""
+                                             pytest.param(0.003, "kick x3 50 ms", marks=BELOW_REACH)])
+def test_slider_crank_meets_its_accuracy_on_a_held_out_load(fmus, accuracy, label):
+    """Within 1.1 x the accuracy, with the torque held at the holding table's communication step."""
     _, paths = fmus
-    if accuracy < _reach("slider-crank"):
-        inst = Instance(paths["SliderCrank"], init=False)
-        try:
-            with pytest.raises(FMICallException) as exc:
-                inst.initialize({"accuracy": accuracy})
-            assert exc.value.status == FMI_ERROR
-            assert f"choose accuracy >= {_reach('slider-crank'):.3g}" in " ".join(inst.errors())
-        finally:
-            inst.fmu.freeInstance()
-        return
     step = holding.step_for(accuracy)
     assert np.isfinite(step), f"the holding table names no communication step for {accuracy}"
     load = split("slider-crank", HELD_OUT)[label]
@@ -85,6 +78,8 @@ def test_an_accuracy_below_the_reach_is_an_fmi_error_naming_it(fmus, fmu):
             inst.initialize({"accuracy": 1e-5})
         assert exc.value.status == FMI_ERROR
         text = " ".join(inst.errors())
-        assert "accuracy = 1e-05 is invalid" in text and "choose accuracy >=" in text, text
+        assert "accuracy = 1e-05 is invalid" in text, text
+        reach = _reach({"SliderCrank": "slider-crank", "SpinUp": "spin-up-simo"}[fmu])
+        assert f"choose accuracy >= {reach:.3g}" in text, (reach, text)        # the library's reach
     finally:
         inst.fmu.freeInstance()

@@ -69,14 +69,15 @@ def test_slider_crank_estimate_within_3x_of_the_true_error(fmus, case):
 
 
 SU_HELD_OUT = {"slower speed (omega_s = 4 rad/s)": dict(omega_s=4.0),
-               "higher speed (omega_s = 8 rad/s)": dict(omega_s=8.0)}
+               "higher speed (omega_s = 8 rad/s)": dict(omega_s=8.0), "faster spin-up (T_s = 5 s)": dict(T_s=5.0)}
+MISSES = pytest.mark.xfail(strict=True, reason="the estimate misses here: the default configuration's error on "
+                           "a faster spin-up is several times its nominal run's, which the calibration assumes")
 
 
-@pytest.mark.parametrize("case", sorted(SU_HELD_OUT))
+@pytest.mark.parametrize("case", [pytest.param(c, marks=MISSES) if "T_s" in c else c for c in sorted(SU_HELD_OUT)])
 def test_spin_up_estimate_within_3x_of_the_true_error(fmus, case):
-    """SpinUp at its default accuracy on spin rates it was not calibrated on. The estimate does not hold on
-    every held-out load: where it misses (a faster spin-up, T_s = 5 s, among them, for the default's
-    configuration) is the generated page docs/studies/error-estimate.md; these are loads where it holds."""
+    """SpinUp at its default accuracy on spin-ups it was not calibrated on; the faster spin-up is an
+    expected failure (docs/studies/error-estimate.md lists every held-out load)."""
     params, n = SU_HELD_OUT[case], 3000
     y, e, _ = _fmu_run(fmus[1]["SpinUp"], SU, SU_STEP, n, params=params)
     reference = _held_reference(spin_up("simo", "D", elements=16, modes=0, **params), 1e-3, SU, SU_STEP, n)
