@@ -6,8 +6,9 @@
 per output (``record.selection.outputs``), against the reference of the measured rows
 (``record.selection.reference``, run by ``references.reference_run``); for a mechanism whose FMU has an
 input (the slider-crank) also as the FMU runs under a master (``fmu_run``: the input sampled at every
-communication point, held or interpolated). ``write_table`` compiles the rows the FMUs need into
-``ancf_model/selection_table.py`` (an FMU bundles only .py modules).
+communication point, held or interpolated). ``write_table_module`` writes the table the FMUs read,
+``ancf_model/selection_table.py`` (an FMU bundles only .py modules), for ``selection_choice.write_table``
+from the load family's rows, with the margins learned on them.
 
     python -m ancf_studies selection generate slider-crank spin-up-simo spin-up-wu   # docs/selection/*.csv
     python -m ancf_studies selection family slider-crank spin-up-simo spin-up-wu     # docs/selection/family/*.csv
@@ -21,7 +22,7 @@ import math
 import os
 import statistics
 import time
-from typing import Dict, List, Optional, Sequence
+from typing import Dict, List, Sequence
 
 import numpy as np
 
@@ -29,11 +30,10 @@ from ancf_model import drives
 from ancf_model.mechanisms import RECORDS, mechanism
 from ancf_model.mechanisms.record import SelectionGrid
 from ancf_model.results import structured
-from ancf_model.selection import (LIBRARY, _condition, _key, _norm_conditions, fmu_selection, model_letter,
-                                  read_records, select_model, study_file)
+from ancf_model.selection import fmu_selection, model_letter, select_model
 from ancf_model.simulation import Simulation
 from .errors import relative_error
-from .provenance import commit, write_sidecar
+from .provenance import write_sidecar
 from .references import reference_run
 from .runs import build, run
 
@@ -47,8 +47,6 @@ STUDY_COLUMNS = ("mechanism", "model", "formulation", "elements", "modes", "cran
                  "jacobians", "cpu_time", "error", "error_final", "output", "status", "reason")
 #: the formulations of generate_records (generalised-alpha, rho_inf ``RHO_INF``)
 FORMULATION_NAMES = ("pinned_frame", "cma_average_strain", "cma_takahashi_shimizu", "cma_nonlinear_strain")
-#: the FMU step conditions kept in the table (the 10 ms held runs are in the CSV only)
-TABLE_CONDITIONS = (LIBRARY, (1.6e-3, "held"), (1e-3, "held"), (1.6e-3, "interpolated"))
 #: the spectral radius of the rows (the library's default: it damps the step-frequency noise of the multipliers)
 RHO_INF = 0.7
 
@@ -242,52 +240,6 @@ def generate_records(name: str, *, formulations=FORMULATION_NAMES, grid=None, ca
 
 
 # ------------------------------------------------------------------------------- the table module
-def _table_entries(name, rows):
-    """(entries, error keys) of one mechanism's rows: per configuration its ``TABLE_CONFIG`` fields, its cost
-    and one error per key (None: not measured, -1: the run failed)."""
-    outs = outputs(name)
-    keys = sorted({(r["output"],) + _condition(r) + (r.get("case") or "",) for r in rows},
-                  key=lambda k: (outs.index(k[0]), k[1] or 0.0, k[2], k[3]))
-    index = {k: i for i, k in enumerate(keys)}
-    configs: Dict[tuple, list] = {}
-    costs: Dict[tuple, list] = {}
-    for r in rows:
-        key = _key(r)
-        errs = configs.setdefault(key, [None] * len(keys))
-        ok = (r.get("status") or "ok") == "ok" and math.isfinite(r["error"])
-        errs[index[(r["output"],) + _condition(r) + (r.get("case") or "",)]] = float(f"{r['error']:.4g}") if ok else -1.0
-        costs.setdefault(key, []).append((_condition(r) != LIBRARY, r.get("case") or "", r["cpu_time"]))
-    entries = []
-    for key, errs in configs.items():
-        c = sorted(costs[key])
-        cost = c[0][2] if c else math.nan
-        entries.append(tuple(key) + (float(f"{cost:.4g}"),) + tuple(errs))
-    return entries, keys
-
-
-def write_table(mechanisms: Optional[Sequence[str]] = None, study_dir: Optional[str] = None,
-                path: str = TABLE_MODULE) -> Dict[str, str]:
-    """Write ``selection_table.py`` from the study CSVs (``study_file``; default mechanisms: ``tabled()``):
-    every configuration with its cost and its errors on the record's selection outputs under the
-    ``TABLE_CONDITIONS`` in every case. Returns {mechanism: CSV}."""
-    mechanisms = tabled() if mechanisms is None else tuple(mechanisms)
-    table, keys_of, used = {}, {}, {}
-    keep = {_norm_conditions([c])[0] for c in TABLE_CONDITIONS}
-    for mech in mechanisms:
-        src = study_file(mech, study_dir or OWN_DIR)
-        if src is None:
-            raise FileNotFoundError(f"no study CSV for {mech} in {study_dir or OWN_DIR}; run "
-                                    f"'python -m ancf_studies selection generate {mech}' or the study first")
-        rows = [r for r in read_records(src) if r.get("output") in outputs(mech) and _condition(r) in keep]
-        table[mech], keys_of[mech] = _table_entries(mech, rows)
-        used[mech] = os.path.relpath(src, ROOT)
-    write_table_module(path, ["Generated by ``python -m ancf_studies selection table`` from the study CSVs; do not edit.",
-                              "", f"Written at commit {commit()}.", "",
-                              "The measured configurations ``select_model`` and the FMUs' ``model = \"auto\"`` "
-                              "choose from:"], used, keys_of, table)
-    return used
-
-
 def write_table_module(path, doc, used, keys_of, table, **extra):
     """The table module: the docstring lines ``doc`` and the configurations per mechanism, then
     ``SOURCES``, any ``extra`` constants, ``ERROR_KEYS`` and ``TABLE``."""
@@ -315,9 +267,7 @@ def add_arguments(p):
     g.add_argument("--out", default=OWN_DIR)
     g.add_argument("--repeats", type=int, default=3)
     g.add_argument("--rho-inf", type=float, default=RHO_INF)
-    t = sub.add_parser("table", help="write ancf_model/selection_table.py: from the load family's rows (as "
-                                     "family-table), or with --study-dir from that directory's CSVs")
-    t.add_argument("--study-dir", default=None, help="directory of <mechanism>.csv in the older schema")
+    sub.add_parser("table", help="write ancf_model/selection_table.py from the load family's rows (as family-table)")
     fam = sub.add_parser("family", help="rows on the load family (docs/selection/family/<mechanism>.csv)")
     fam.add_argument("mechanisms", nargs="+", choices=("slider-crank", "spin-up-simo", "spin-up-wu"))
     sub.add_parser("holding", help="the error of holding the input (docs/selection/family/holding.csv)")
@@ -344,7 +294,7 @@ def command(args, log):
     elif args.selection_command == "holding":
         from . import holding
         print(f"wrote {holding.write(holding.generate(log=log))}")
-    elif args.selection_command in ("family-table", "table") and not getattr(args, "study_dir", None):
+    elif args.selection_command in ("family-table", "table"):
         from . import selection_choice
         for mech, src in selection_choice.write_table().items():
             print(f"{mech}: {src}")
@@ -352,10 +302,6 @@ def command(args, log):
     elif args.selection_command == "family-page":
         from . import selection_page
         print(f"wrote {selection_page.write_page()}")
-    elif args.selection_command == "table":
-        for mech, src in write_table(study_dir=args.study_dir).items():
-            print(f"{mech}: {src}")
-        print(f"wrote {TABLE_MODULE}")
     else:
         if args.fmu:
             sel = fmu_selection(args.mechanism, args.tolerance)
