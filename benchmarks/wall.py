@@ -1,24 +1,27 @@
 """Wall time and instructions of each mechanism's default run in this tree against a baseline commit, side by side.
 
-    python benchmarks/wall.py                          # against 645c7d9; about two minutes on 2 cores
-    python benchmarks/wall.py --baseline main --rounds 3 --no-page
+    python benchmarks/wall.py                          # against 645c7d9; under a minute on 2 cores
+    python benchmarks/wall.py --baseline main --pairs 20 --no-page
     python benchmarks/wall.py --instructions --library  # also the instructions of each run (valgrind)
 
 The default run of a mechanism is ``Simulation(MECHANISMS[name](), h_max=m.h_max).run(m.t_end, m.dt_out)``
 (its paper's first model, its default step, time span and output interval: what ``ancf-model run NAME``
 does). The baseline is checked out into a temporary detached worktree (``git worktree add --detach``, removed
-at the end) and both trees run in fresh processes of this interpreter with PYTHONPATH on the tree, one
-after the other in turn (``--rounds`` times), each process timing ``--repeat`` runs after a warm-up run
-(the compiled kernels load from their cache; a tree whose cache is cold compiles once in an untimed first
-process). The time of a tree is its best run over all rounds; the Newton iterations and factorizations
-are per step of the run. A mechanism that fails in a tree shows the failure instead of a time.
+at the end). Each tree gets one long-lived process of this interpreter with PYTHONPATH on the tree (its
+compiled kernels load from their cache, or compile once before any timing), which runs each mechanism once
+untimed and then times single runs on request. The two processes take turns, run by run, ``--pairs`` times
+per mechanism, the order swapped every pair: a pair's two runs are a fraction of a second apart, so the
+machine's slow drift (on a shared virtual machine the same run's time moves by half between invocations)
+is the same for both and cancels in the pair's ratio. The ratio shown is the median over the pairs, with
+its quartiles; the times shown are each tree's median run. A mechanism that fails in a tree shows the
+failure instead of a time.
 Target: the slider-crank and spin-up defaults at most 1.05 times the baseline's wall time.
 
 ``--instructions`` also counts the instructions of each default's run in both trees with valgrind, on the
 FMUs' path without numba (the native entries compiled ahead of time, stepped by a plain C host): a measure
 of the work that does not vary with the machine's load (benchmarks/instructions.py says what is counted).
 With ``--library`` it also counts the library's own run on numba's kernels, under callgrind, for
-comparison. ``--rounds 0`` leaves out the wall times.
+comparison. ``--pairs 0`` leaves out the wall times.
 """
 import argparse
 import json
@@ -28,6 +31,7 @@ import subprocess
 import sys
 import tempfile
 from pathlib import Path
+from statistics import median, quantiles
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -38,49 +42,72 @@ BASELINE = "645c7d9"        # main before the step-control work
 NAMES = ("slider-crank", "spin-up-simo", "spin-up-wu", "cantilever", "four-bar")
 TARGETS = {"slider-crank": 1.05, "spin-up-simo": 1.05, "spin-up-wu": 1.05}
 
-CHILD = r"""
+SERVER = r"""
 import json, sys, time
 from ancf_model.mechanisms import MECHANISMS
 from ancf_model.simulation import Simulation
-names, repeat = sys.argv[1].split(","), int(sys.argv[2])
-out = {}
-for name in names:
+
+
+def run(name):
     m = MECHANISMS[name]
-    best = cpu = float("inf")
-    try:
-        for k in range(repeat + 1):
-            sim = Simulation(m(), h_max=m.h_max)
-            t0, c0 = time.perf_counter(), time.thread_time()
-            sim.run(m.t_end, m.dt_out)
-            if k:
-                best, cpu = min(best, time.perf_counter() - t0), min(cpu, time.thread_time() - c0)
-    except Exception as error:
-        out[name] = {"error": str(error)}
-        continue
+    sim = Simulation(m(), h_max=m.h_max)
+    t0, c0 = time.perf_counter(), time.thread_time()
+    sim.run(m.t_end, m.dt_out)
+    wall, cpu = time.perf_counter() - t0, time.thread_time() - c0
     c = sim.integrator.counters
-    out[name] = {"wall": best, "cpu": cpu, "steps": c["steps"], "newton": c["newton_iterations"] / c["steps"],
-                 "factor": c["factorizations"] / c["steps"], "model": m.paper_models[0]}
-print(json.dumps(out))
+    return {"wall": wall, "cpu": cpu, "steps": c["steps"], "newton": c["newton_iterations"] / c["steps"],
+            "factor": c["factorizations"] / c["steps"], "model": m.paper_models[0]}
+
+
+for line in sys.stdin:
+    try:
+        out = run(line.strip())
+    except Exception as error:
+        out = {"error": str(error)}
+    print(json.dumps(out), flush=True)
 """
 
 
-def run_tree(tree, names, repeat):
-    env = dict(os.environ, PYTHONPATH=str(tree))
-    out = subprocess.run([sys.executable, "-c", CHILD, ",".join(names), str(repeat)], capture_output=True,
-                         text=True, env=env, cwd=str(tree))
-    if out.returncode:
-        raise RuntimeError(f"{tree}: {out.stderr.strip()}")
-    return json.loads(out.stdout.strip().splitlines()[-1])
+class TreeProcess:
+    """A long-lived process on one tree that times one default run per request."""
+
+    def __init__(self, tree):
+        self.process = subprocess.Popen([sys.executable, "-c", SERVER], stdin=subprocess.PIPE,
+                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=str(tree),
+                                        env=dict(os.environ, PYTHONPATH=str(tree)))
+        self.tree = tree
+
+    def run(self, name):
+        self.process.stdin.write(name + "\n")
+        self.process.stdin.flush()
+        line = self.process.stdout.readline()
+        if not line:
+            raise RuntimeError(f"{self.tree}: {self.process.stderr.read().strip()}")
+        return json.loads(line)
+
+    def close(self):
+        self.process.stdin.close()
+        self.process.wait()
 
 
-def merge(best, new):
-    """Keep the best wall and the best CPU time of each mechanism (a failure only where it never ran)."""
-    for name, row in new.items():
-        old = best.setdefault(name, row)
-        if "wall" in row and "wall" in old:
-            old["wall"], old["cpu"] = min(old["wall"], row["wall"]), min(old["cpu"], row["cpu"])
-        elif "wall" in row:
-            best[name] = row
+def paired(processes, names, pairs):
+    """Each mechanism's runs in both trees, in turn, and the per-pair ratios (this tree over the baseline)."""
+    result = {}
+    for name in names:
+        first = {key: p.run(name) for key, p in processes.items()}       # untimed: warms caches and kernels
+        if any("error" in r for r in first.values()):
+            result[name] = first
+            continue
+        runs = {key: [] for key in processes}
+        for k in range(pairs):
+            for key in (list(processes) if k % 2 == 0 else list(processes)[::-1]):
+                runs[key].append(processes[key].run(name))
+        result[name] = {key: dict(runs[key][-1], wall=median([r["wall"] for r in runs[key]]),
+                                  cpu=median([r["cpu"] for r in runs[key]])) for key in processes}
+        for clock in ("wall", "cpu"):
+            ratios = [t[clock] / b[clock] for b, t in zip(runs["baseline"], runs["this"])]
+            result[name][f"{clock}_ratio"] = (median(ratios),) + tuple(quantiles(ratios, n=4)[::2])
+    return result
 
 
 def commit_of(ref, cwd=ROOT):
@@ -88,19 +115,11 @@ def commit_of(ref, cwd=ROOT):
                           cwd=cwd).stdout.strip()
 
 
-def columns(b, t, key, scale, fmt):
-    """The baseline's, this tree's and their ratio, or dashes where either failed."""
-    if "wall" not in b or "wall" not in t:
-        return [fmt.format(b[key] * scale) if "wall" in b else "fails", fmt.format(t[key] * scale) if "wall" in t
-                else "fails", "-"]
-    return [fmt.format(b[key] * scale), fmt.format(t[key] * scale), f"{t[key] / b[key]:.3f}"]
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", default=BASELINE, help="the commit to compare with (default %(default)s)")
-    parser.add_argument("--rounds", type=int, default=5, help="processes per tree, in turn (default %(default)s)")
-    parser.add_argument("--repeat", type=int, default=5, help="timed runs per process (default %(default)s)")
+    parser.add_argument("--pairs", type=int, default=40,
+                        help="timed runs per tree and mechanism, the trees in turn (default %(default)s)")
     parser.add_argument("--mechanisms", default=",".join(NAMES), help="comma-separated (default: all)")
     parser.add_argument("--instructions", action="store_true", help="also count each run's instructions (valgrind)")
     parser.add_argument("--rep-strings", action="store_true",
@@ -119,12 +138,14 @@ def main(argv=None):
                    capture_output=True)
     try:
         trees = {"baseline": tree, "this": ROOT}
-        for t in trees.values():
-            run_tree(t, names[:1], 0)                 # a cold kernel cache compiles here, untimed
-        best = {key: {} for key in trees}
-        for _ in range(args.rounds):
-            for key, t in trees.items():
-                merge(best[key], run_tree(t, names, args.repeat))
+        result = None
+        if args.pairs > 0:
+            processes = {key: TreeProcess(t) for key, t in trees.items()}
+            try:
+                result = paired(processes, names, args.pairs)
+            finally:
+                for p in processes.values():
+                    p.close()
         counts = {key: count_tree(t, names, scratch / f"ir-{key}", args.rep_strings) for key, t in trees.items()
                   } if args.instructions else None
         library = {key: count_library(t, names, scratch / f"lib-{key}", args.rep_strings) for key, t in
@@ -133,8 +154,8 @@ def main(argv=None):
         subprocess.run(["git", "worktree", "remove", "--force", str(tree)], cwd=ROOT, capture_output=True)
         shutil.rmtree(scratch, ignore_errors=True)
     print(f"baseline {base}, this tree {commit_of('HEAD')} (with its uncommitted changes, if any)")
-    if args.rounds > 0:
-        print_wall(best, names, args)
+    if result is not None:
+        print_wall(result, names, args)
     if counts is not None:
         print_instructions(counts, names, args)
     if library is not None:
@@ -143,25 +164,35 @@ def main(argv=None):
         report_library(library["baseline"], library["this"], names, TARGETS)
 
 
-def print_wall(best, names, args):
-    print(f"\nwall time: best of {args.rounds} x {args.repeat} runs\n")
-    head = ("mechanism", "model", "steps", "wall base", "this", "ratio", "cpu base", "this", "ratio", "target",
-            "newton base", "this", "factor base", "this")
+def print_wall(result, names, args):
+    print(f"\nwall time: {args.pairs} pairs of runs per mechanism, the two trees in turn\n")
+    head = ("mechanism", "model", "steps", "wall base", "this", "ratio", "quartiles", "cpu ratio", "quartiles",
+            "target", "newton base", "this", "factor base", "this")
     rows, failures = [], []
     for name in names:
-        b, t = best["baseline"][name], best["this"][name]
-        row = t if "wall" in t else b
-        rows.append([name, row.get("model", "?"), str(row.get("steps", "-"))] + columns(b, t, "wall", 1e3, "{:.2f}")
-                    + columns(b, t, "cpu", 1e3, "{:.2f}") + [f"{TARGETS[name]:.2f}" if name in TARGETS else ""]
-                    + [f"{r[k]:.2f}" if "wall" in r else "-" for k in ("newton", "factor") for r in (b, t)])
-        failures += [f"  {name} ({key}): {r['error']}" for key, r in (("baseline", b), ("this", t)) if "error" in r]
+        r = result[name]
+        b, t = r["baseline"], r["this"]
+        failures += [f"  {name} ({key}): {r[key]['error']}" for key in ("baseline", "this") if "error" in r[key]]
+        if "wall_ratio" not in r:
+            row = t if "error" not in t else b
+            rows.append([name, row.get("model", "?"), str(row.get("steps", "-"))]
+                        + [f"{x['wall'] * 1e3:.2f}" if "error" not in x else "fails" for x in (b, t)]
+                        + ["-"] * 4 + [f"{TARGETS[name]:.2f}" if name in TARGETS else ""]
+                        + [f"{x[k]:.2f}" if "error" not in x else "-" for k in ("newton", "factor") for x in (b, t)])
+            continue
+        (w, w1, w3), (c, c1, c3) = r["wall_ratio"], r["cpu_ratio"]
+        rows.append([name, t["model"], str(t["steps"]), f"{b['wall'] * 1e3:.2f}", f"{t['wall'] * 1e3:.2f}",
+                     f"{w:.3f}", f"{w1:.3f}-{w3:.3f}", f"{c:.3f}", f"{c1:.3f}-{c3:.3f}",
+                     f"{TARGETS[name]:.2f}" if name in TARGETS else ""]
+                    + [f"{x[k]:.2f}" for k in ("newton", "factor") for x in (b, t)])
     widths = [max(len(x) for x in col) for col in zip(head, *rows)]
     for line in [head] + rows:
         print("  ".join(x.ljust(w) if k < 2 else x.rjust(w) for k, (x, w) in enumerate(zip(line, widths))))
-    print("\nwall, cpu [ms]: Simulation.run of the default (construction excluded), its wall time and the CPU time "
-          "of its thread (which leaves out the waits for a core, but not the slowdown by a busy sibling on a shared "
-          "core: on a loaded machine both are inflated, not necessarily alike); newton, factor: "
-          "Newton iterations and factorizations of the iteration matrix per step of that run.")
+    print("\nwall [ms]: each tree's median Simulation.run of the default (construction excluded); ratio: the "
+          "median over the pairs of this tree's run over the baseline's run next to it, with the quartiles of "
+          "those ratios; cpu ratio: the same for the CPU time of the run's thread (it leaves out the waits for "
+          "a core, but not the slowdown by a busy sibling on a shared core); newton, factor: Newton iterations "
+          "and factorizations of the iteration matrix per step of that run.")
     if failures:
         print("failures:\n" + "\n".join(failures))
 
