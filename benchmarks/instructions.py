@@ -152,17 +152,21 @@ def callgrind_totals(out_file):
     return totals
 
 
+def compile_c(args, need):
+    """Compile with $CC (default cc) at -O2, or raise ``need`` (its {cc} filled in) with the compiler's complaint."""
+    cc = os.environ.get("CC", "cc")
+    built = subprocess.run([cc, "-O2"] + args, capture_output=True, text=True)
+    if built.returncode:
+        raise RuntimeError(f"{need.format(cc=cc)}: {built.stderr.strip()[-500:]}")
+
+
 def count_library(tree, names, scratch, rep_strings=False):
     """{name: {"ir": Ir of Simulation.run} or {"error": ...}} for one tree (the module's docstring)."""
     scratch.mkdir(parents=True)
     toggle = scratch / "toggle.so"
     (scratch / "toggle.c").write_text(TOGGLE_C)
-    cc = os.environ.get("CC", "cc")
-    built = subprocess.run([cc, "-O2", "-shared", "-fPIC", str(scratch / "toggle.c"), "-o", str(toggle)],
-                           capture_output=True, text=True)
-    if built.returncode:
-        raise RuntimeError(f"--library needs a C compiler ({cc}) and valgrind's valgrind/callgrind.h: "
-                           f"{built.stderr.strip()[-500:]}")
+    compile_c(["-shared", "-fPIC", str(scratch / "toggle.c"), "-o", str(toggle)],
+              "--library needs a C compiler ({cc}) and valgrind's valgrind/callgrind.h")
     env = dict(os.environ, PYTHONPATH=str(tree), PYTHONHASHSEED="0")
     if not rep_strings:
         env["GLIBC_TUNABLES"] = NO_REP_STRINGS
@@ -215,12 +219,8 @@ def count_tree(tree, names, scratch, rep_strings=False):
         raise RuntimeError(f"{tree}: {proc.stderr.strip()}")
     build = json.loads(proc.stdout.strip().splitlines()[-1])
     host = scratch / "native_host"
-    cc = os.environ.get("CC", "cc")
-    built = subprocess.run([cc, "-O2", f"-I{build['include']}", str(Path(tree, "tests", "c_host", "native_host.c")),
-                            "-o", str(host), "-ldl"], capture_output=True, text=True)
-    if built.returncode:
-        raise RuntimeError(f"--instructions needs a C compiler ({cc}) for the C host of {tree}: "
-                           f"{built.stderr.strip()[-500:]}")
+    compile_c([f"-I{build['include']}", str(Path(tree, "tests", "c_host", "native_host.c")), "-o", str(host), "-ldl"],
+              f"--instructions needs a C compiler ({{cc}}) for the C host of {tree}")
     out = {}
     for name, row in build["runs"].items():
         if "error" in row:

@@ -209,9 +209,9 @@ def print_instructions(counts, names, args):
           "instructions) and free of the machine's load; a wall time also pays for cache misses, branch "
           "mispredictions and the other jobs on the machine, so a ratio of wall times can differ from the ratio "
           "of instructions. The target (1.05) is the wall time's; on the instructions it is the part of it "
-          "that the machine's load cannot blur (the work), not the whole of it. The C host runs the FMUs' code (compiled for a baseline x86-64 CPU, without AVX) "
-          "rather than the library's (compiled for this CPU): the counts are of the same arithmetic, not of "
-          "the same instructions.")
+          "that the machine's load cannot blur (the work), not the whole of it. The C host runs the FMUs' code "
+          "(compiled for a baseline x86-64 CPU, without AVX) rather than the library's (compiled for this CPU): "
+          "the counts are of the same arithmetic, not of the same instructions.")
 
 
 def valgrind_version():

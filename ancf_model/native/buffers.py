@@ -28,8 +28,8 @@ SI (int64):
 W (float64) and WI (int64), scratch (nothing in them survives a call): the arrays of one generalized-alpha
 step (``ga_work``'s, in its order), the load jump's and the consistent initial accelerations' (A, pivots,
 right-hand side), a copy of S and SI taken at the start of a step (to restore on failure), the counters at
-the start of a call. Every block is linear in n: the matrices are bands (n x nb; the iteration matrix and its factors n x nf),
-G is sparse rows (m x I[H_GNNZ]).
+the start of a call. Every block is linear in n: the matrices are bands (n x nb; the iteration matrix and
+its factors n x nf), G is sparse rows (m x I[H_GNNZ]).
 """
 import numpy as np
 
@@ -77,37 +77,39 @@ def estimate_outputs(I):
 
 @njit
 def offsets(I):
-    """(X, dyn, hold, y, LU, len(S), pivots, counters, len(SI)): where the blocks of S and SI start (the
-    estimate blocks follow y, before LU)."""
+    """(X, dyn, hold, y, estimates, LU, len(S), pivots, counters, len(SI)): where the blocks of S and SI
+    start."""
     nz, m, n, nin, nout = dims(I)
     o_x = N_SCALARS
     o_dyn = o_x + 5 * nz + m
     o_hold = o_dyn + I[H_ND]
     o_y = o_hold + 3 * max(1, nin)
-    o_lu = o_y + nout + BLOCK * estimate_outputs(I)
+    o_est = o_y + nout
+    o_lu = o_est + BLOCK * estimate_outputs(I)
     nb, nf, gw = band_size(I)
-    return o_x, o_dyn, o_hold, o_y, o_lu, o_lu + nf * n, SI_HEADER, SI_HEADER + n, SI_HEADER + n + N_COUNTERS
+    o_piv = SI_HEADER
+    return o_x, o_dyn, o_hold, o_y, o_est, o_lu, o_lu + nf * n, o_piv, o_piv + n, o_piv + n + N_COUNTERS
 
 
 @njit
 def state_layout(I, header):
     """Write SI's header (``SI_HEADER`` slots) for the model I: the ABI version, the lengths and offsets."""
-    o_x, o_dyn, o_hold, o_y, o_lu, n_s, o_piv, o_cnt, n_si = offsets(I)
+    o_x, o_dyn, o_hold, o_y, o_est, o_lu, n_s, o_piv, o_cnt, n_si = offsets(I)
     header[SI_ABI] = ABI_VERSION
     header[SI_NS], header[SI_NSI] = n_s, n_si
     header[SI_X], header[SI_DYN], header[SI_HOLD], header[SI_Y], header[SI_LU] = o_x, o_dyn, o_hold, o_y, o_lu
     header[SI_PIV], header[SI_CNT] = o_piv, o_cnt
-    header[SI_EST] = o_y + dims(I)[4]
+    header[SI_EST] = o_est
 
 
 @njit
 def header_matches(I, SI):
     """Whether SI starts with the header ``state_layout`` writes for I: then every view of the state
     (``state_views``, ``estimate_blocks``) lies inside S and SI."""
-    o_x, o_dyn, o_hold, o_y, o_lu, n_s, o_piv, o_cnt, n_si = offsets(I)
+    o_x, o_dyn, o_hold, o_y, o_est, o_lu, n_s, o_piv, o_cnt, n_si = offsets(I)
     return (SI.shape[0] >= SI_HEADER and SI[SI_ABI] == ABI_VERSION and SI[SI_NS] == n_s and SI[SI_NSI] == n_si
             and SI[SI_X] == o_x and SI[SI_DYN] == o_dyn and SI[SI_HOLD] == o_hold and SI[SI_Y] == o_y
-            and SI[SI_LU] == o_lu and SI[SI_PIV] == o_piv and SI[SI_CNT] == o_cnt and SI[SI_EST] == o_y + dims(I)[4])
+            and SI[SI_LU] == o_lu and SI[SI_PIV] == o_piv and SI[SI_CNT] == o_cnt and SI[SI_EST] == o_est)
 
 
 @njit

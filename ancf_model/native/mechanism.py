@@ -78,7 +78,7 @@ def mechanism_lengths(F, I):
     if not _is_mechanism(F, I):
         return -1, -1, -1, -1, -1, -1
     nz, m, n, nin, nout = dims(I)
-    o_x, o_dyn, o_hold, o_y, o_lu, n_s, o_piv, o_cnt, n_si = offsets(I)
+    o_x, o_dyn, o_hold, o_y, o_est, o_lu, n_s, o_piv, o_cnt, n_si = offsets(I)
     n_w, n_wi = work_sizes(I, n_s, n_si)
     return n_s, n_si, n_w, n_wi, nin, nout
 
@@ -300,8 +300,7 @@ def mechanism_step(F, I, S, SI, W, WI, t, h, u, du, y, info):
         cnt0[k] = cnt[k]
     changed, sloped = _inputs_changed(I, dyn, u, du)
     _set_inputs(I, dyn, u, du, t0)
-    restart = I[H_NDRIVE] > 0 or (h > 0.0 and inputs_jumped(I, dyn, hold, t0))   # else steps 2, 3 do nothing
-    if restart and _start_interval(F, I, work, X, scal, dyn, hold, other, t0, h > 0.0, opts) != OK:
+    if _start_interval(F, I, work, X, scal, dyn, hold, other, t0, h > 0.0, opts) != OK:
         code = refuse(info, SINGULAR, MSG_INCONSISTENT, t0, 0.0, 0.0)     # a drive's restart
         return _restore(S, SI, s_copy, si_copy, cnt, cnt0, info, code)
     if h > 0.0:
