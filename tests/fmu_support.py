@@ -41,6 +41,11 @@ SU_OUT = ("tip_transverse_deflection", "tip_longitudinal_deflection", "midpoint_
 
 _BUILT = {}
 
+#: the slider-crank plant of the co-simulation loop tests (a coarse Model B, 4 rod elements, 2 ms steps, the
+#: configuration model = "auto" picks at accuracy 0.03), pinned so that those tests do not follow the selection
+COARSE_PLANT = dict(model="B", formulation="cma_average_strain", rod_elements=4, rod_modes=0, crank_elements=1,
+                    h_max=2e-3, rho_inf=0.7)
+
 
 def built_fmus(tmp_path_factory, runtime="auto"):
     """(dest, {name: path} of the mechanisms): the FMUs (and the SSP) and short cross-check files of the

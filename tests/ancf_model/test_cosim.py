@@ -62,17 +62,12 @@ def test_the_monolithic_controller_is_a_zero_order_hold_of_its_samples():
 
 
 # ----------------------------------------------------------------------------- the controller FMU
-from fmu_support import FMI_ERROR, Instance, built_fmus  # noqa: E402
+from fmu_support import COARSE_PLANT, FMI_ERROR, Instance, built_fmus  # noqa: E402
 
 from ancf_model.control import SPEED_CONTROL_DEFAULTS, speed_controller  # noqa: E402
 from ancf_model.cosim import (CoSimulationError, VariableStep, monolithic, revolution_mean,  # noqa: E402
                               settling, speed_loop, vibration)
 from ancf_model.cosim.loops import plant_defaults  # noqa: E402
-
-#: the plant the loop-failure tests below were set up on (a coarse Model B, 2 ms steps: what model = "auto"
-#: chose at accuracy 0.03 before the selection's load family); pinned, so that they do not follow the selection
-COARSE_PLANT = dict(model="B", formulation="cma_average_strain", rod_elements=4, rod_modes=0, crank_elements=1,
-                    h_max=2e-3, rho_inf=0.7)
 
 
 @pytest.fixture(scope="module")

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from fmu_support import built_fmus
+from fmu_support import COARSE_PLANT, built_fmus
 
 from ancf_model.control import SPEED_CONTROL_DEFAULTS
 from ancf_model.cosim import CoSimulationError, monolithic, speed_loop, vibration
@@ -91,12 +91,6 @@ def test_the_linearised_plant_has_the_rigid_slider_crank_inertia():
     assert w[0] == 0.0 and np.allclose(b, c, rtol=1e-9, atol=1e-9)          # collocated
     assert abs(1.0 / (b[0] * c[0]) - rho_a * (r ** 3 + L * r * r) / 3) < 1e-6 * rho_a * r ** 3
     assert 2 * math.pi * 5 < w[1] < 2 * math.pi * 9                             # the rod's first mode, 7.4 Hz
-
-
-#: the plant these loop studies were set up on (a coarse Model B, 2 ms steps: what model = "auto" chose at
-#: accuracy 0.03 before the selection's load family); pinned, so that they do not follow the selection
-COARSE_PLANT = dict(model="B", formulation="cma_average_strain", rod_elements=4, rod_modes=0, crank_elements=1,
-                    h_max=2e-3, rho_inf=0.7)
 
 
 def test_the_linear_loop_predicts_where_gauss_seidel_breaks():
