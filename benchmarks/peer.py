@@ -42,7 +42,7 @@ Timing (wall clock, ``time.perf_counter``):
 Column "it / LU": per step, the Newton iterations and the factorizations of the iteration matrix (ours),
 or the Newton iterations and the Jacobian computations (exudyn, its modified Newton).
 For each level: the cheapest configuration of each code that reaches it, and the ratio of the wall
-times, ours / exudyn (the target: below 0.3). Our configurations are the lists ``OURS`` below:
+times, ours / exudyn, against its target (``TARGETS``). Our configurations are the lists ``OURS`` below:
 add lines there (they are not tuned to any version of our code). exudyn's are ``EXUDYN``: meshes x steps x
 Newton tolerances 1e-8 (exudyn's default relative tolerance), 1e-6 and 1e-4 (relative, and the same fraction
 of the mechanism's characteristic force as the absolute one): a looser tolerance is a user's choice that
@@ -87,6 +87,20 @@ def case_of(name):
 
 
 CASES = {name: case_of(name) for name in LEVELS}
+
+#: the targets of the ratio ours / exudyn at each (mechanism, level, torque law); the compiled law's for the
+#: spin-up (its hub angle is prescribed); and of our Python law's time over our compiled law's
+TARGETS = {("slider-crank", 0.03, "compiled"): 0.2, ("slider-crank", 0.01, "compiled"): 0.1,
+           ("slider-crank", 0.03, "Python"): 0.5, ("slider-crank", 0.01, "Python"): 0.3,
+           ("spin-up-simo", 0.01, "compiled"): 0.05, ("spin-up-simo", 0.001, "compiled"): 0.05}
+PYTHON_OVER_COMPILED = 1.5
+
+
+def verdict(ratio, target):
+    """The target and whether the ratio meets it, for a printed line."""
+    if not np.isfinite(ratio):
+        return f"(target: at most {target:g}; not measured)"
+    return f"(target: at most {target:g}: {'met' if ratio <= target else 'not met'})"
 
 
 @dataclass(frozen=True)
@@ -340,7 +354,8 @@ def benchmark(name, quick, repeats, log):
                                    f"{b.config.label():46} {b.time:8.4f} s  (error {100 * b.error:.3f} %)"))
         ratio = (best["ours"].time / best["exudyn"].time if best["ours"] is not None and best["exudyn"] is not None
                  else np.nan)
-        print(f"  ratio of wall times ours / exudyn: {ratio:.2f}   (target: below 0.3)")
+        target = TARGETS[(name, level, "compiled")]
+        print(f"  ratio of wall times ours / exudyn: {ratio:.2f}   {verdict(ratio, target)}")
         summary.append((name, level, best, ratio))
         if name == "slider-crank" and best["ours"] is not None and best["exudyn"] is not None:
             user_function_rows(name, level, best, case, ref)
@@ -367,10 +382,11 @@ def user_function_rows(name, level, best, case, ref, repeats=5):
         print(f"    {key[0]:6} {key[1]:8} law  {min(times[key]):8.4f} s  (error {100 * errors[key]:.3f} %)")
     for law in ("compiled", "Python"):
         ratio = min(times[("ours", law)]) / min(times[("exudyn", law)])
-        print(f"    ratio ours / exudyn, {law} law: {ratio:.2f}")
+        print(f"    ratio ours / exudyn, {law} law: {ratio:.2f}   {verdict(ratio, TARGETS[(name, level, law)])}")
         USER_FUNCTION_SUMMARY.append((name, level, law, min(times[("ours", law)]), min(times[("exudyn", law)]),
                                       ratio))
-    print(f"    ours, Python law / compiled law: {min(times[('ours', 'Python')]) / min(times[('ours', 'compiled')]):.2f}")
+    slower = min(times[("ours", "Python")]) / min(times[("ours", "compiled")])
+    print(f"    ours, Python law / compiled law: {slower:.2f}   {verdict(slower, PYTHON_OVER_COMPILED)}")
 
 
 USER_FUNCTION_SUMMARY = []
@@ -457,10 +473,11 @@ def main(argv=None):
         for name, level, best, ratio in summary:
             times = "  ".join(f"{code} {best[code].time:.4f} s" if best[code] is not None else f"{code} -"
                               for code in ("ours", "exudyn"))
-            print(f"  {name:13} {100 * level:5g} %   {times:40}  ratio {ratio:6.2f}")
+            print(f"  {name:13} {100 * level:5g} %   {times:40}  ratio {ratio:6.2f}  "
+                  f"{verdict(ratio, TARGETS[(name, level, 'compiled')])}")
         for name, level, law, ours, exu, ratio in USER_FUNCTION_SUMMARY:
             print(f"  {name:13} {100 * level:5g} %   ours {ours:.4f} s  exudyn {exu:.4f} s, {law} law, best of 5"
-                  f"  ratio {ratio:6.2f}")
+                  f"  ratio {ratio:6.2f}  {verdict(ratio, TARGETS[(name, level, law)])}")
     print(f"\n(benchmarks/peer.py ran {time.perf_counter() - start:.0f} s; load average at the start "
           f"{load[0]:.2f}, at the end {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores)")
 
