@@ -14,11 +14,14 @@ COMMUNICATION = 1.6e-3
 LAW = crank_torque_law(amplitude=0.02)
 
 
-def _held_torque_run(h_max, t_end=1.6, **options):
-    """Model D with 3 crank and 4 rod elements (3 modes), the torque held over 1.6 ms communication steps
+#: the mechanism of the held-torque runs: Model D with 3 crank and 4 rod elements (3 modes)
+MODEL_D = dict(model="D", crank_elements=3, rod_elements=4, rod_modes=3)
+
+
+def _held_torque_run(h_max, t_end=1.6, mechanism=MODEL_D, **options):
+    """The slider-crank (``mechanism``: its arguments), the torque held over 1.6 ms communication steps
     (plus one ending at the cut, an input event): (outputs at every point, simulation, failure message)."""
-    system = MECHANISMS["slider-crank"](model="D", crank_elements=3, rod_elements=4, rod_modes=3,
-                                        crank_torque="input")
+    system = MECHANISMS["slider-crank"](**mechanism, crank_torque="input")
     sim = Simulation(system, h_max=h_max, **options)
     assert sim.native
     n = int(round(t_end / COMMUNICATION))
@@ -147,6 +150,27 @@ def test_the_run_across_the_torque_cut_is_second_order_with_breakpoints():
         errors = np.array([np.abs(run(h, breakpoints) - reference) for h in (2e-3, 1e-3, 5e-4)])
         orders = np.log2(errors[:-1] / errors[1:])
         assert np.all(np.abs(orders - order) < 0.15), (breakpoints, orders)
+
+
+def test_a_torque_held_over_each_communication_step_keeps_second_order():
+    """Model E (4 rod elements, 1 crank element, Rayleigh damping beta 1e-4 s so that the steps resolve
+    every mode) under the paper's law at twice its torque, held over each 1.6 ms step: the held torque jumps
+    at every communication point (and at the cut). Each jump restarts the step from the accelerations of the
+    new torque, so the run keeps the method's second order against a run at 1/32 of the step; a step
+    started from the old torque's accelerations would make every jump first order (the whole run about
+    order 1)."""
+    mech = dict(model="E", crank_elements=1, rod_elements=4, crank_damping=1e-4, rod_damping=1e-4)
+    rows, sim, message = _held_torque_run(1.25e-5, 0.8, mech)
+    assert not message, message
+    reference = rows, list(sim.outputs())
+    errors = []
+    for h in (4e-4, 2e-4, 1e-4):
+        rows, _, message = _held_torque_run(h, 0.8, mech)
+        assert not message, message
+        errors.append(list(_errors(rows, reference).values()))
+    errors = np.array(errors)
+    orders = np.log2(errors[:-1] / errors[1:])
+    assert np.all(np.abs(orders - 2.0) < 0.2), orders
 
 
 def test_the_hub_drive_torque_converges_as_the_deflection_does():
