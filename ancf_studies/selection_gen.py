@@ -273,6 +273,7 @@ def add_arguments(p):
     sub.add_parser("holding", help="the error of holding the input (docs/selection/family/holding.csv)")
     sub.add_parser("family-table", help="ancf_model/selection_table.py from the load family's rows")
     sub.add_parser("family-page", help="docs/selection/family.md and its charts")
+    sub.add_parser("convergence", help="docs/selection/convergence.md: how the SliderCrank rows converge")
     s = sub.add_parser("select", help="print the cheapest configuration meeting a tolerance")
     s.add_argument("mechanism")
     s.add_argument("output", nargs="+")
@@ -302,6 +303,9 @@ def command(args, log):
     elif args.selection_command == "family-page":
         from . import selection_page
         print(f"wrote {selection_page.write_page()}")
+    elif args.selection_command == "convergence":
+        from . import selection_convergence
+        print(f"wrote {selection_convergence.write_page(log=log)}")
     else:
         if args.fmu:
             sel = fmu_selection(args.mechanism, args.tolerance)
