@@ -103,8 +103,8 @@ def _grid_lines():
 
 
 def _reference_lines(datas):
-    """Per load: the error of the grid's finest mesh at its smallest step against the reference (half the
-    reference's elements): what the reference itself may be off by, at most about as much."""
+    """Per load: the error of the grid's finest mesh at its smallest step against the reference (the
+    reference's own error is measured apart: ``selection_convergence``)."""
     lines = ["| FMU | load | split | finest configuration | its error against the reference |", "|---|---|---|---|---|"]
     for name, data in datas.items():
         finest = max(data.errors, key=lambda k: (k[1] == GRIDS[name].reference[0], k[2], -k[6]))
@@ -182,7 +182,10 @@ def write_page(path=PAGE, directory=FAMILY_DIR):
              "", "## The grid", ""] + _grid_lines() + [
              "", "### How converged the references are", "",
              "The grid's finest mesh of the reference's formulation at its smallest step, against the reference "
-             "(twice its elements): an accuracy much below this cannot be verified on that load.", ""]
+             "(twice the flexible body's elements at a smaller step; SliderCrank's keeps the model's crank mesh): "
+             "an accuracy much below this cannot be verified on that load. How converged the reference itself "
+             "is (its crank mesh and step refined too), and why the undamped slider-crank converges slowly "
+             "under step-like loads: [convergence.md](convergence.md).", ""]
     lines += _reference_lines(datas) + [
              "", "## The margin", "",
              "At an accuracy level L the margin m(L) is learned by leaving one training load out at a time: for "
