@@ -11,8 +11,9 @@ the run of the difference at the communication points over the peak):
 * the family's reference (``selection_family.GRIDS``: 32 rod elements, the crank at the model's 3) against
   itself with twice the crank's elements, half the step, and both with twice the rod's elements.
 
-All of it for the paper's undamped model and with a small Rayleigh damping of both links (``DAMPINGS``),
-which leaves every mode the steps resolve almost as it is and takes the energy out of the fast ones.
+All of it for the paper's undamped model and with a small Rayleigh damping of both links (``DAMPINGS``: a
+damping ratio beta w / 2 growing with the frequency w), which takes the energy out of the fast modes and
+changes the response itself (measured too).
 
     python -m ancf_studies selection convergence
 """
@@ -21,13 +22,11 @@ from __future__ import annotations
 import math
 import os
 
-import numpy as np
-
 from .errors import relative_error
 from .load_family import family
 from .provenance import provenance_markdown
-from .selection_family import FMU_STEP, GRIDS, RHO_INF, _crank
-from .selection_gen import ROOT, fmu_run
+from .selection_family import FMU_STEP, GRIDS, RHO_INF, _crank, cached_run, checked, run_load
+from .selection_gen import ROOT
 
 PAGE = os.path.join(ROOT, "docs", "selection", "convergence.md")
 CACHE_DIR = os.path.join(ROOT, "results", "reference_cache", "convergence")
@@ -50,17 +49,10 @@ def _reference_spec():
 
 def run(label, rod, crank, h, beta):
     """The FMU's run of one load (Model E, ``rod``/``crank`` elements, step h, damping beta), cached."""
-    key = f"{label}_{rod}_{crank}_h{h:g}_b{beta:g}"
-    path = os.path.join(CACHE_DIR, "".join(c if c.isalnum() or c in "._-" else "_" for c in key) + ".npy")
-    if os.path.isfile(path):
-        return np.load(path)
     load = next(ld for ld in family(NAME) if ld.label == label)
-    result, _, _ = fmu_run(NAME, FMU_STEP, "held", model="E", formulation="pinned_frame", elements=rod, modes=0,
-                           crank_elements=crank, h_max=h, rho_inf=RHO_INF, t_end=GRIDS[NAME].t_end,
-                           crank_torque=load.torque, rod_damping=beta, crank_damping=beta)
-    os.makedirs(CACHE_DIR, exist_ok=True)
-    np.save(path, result)
-    return result
+    return cached_run(CACHE_DIR, f"{label}_{rod}_{crank}_h{h:g}_b{beta:g}", lambda: checked(
+        run_load(NAME, load, "pinned_frame", rod, 0, h, GRIDS[NAME], crank_elements=crank, rod_damping=beta,
+                 crank_damping=beta), f"{label} at {rod}/{crank} elements, h {h:g}, beta {beta:g}"))
 
 
 def _d(a, b):
@@ -127,7 +119,7 @@ def write_page(path=PAGE, log=None):
              "amplitude and phase for the whole run, so the order in h stays far below the method's 2 over "
              "the steps measured and the meshes converge slowly (the crank's too, which the family's "
              "reference does not refine). With the damping (which changes the response itself: the last row "
-             "of each reference table) the same runs converge at second order in h.", ""]
+             "of each damped reference table) the same runs converge at second order in h.", ""]
     measured = {(beta, label): measure(label, beta, log) for beta in DAMPINGS for label in LOADS}
     lines += ["## Summary", "",
               f"| load | damping beta [s] | h {us(TIME_STEPS[0])} vs {us(TIME_STEPS[1])} | time order, last | "

@@ -87,19 +87,22 @@ def _crank(name, formulation, modes):
     return mechanism(name).models[letter]["crank"][0]
 
 
-def run_load(name, load, formulation, elements, modes, h, grid, fmu_step=FMU_STEP):
+def run_load(name, load, formulation, elements, modes, h, grid, fmu_step=FMU_STEP, crank_elements=None,
+             **params):
     """(result, CPU time, status) of one configuration on one load (SliderCrank: the torque held over
-    ``fmu_step``)."""
+    ``fmu_step``; its crank at ``crank_elements``, default the model's). ``params``: more of the
+    mechanism's arguments (e.g. a damping)."""
     letter = model_letter(formulation, modes)
     try:
         if name == "slider-crank":
+            crank = _crank(name, formulation, modes) if crank_elements is None else crank_elements
             result, _, cpu = fmu_run(name, fmu_step, "held", model=letter, formulation=formulation,
-                                     elements=elements, modes=modes, crank_elements=_crank(name, formulation, modes),
+                                     elements=elements, modes=modes, crank_elements=crank,
                                      h_max=min(h, fmu_step), rho_inf=RHO_INF, t_end=grid.t_end,
-                                     crank_torque=load.torque)
+                                     crank_torque=load.torque, **params)
             return result, cpu, "ok"
         result, _, rec = run(name, letter, t_end=grid.t_end, dt_out=grid.dt_out, h_max=h, rho_inf=RHO_INF,
-                             elements=elements, modes=modes, formulation=formulation, **load.kwargs)
+                             elements=elements, modes=modes, formulation=formulation, **load.kwargs, **params)
         return result, rec["cpu_time"], rec["status"]
     except (RuntimeError, ValueError, np.linalg.LinAlgError) as exc:
         return None, math.nan, f"failed: {exc}"
@@ -112,15 +115,26 @@ def reference(name, load, grid=None, fmu_step=FMU_STEP, spec=None):
     grid = GRIDS[name] if grid is None else grid
     formulation, elements, modes, h = grid.reference if spec is None else spec
     step = f"_dt{fmu_step:g}" if name == "slider-crank" else f"_out{grid.dt_out:g}"
-    key = f"{name}_{load.label}_{formulation}{elements}_{modes}_h{h:g}_t{grid.t_end:g}{step}".replace(" ", "_")
-    key = "".join(c if c.isalnum() or c in "._-" else "_" for c in key)
-    path = os.path.join(CACHE_DIR, key + ".npy")
+    key = f"{name}_{load.label}_{formulation}{elements}_{modes}_h{h:g}_t{grid.t_end:g}{step}"
+    return cached_run(CACHE_DIR, key, lambda: checked(run_load(name, load, formulation, elements, modes, h, grid,
+                                                               fmu_step), f"reference of {name} on {load.label!r}"))
+
+
+def checked(measured, what):
+    """The result of ``run_load``'s (result, CPU time, status); RuntimeError naming ``what`` if it failed."""
+    result, _, status = measured
+    if result is None or status != "ok":
+        raise RuntimeError(f"{what} failed: {status}")
+    return result
+
+
+def cached_run(directory, key, compute):
+    """The result array saved under ``directory`` for ``key`` (made a file name), else ``compute()``, saved."""
+    path = os.path.join(directory, "".join(c if c.isalnum() or c in "._-" else "_" for c in key) + ".npy")
     if os.path.isfile(path):
         return np.load(path)
-    result, _, status = run_load(name, load, formulation, elements, modes, h, grid, fmu_step)
-    if result is None or status != "ok":
-        raise RuntimeError(f"reference of {name} on {load.label!r} failed: {status}")
-    os.makedirs(CACHE_DIR, exist_ok=True)
+    result = compute()
+    os.makedirs(directory, exist_ok=True)
     np.save(path, result)
     return result
 
