@@ -19,8 +19,8 @@ SLENDERNESS = (10.0, 1e5)
 
 #: What a model needs per coordinate at its peak (n = coordinates plus multipliers), bounded from above:
 #: every array of the integrator is linear in n (the iteration matrix, its factors, the stiffness, damping,
-#: constraint-Hessian and load-jump matrices as bands of 2 kl + ku + 1 rows, the vectors, the model's F and I,
-#: the native state and its scratch), and so are the builder's Python objects. The bound holds for the
+#: constraint-Hessian and load-jump matrices as bands of at most 2 kl + ku + 1 columns, the vectors, the
+#: model's F and I, the native state and its scratch), and so are the builder's Python objects. The bound holds for the
 #: beams of the mechanisms here (the band grows with the modes per element).
 BYTES_PER_COORDINATE = 64 * 1024
 

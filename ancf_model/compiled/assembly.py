@@ -37,7 +37,7 @@ from .layout import (BODY_W, CON_W, CTRL_W, EL_W, H_BODY, H_CON, H_CTRL, H_DAMPE
                      H_KB, H_KL, H_KU, H_LAW, H_LOAD, H_N1, H_N2, H_NBODY, H_NCTRL, H_NDMAX, H_NEL, H_NGMAX, H_NIN,
                      H_NLOAD, H_NM, H_NQ, H_NVMAX, H_NZ, H_PERM, H_QFIX, H_SCALE, H_ZIDX, H_GCOL, H_GNNZ, LAW_W,
                      LOAD_W)
-from .linalg import band_zero
+from .linalg import band_columns, band_index, band_zero
 from .views import shaped
 
 
@@ -102,8 +102,9 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
     docstring) at (z, v, t). V = views(F, I), Wk = work(I)."""
     nz = I[H_NZ]
     oz = I[H_ZIDX]
-    pos = I[I[H_PERM]:I[H_PERM] + nz + I[H_NM]]
-    kl = I[H_KL]
+    n_rows, kl = nz + I[H_NM], I[H_KL]
+    pos = I[I[H_PERM]:I[H_PERM] + n_rows]
+    w = band_columns(n_rows, kl, I[H_KU])
     KA, KB, N1, N2, GW, dyn = V
     q, qd, e, Qe, f, Km, km, W, zi = Wk[0], Wk[1], Wk[2], Wk[3], Wk[4], Wk[5], Wk[6], Wk[7], Wk[8]
     full_coordinates(F, I, z, q)
@@ -149,10 +150,10 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
                 for j in range(nd):
                     b = zi[j]
                     if b >= 0:
-                        pb = pos[b]
-                        K[pa, kl + pb - pa] += Km[i, j]
+                        c = band_index(pa, pos[b], n_rows, kl, w)
+                        K[pa, c] += Km[i, j]
                         if beta > 0.0:
-                            D[pa, kl + pb - pa] += beta * Km[i, j]
+                            D[pa, c] += beta * Km[i, j]
     add_loads(F, I, dyn, q, t, Q, K, f, km, tangent)
 
 
@@ -161,8 +162,9 @@ def add_loads(F, I, dyn, q, t, Q, K, f, km, tangent):
     """Add the applied loads at absolute coordinates q and time t to Q (and, if ``tangent``, their
     stiffness to K, band storage)."""
     oz = I[H_ZIDX]
-    pos = I[I[H_PERM]:I[H_PERM] + I[H_NZ] + I[H_NM]]
-    kl = I[H_KL]
+    n_rows, kl = I[H_NZ] + I[H_NM], I[H_KL]
+    pos = I[I[H_PERM]:I[H_PERM] + n_rows]
+    w = band_columns(n_rows, kl, I[H_KU])
     factor = dyn[I[H_SCALE]]
     for ld in range(I[H_NLOAD]):
         row = I[H_LOAD] + LOAD_W * ld
@@ -182,7 +184,7 @@ def add_loads(F, I, dyn, q, t, Q, K, f, km, tangent):
                 for j in range(n):
                     b = I[oz + idx[j]]
                     if b >= 0:
-                        K[pos[a], kl + pos[b] - pos[a]] -= factor * km[i, j]
+                        K[pos[a], band_index(pos[a], pos[b], n_rows, kl, w)] -= factor * km[i, j]
 
 
 @njit
@@ -205,8 +207,9 @@ def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
     oz = I[H_ZIDX]
     gw = I[H_GNNZ]
     og = I[H_GCOL]
-    pos = I[I[H_PERM]:I[H_PERM] + I[H_NZ] + m]
-    kl = I[H_KL]
+    n_rows, kl = I[H_NZ] + m, I[H_KL]
+    pos = I[I[H_PERM]:I[H_PERM] + n_rows]
+    w = band_columns(n_rows, kl, I[H_KU])
     dyn = V[5]
     q, qd, g, Hr, drive = Wk[0], Wk[1], Wk[4], Wk[6], Wk[9]
     full_coordinates(F, I, z, q)
@@ -244,7 +247,7 @@ def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma)
                 for j in range(n):
                     b = I[oz + idx[j]]
                     if b >= 0:
-                        H[pa, kl + pos[b] - pa] += lam[r] * Hr[i, j]
+                        H[pa, band_index(pa, pos[b], n_rows, kl, w)] += lam[r] * Hr[i, j]
 
 
 @njit

@@ -35,7 +35,7 @@ Tables (one row each, ``*_W`` ints wide, in ``I``; "F@" marks an offset into ``F
   band        I@pos: where each row of the Newton iteration matrix [[M, K], G^T; G, 0] goes in the order
               (reverse Cuthill-McKee) that narrows its band; kl, ku: the band in that order (``linalg``).
               The stiffness, damping and constraint-Hessian matrices and the iteration matrix are stored
-              in that order as bands ((nz + m) x ``linalg.band_rows(kl, ku)``); nothing is n x n
+              in that order as bands ((nz + m) x ``linalg.band_columns(nz + m, kl, ku)``); nothing is n x n
   breakpoints F@ the times where a law's value or a derivative jumps, ascending (``TimeLaw.breakpoints``)
   options     F@ the integrator options (generalized_alpha.method's O_* slots; a native plan only)
   outputs     I@ the output table (System._tables: rows code, law, @idx, n_idx, @data, n_data, offsets

@@ -4,17 +4,19 @@ The iteration matrices here are reused for many solves (modified Newton), so the
 travel with the integrator state). A chain of beam elements couples only neighbouring coordinates: with
 ``kl`` sub- and ``ku`` super-diagonals, elimination touches only the band (rows k..k+kl, columns
 k..k+kl+ku, which holds every fill-in of partial pivoting), so a factorization costs O(n kl (kl + ku))
-and its storage O(n (2 kl + ku + 1)). The storage is by rows: A[i, j] sits in AB[i, kl + j - i], AB of
-shape (n, band_rows(kl, ku)), so that the elimination's and the solve's inner loops run along contiguous
-memory (LAPACK's gbtrf layout, transposed); row i holds columns i - kl .. i + kl + ku, the last kl of them
-for the fill-in; the multipliers of column k stay in column k, and the solve applies the row interchanges
-as it goes.
+and its storage O(n (2 kl + ku + 1)). The storage is by rows, w = ``band_columns(n, kl, ku)`` =
+min(n, 2 kl + ku + 1) columns of them: row i holds the columns band_first(i) .. band_first(i) + w - 1 of
+the matrix, band_first(i) = i - kl clipped to 0 .. n - w (A[i, j] sits in AB[i, j - band_first(i)]), so
+that the elimination's and the solve's inner loops run along contiguous memory (LAPACK's gbtrf layout,
+transposed), every stored column lies inside the matrix, and a small matrix whose band covers it is
+stored dense (w = n, band_first = 0). Each row holds its columns i - kl .. i + kl + ku that lie in the
+matrix (the last kl of them for the fill-in); the multipliers of column k stay in column k, and the solve
+applies the row interchanges as it goes.
 An iteration matrix and its factors carry one column more (``factor_columns``): the matrix's diagonal.
 ``kl = ku = n - 1`` is the dense case. A singular or non-finite matrix is a status, never an exception.
 The arithmetic is the dense band-limited elimination's, operation for operation (the same bits). The
-inner loops run over row slices (their start is >= 0 by the band's layout) and the column accesses use
-unsigned indices, so that the compiled loops neither check for negative indices nor are kept from
-vectorising by that check.
+loops index the storage directly with unsigned column indices (no row slices), so that the compiled
+loops neither make array views nor check for negative indices, which would keep them from vectorising.
 """
 import numpy as np
 
@@ -22,17 +24,30 @@ from .jit import njit
 
 
 @njit(inline='always')
-def band_rows(kl, ku):
-    """The rows of the band storage of a matrix with kl sub- and ku super-diagonals (fill-in included)."""
-    return 2 * kl + ku + 1
+def band_columns(n, kl, ku):
+    """The columns of the band storage of an n x n matrix with kl sub- and ku super-diagonals (fill-in
+    included): 2 kl + ku + 1, at most n."""
+    return min(n, 2 * kl + ku + 1)
 
 
 @njit(inline='always')
-def factor_columns(kl, ku):
-    """The columns of the storage of an iteration matrix and its factors: the band's (``band_rows``) and one
-    more, which holds the matrix's diagonal as it was before factoring (``lu_factor`` and ``lu_solve`` never
-    touch it; it stays with the row, whatever the pivoting)."""
-    return band_rows(kl, ku) + 1
+def factor_columns(n, kl, ku):
+    """The columns of the storage of an iteration matrix and its factors: the band's (``band_columns``) and
+    one more, which holds the matrix's diagonal as it was before factoring (``lu_factor`` and ``lu_solve``
+    never touch it; it stays with the row, whatever the pivoting)."""
+    return band_columns(n, kl, ku) + 1
+
+
+@njit(inline='always')
+def band_first(i, n, kl, w):
+    """The first column of the matrix that row i of its band storage (w columns) holds."""
+    return min(max(0, i - kl), n - w)
+
+
+@njit(inline='always')
+def band_index(i, j, n, kl, w):
+    """Where A[i, j] sits in row i of the band storage (w columns): AB[i, band_index(i, j, n, kl, w)]."""
+    return j - band_first(i, n, kl, w)
 
 
 @njit
@@ -44,16 +59,16 @@ def band_zero(AB):
 
 @njit
 def lu_factor(AB, piv, kl, ku):
-    """Factor the band matrix AB (n, band_rows(kl, ku) or more columns) in place. Returns False if it is
-    singular or not finite."""
+    """Factor the band matrix AB (n, band_columns(n, kl, ku) or more columns) in place. Returns False if it
+    is singular or not finite."""
     n = AB.shape[0]
+    w = band_columns(n, kl, ku)
     kv = kl + ku
     scale = 0.0
     for i in range(n):
-        j0 = max(0, i - kl)
-        row = AB[i, kl + j0 - i:kl + min(n, i + ku + 1) - i]      # columns j0 .. min(n, i + ku + 1) - 1
-        for c in range(row.shape[0]):
-            x = abs(row[c])
+        lo = band_first(i, n, kl, w)
+        for j in range(max(0, i - kl), min(n, i + ku + 1)):
+            x = abs(AB[i, np.uint64(j - lo)])
             if not x < np.inf:
                 return False
             if x > scale:
@@ -62,31 +77,33 @@ def lu_factor(AB, piv, kl, ku):
     for k in range(n):
         last_row = min(n - 1, k + kl)
         last_col = min(n - 1, k + kv)
+        ck = k - band_first(k, n, kl, w)                      # column k of row k
         p = k
-        big = abs(AB[k, kl])
+        cp = ck                                               # column k of row p
+        big = abs(AB[k, np.uint64(ck)])
         for i in range(k + 1, last_row + 1):
-            x = abs(AB[i, np.uint64(kl + k - i)])                 # column k of row i (>= 0: unsigned)
+            ci = k - band_first(i, n, kl, w)
+            x = abs(AB[np.uint64(i), np.uint64(ci)])
             if x > big:
                 big = x
                 p = i
+                cp = ci
         piv[k] = p
         if big <= tiny:
             return False
         width = last_col - k                                  # columns k + 1 .. last_col
         if p != k:
-            rk, rp = AB[k, kl:kl + width + 1], AB[p, kl + k - p:kl + k - p + width + 1]
             for c in range(width + 1):
-                rk[c], rp[c] = rp[c], rk[c]
-        inv = 1.0 / AB[k, kl]
-        rk = AB[k, kl + 1:kl + 1 + width]
+                u, v = np.uint64(ck + c), np.uint64(cp + c)
+                AB[k, u], AB[p, v] = AB[p, v], AB[k, u]
+        inv = 1.0 / AB[k, np.uint64(ck)]
         for i in range(k + 1, last_row + 1):
-            c = np.uint64(kl + k - i)
-            f = AB[i, c] * inv
-            AB[i, c] = f
+            ci = k - band_first(i, n, kl, w)
+            f = AB[np.uint64(i), np.uint64(ci)] * inv
+            AB[np.uint64(i), np.uint64(ci)] = f
             if f != 0.0:
-                ri = AB[i, kl + k + 1 - i:kl + k + 1 - i + width]
-                for c in range(width):
-                    ri[c] -= f * rk[c]
+                for c in range(1, width + 1):
+                    AB[np.uint64(i), np.uint64(ci + c)] -= f * AB[np.uint64(k), np.uint64(ck + c)]
     return True
 
 
@@ -94,6 +111,7 @@ def lu_factor(AB, piv, kl, ku):
 def lu_solve(AB, piv, b, x, kl, ku):
     """x = A^-1 b from the factors of ``lu_factor`` (b is not changed; x may not alias b)."""
     n = AB.shape[0]
+    w = band_columns(n, kl, ku)
     kv = kl + ku
     for i in range(n):
         x[i] = b[i]
@@ -103,15 +121,24 @@ def lu_solve(AB, piv, b, x, kl, ku):
             x[k], x[p] = x[p], x[k]
         xk = x[k]
         if xk != 0.0:
-            for i in range(k + 1, min(n, k + kl + 1)):
-                x[i] -= AB[i, np.uint64(kl + k - i)] * xk
+            # column k of rows k + 1 .. last - 1, by where their storage starts (band_first): 0, i - kl, n - w
+            last = min(n, k + kl + 1)
+            i = k + 1
+            while i < last and i <= kl:
+                x[np.uint64(i)] -= AB[np.uint64(i), np.uint64(k)] * xk
+                i += 1
+            while i < last and i - kl < n - w:
+                x[np.uint64(i)] -= AB[np.uint64(i), np.uint64(k + kl - i)] * xk
+                i += 1
+            while i < last:
+                x[np.uint64(i)] -= AB[np.uint64(i), np.uint64(k - n + w)] * xk
+                i += 1
     for i in range(n - 1, -1, -1):
         s = x[i]
-        width = min(n, i + kv + 1) - i - 1                    # columns i + 1 .. i + width
-        ri, xs = AB[i, kl + 1:kl + 1 + width], x[i + 1:i + 1 + width]
-        for c in range(width):
-            s -= ri[c] * xs[c]
-        x[i] = s / AB[i, kl]
+        ci = i - band_first(i, n, kl, w)                      # column i of row i
+        for c in range(min(n, i + kv + 1) - i - 1):          # columns i + 1 ..
+            s -= AB[np.uint64(i), np.uint64(ci + 1 + c)] * x[np.uint64(i + 1 + c)]
+        x[i] = s / AB[i, np.uint64(ci)]
 
 
 @njit
@@ -120,22 +147,26 @@ def band_from_dense(A, pos, kl, ku, AB):
     entries outside the band are dropped (the caller knows they are zero)."""
     band_zero(AB)
     n = A.shape[0]
+    w = band_columns(n, kl, ku)
     for i in range(n):
         for j in range(n):
             d = pos[i] - pos[j]
             if -ku <= d <= kl:
-                AB[pos[i], kl - d] = A[i, j]
+                AB[pos[i], band_index(pos[i], pos[j], n, kl, w)] = A[i, j]
 
 
 def band_to_dense(AB, pos, kl, ku, nz):
     """The leading nz x nz block of the matrix whose band storage (rows and columns at pos) is AB, dense in
     the natural order (for analysis from Python; O(nz^2) memory)."""
+    n = AB.shape[0]
+    w = band_columns(n, kl, ku)
     p = np.asarray(pos[:nz])
     d = p[:, None] - p[None, :]
     inside = (d >= -ku) & (d <= kl)
     out = np.zeros((nz, nz))
     i, j = np.nonzero(inside)
-    out[i, j] = AB[p[i], kl - d[i, j]]
+    first = np.minimum(np.maximum(0, p[i] - kl), n - w)
+    out[i, j] = AB[p[i], p[j] - first]
     return out
 
 

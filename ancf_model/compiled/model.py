@@ -16,7 +16,7 @@ from .layout import (BODY_W, CON_W, CTRL_W, DRIVE_W, EL_W, H_BODY, H_CTRL, H_NCT
                      H_N1, H_N2, H_NBODY, H_NCON, H_ND, H_NDMAX, H_NDRIVE, H_NEL, H_NGMAX, H_NIN, H_NLAW,
                      H_NLOAD, H_NM, H_NQ, H_NVMAX, H_NZ, H_OPTS, H_OUT, H_OUTF, H_PERM, H_QFIX, H_SCALE,
                      H_UNWRAP, H_ZIDX, H_NBRK, H_BRK, LAW_W, LOAD_W, Layout)
-from .linalg import adjacency, band_rows, band_to_dense, factor_columns, bandwidths, reverse_cuthill_mckee
+from .linalg import adjacency, band_columns, band_to_dense, factor_columns, bandwidths, reverse_cuthill_mckee
 
 
 class CompiledModel:
@@ -145,8 +145,8 @@ class CompiledModel:
             kl, ku = bandwidths(rows, cols)
         header[H_KL], header[H_KU], header[H_PERM] = kl, ku, L.ints(positions)
         self.band, self.positions = (kl, ku), positions
-        self.band_shape = (n, band_rows(kl, ku))
-        self.factor_shape = (n, factor_columns(kl, ku))      # the iteration matrix's, its diagonal included
+        self.band_shape = (n, band_columns(n, kl, ku))
+        self.factor_shape = (n, factor_columns(n, kl, ku))      # the iteration matrix's, its diagonal included
         self.F, self.I = L.finish(header)
         self.system = system
         self.nz, self.m, self.nq = nz, m, nq

@@ -14,7 +14,7 @@ conversions, and the info slots of its arguments), so that a C caller formats th
 ``snprintf(buf, n, text, info[a0], info[a1], ...)`` and Python with ``format_message(info)``: the same text.
 """
 
-ABI_VERSION = 6
+ABI_VERSION = 7
 FAMILY_MECHANISM, FAMILY_CONTROLLER = 1, 2
 FAMILIES = {"mechanism": FAMILY_MECHANISM, "controller": FAMILY_CONTROLLER}
 

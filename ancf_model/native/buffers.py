@@ -15,7 +15,7 @@ S (float64), the complete dynamic state (copying S and SI is a complete state):
     SI[SI_EST]    +n_e B    the estimate block of each error-estimate output (``error_estimate``: B =
                             error_estimate.BLOCK floats each, in the order of the outputs)
     SI[SI_LU]     +nf n     the LU factors of the Newton iteration matrix in band storage (``compiled.linalg``:
-                            n = nz + m rows of nf = 2 kl + ku + 2, the last the matrix's diagonal)
+                            n = nz + m rows of nf = min(n, 2 kl + ku + 1) + 1, the last the matrix's diagonal)
 
 SI (int64):
 
@@ -35,7 +35,7 @@ import numpy as np
 
 from ..compiled.jit import njit
 from ..compiled.layout import H_GNNZ, H_KL, H_KU, H_NCTRL, H_ND, H_NDMAX, H_NIN, H_NM, H_NOUT, H_NQ, H_NZ, H_OUT
-from ..compiled.linalg import band_rows, factor_columns
+from ..compiled.linalg import band_columns, factor_columns
 from ..compiled.views import shaped
 from ..drives import LAW_PARAMS
 from ..error_estimate import BLOCK
@@ -59,7 +59,8 @@ def dims(I):
 def band_size(I):
     """The columns of the band storage of K, D and H, of the iteration matrix and its factors (its diagonal
     included: ``linalg.factor_columns``), and the width of G's sparse rows."""
-    return band_rows(I[H_KL], I[H_KU]), factor_columns(I[H_KL], I[H_KU]), I[H_GNNZ]
+    n = I[H_NZ] + I[H_NM]
+    return band_columns(n, I[H_KL], I[H_KU]), factor_columns(n, I[H_KL], I[H_KU]), I[H_GNNZ]
 
 
 @njit

@@ -17,7 +17,7 @@
 
 #include "plan.h"
 
-#define NATIVE_ABI_VERSION 6
+#define NATIVE_ABI_VERSION 7
 /* info[INFO_WARNING] after a successful step: the template of a warning to log (0: none; abi.INFO_WARNING) */
 #define INFO_WARNING 22
 #define NATIVE_RAISED (-1000) /* the compiled code raised an exception: a defect, the instance is unusable */

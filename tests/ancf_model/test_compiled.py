@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ancf_model.compiled.linalg import band_from_dense, band_rows, lu_factor, lu_solve
+from ancf_model.compiled.linalg import band_columns, band_from_dense, lu_factor, lu_solve
 from ancf_model.drives import CrankTorqueLaw
 from ancf_model.mechanisms import slider_crank, spin_up
 from ancf_model.simulation import Simulation
@@ -88,13 +88,13 @@ def test_banded_lu_solves_like_dense(n, kl, ku):
     A[(i - j > kl) | (j - i > ku)] = 0.0
     b = rng.normal(size=n)
     natural = np.arange(n, dtype=np.int64)
-    LU, piv, x = np.empty((n, band_rows(kl, ku))), np.zeros(n, dtype=np.int64), np.empty(n)
+    LU, piv, x = np.empty((n, band_columns(n, kl, ku))), np.zeros(n, dtype=np.int64), np.empty(n)
     band_from_dense(A, natural, kl, ku, LU)
     assert lu_factor(LU, piv, kl, ku)
     lu_solve(LU, piv, b, x, kl, ku)
     assert np.abs(A @ x - b).max() < 1e-10 * np.abs(b).max() * np.linalg.cond(A) ** 0.5
     assert np.allclose(x, np.linalg.solve(A, b), rtol=1e-9, atol=1e-12)
-    assert not lu_factor(np.zeros((n, band_rows(kl, ku))), piv, kl, ku)      # singular: a status, not an exception
+    assert not lu_factor(np.zeros((n, band_columns(n, kl, ku))), piv, kl, ku)      # singular: a status, not an exception
 
 
 def test_iteration_matrix_band_of_the_mechanisms():

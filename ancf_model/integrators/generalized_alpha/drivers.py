@@ -11,7 +11,7 @@ import numpy as np
 from ...compiled import assembly
 from ...compiled.jit import njit
 from ...compiled.layout import H_BRK, H_DAMPED, H_GNNZ, H_INPUTS, H_KL, H_KU, H_NBRK, H_NCTRL, H_NIN, H_NM, H_NZ
-from ...compiled.linalg import band_rows, factor_columns
+from ...compiled.linalg import band_columns, factor_columns
 from ...drives import LAW_PARAMS
 from .method import (OK, H_MIN, IMPLAUSIBLE, PLAUSIBLE_STRAIN, O_HMAX, O_HMIN, O_ADAPTIVE, O_HFIXED, O_HALVINGS,
                     O_BREAK, S_T, S_HPREV, S_HASPREV, S_LUVALID, S_HNEXT, S_ERR, S_FAILT, S_FAILH, S_HCUR, S_RUN,
@@ -81,7 +81,7 @@ def ga_work(F, I, dyn):
     all linear in the size."""
     nz, m = I[H_NZ], I[H_NM]
     n = nz + m
-    nb, nf = band_rows(I[H_KL], I[H_KU]), factor_columns(I[H_KL], I[H_KU])
+    nb, nf = band_columns(n, I[H_KL], I[H_KU]), factor_columns(n, I[H_KL], I[H_KU])
     return (np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz), np.empty(nz),
             np.empty(nz), np.empty(nz), np.empty(nz), np.empty(m), np.empty(m),
             np.empty(nz), np.zeros((n, nb)), np.zeros((n, nb)), np.zeros((n, nb)),

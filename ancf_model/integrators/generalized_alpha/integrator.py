@@ -67,7 +67,7 @@ class GeneralizedAlpha(PythonDriver, Integrator):
         pos = self._model.positions if self._model is not None else np.arange(n, dtype=np.int64)
         self._sparse = (csr[0], csr[1], csr[2], kl, ku, pos)
         # the LU factors in band storage (``compiled.linalg``)
-        self._blank_lu = (np.zeros((n, factor_columns(kl, ku))), np.zeros(n, dtype=np.int64))
+        self._blank_lu = (np.zeros((n, factor_columns(n, kl, ku))), np.zeros(n, dtype=np.int64))
 
     def restart(self, state, v=None):
         new = super().restart(state, v)

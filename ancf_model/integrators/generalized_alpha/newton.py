@@ -6,7 +6,7 @@ import math
 import numpy as np
 
 from ...compiled.jit import njit
-from ...compiled.linalg import band_rows, band_zero, lu_factor, lu_solve
+from ...compiled.linalg import band_columns, band_index, lu_factor, lu_solve
 from .method import CONTINUE, CONVERGED, GROWING, REJECT, U_LAMBDA, U_RESIDUAL, U_V, U_Z
 
 
@@ -29,42 +29,40 @@ def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, pi
     in the band-narrowing order ``pos`` (natural index i sits at pos[i]), LU-factored in place. S, K, D
     and H are in band storage (``linalg``; S with its diagonal in the last column, ``factor_columns``), M
     as CSR rows, G as sparse rows (values G[r, k] on columns gcol[r, k], -1 padded). s = 0 leaves K out.
+    Each entry is summed in that order, M c_abar + s K first (one row at a time, in place).
     Returns False if singular or not finite."""
     nz = mptr.shape[0] - 1
-    m = S.shape[0] - nz
-    nb = band_rows(kl, ku)
-    band_zero(S)
+    n = S.shape[0]
+    m = n - nz
+    w = band_columns(n, kl, ku)
     for i in range(nz):
         pi = pos[i]
-        for p in range(mptr[i], mptr[i + 1]):
-            pj = pos[mcol[p]]
-            S[pi, kl + pj - pi] = c_abar * mval[p]
-    n = S.shape[0]
-    for r in range(n):
-        c0, c1 = max(0, kl - r), min(kl + ku + 1, kl + n - r)   # K's band of row r, inside the matrix
-        Sr = S[r, c0:c1]
         if s != 0.0:
-            Kr = K[r, c0:c1]
-            for c in range(c1 - c0):
-                Sr[c] += s * Kr[c]
+            for c in range(w):
+                S[pi, c] = 0.0 + s * K[pi, c]
+        else:
+            for c in range(w):
+                S[pi, c] = 0.0
+        for p in range(mptr[i], mptr[i + 1]):
+            S[pi, np.uint64(band_index(pi, pos[mcol[p]], n, kl, w))] += c_abar * mval[p]
         if constrained:
-            Hr = H[r, c0:c1]
-            for c in range(c1 - c0):
-                Sr[c] += s * Hr[c]
+            for c in range(w):
+                S[pi, c] += s * H[pi, c]
         if damped:
-            Dr = D[r, c0:c1]
-            for c in range(c1 - c0):
-                Sr[c] += gh * Dr[c]
+            for c in range(w):
+                S[pi, c] += gh * D[pi, c]
     for r in range(m):
         pr = pos[nz + r]
+        for c in range(w):
+            S[pr, c] = 0.0
         for k in range(gcol.shape[1]):
             j = gcol[r, k]
             if j >= 0:
                 pj = pos[j]
-                S[pr, kl + pj - pr] = G[r, k]
-                S[pj, kl + pr - pj] = G[r, k]
+                S[pr, np.uint64(band_index(pr, pj, n, kl, w))] = G[r, k]
+                S[pj, np.uint64(band_index(pj, pr, n, kl, w))] = G[r, k]
     for r in range(n):
-        S[r, nb] = S[r, kl]
+        S[r, w] = S[r, np.uint64(band_index(r, r, n, kl, w))]
     return lu_factor(S, piv, kl, ku)
 
 
