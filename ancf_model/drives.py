@@ -34,7 +34,7 @@ LAW_PARAMS = 16     # a speed controller needs 9 + filter stages (control.py)
 CONSTANT, INPUT, CRANK_TORQUE, COSINE_RAMP, SPIN_UP, HELD_SPEED, PYTHON, CONTROLLED, RAMP_STEP, SPIN_UP_SPEED = range(10)
 
 
-@njit
+@njit(refcounts=False)
 def python_law_value(p, t):
     """The value at t of a ``PythonLaw`` with parameter slots p (``callbacks``): the held value, or the last
     time's again, or the sampled table's entry at exactly t, or the function's (compiled, or a callback)."""
@@ -60,7 +60,7 @@ def python_law_value(p, t):
     return value
 
 
-@njit
+@njit(refcounts=False)
 def law_eval(code, p, t, deriv, inputs):
     """Value (deriv 0) or time derivative (1, 2) of law ``code`` with parameters ``p`` at time t.
 

@@ -32,7 +32,7 @@ def _axis_aligned(angle):
     return None
 
 
-@njit
+@njit(refcounts=False)
 def constraint_row(code, idx, data, drive, q, qd, g, H):
     """One constraint row of kind ``code`` on the coordinates ``idx``: returns (C, dC/dt, gamma) and
     writes the gradient dC/dq (on idx) into ``g`` and the Hessian d2C/dq2 into ``H``.

@@ -15,7 +15,7 @@ from .drives import as_law
 POINT_FORCE, NODAL_TORQUE, CONSTANT_VECTOR, HUB_TORQUE = range(4)
 
 
-@njit
+@njit(refcounts=False)
 def load_force(code, idx, data, m0, m1, q, f, k, tangent):
     """Generalised force ``f`` on the coordinates ``idx`` (and dQ/dq on them in ``k`` if ``tangent``)
     of a load of kind ``code`` with constant ``data`` and magnitudes m0, m1 at the current time."""

@@ -68,7 +68,7 @@ def work(I):
             np.empty((nd, nd)), np.empty(8 * nd + 16), np.empty(nd, dtype=np.int64), np.empty(3))
 
 
-@njit
+@njit(refcounts=False)
 def full_coordinates(F, I, z, q):
     """q = T z + q_fixed (Eq. 53 with the linear joints eliminated)."""
     o, oz = I[H_QFIX], I[H_ZIDX]
@@ -77,7 +77,7 @@ def full_coordinates(F, I, z, q):
         q[i] = z[k] if k >= 0 else F[o + i]
 
 
-@njit
+@njit(refcounts=False)
 def full_velocities(F, I, v, qd):
     oz = I[H_ZIDX]
     for i in range(I[H_NQ]):
@@ -85,7 +85,7 @@ def full_velocities(F, I, v, qd):
         qd[i] = v[k] if k >= 0 else 0.0
 
 
-@njit
+@njit(refcounts=False)
 def law_value(F, I, dyn, law, t, deriv):
     """Value (deriv 0) or time derivative (1, 2) of law number ``law`` at time t (its parameters in F, or in
     ``dyn`` for a law that changes during a run; the inputs from ``dyn``)."""
@@ -96,7 +96,7 @@ def law_value(F, I, dyn, law, t, deriv):
     return law_eval(I[row], p, t, deriv, dyn[oi:oi + 3 * max(1, I[H_NIN])])
 
 
-@njit
+@njit(refcounts=False)
 def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
     """Reduced forces Q (nz) and, if ``tangent``, the stiffness K and damping D (band storage, module
     docstring) at (z, v, t). V = views(F, I), Wk = work(I)."""
@@ -157,7 +157,7 @@ def assemble(F, I, V, Wk, z, v, t, Q, K, D, tangent):
     add_loads(F, I, dyn, q, t, Q, K, f, km, tangent)
 
 
-@njit
+@njit(refcounts=False)
 def add_loads(F, I, dyn, q, t, Q, K, f, km, tangent):
     """Add the applied loads at absolute coordinates q and time t to Q (and, if ``tangent``, their
     stiffness to K, band storage)."""
@@ -198,7 +198,7 @@ def applied_loads(F, I, V, Wk, z, t, Q):
     add_loads(F, I, V[5], q, t, Q, Wk[5], f, km, False)
 
 
-@njit
+@njit(refcounts=False)
 def constraints(F, I, V, Wk, z, v, t, lam, C, G, H, Ct, gam, want_h, want_gamma):
     """Constraint rows at (z, v, t): C (m), G = dC/dz (m, I[H_GNNZ]: row r's values on the columns of the G
     table), dC/dt (m) and, if asked, the reduced d(G^T lambda)/dz into H (band storage; added to, not
@@ -300,7 +300,7 @@ def restore_controllers(F, I, dyn, saved):
             dyn[o + k] = saved[c, k]
 
 
-@njit
+@njit(refcounts=False)
 def largest_axial_strain(F, I, V, Wk, z):
     """(largest |axial strain| ||r'| - 1| over the Gauss points of every element at z, its element; -1 if
     there is none): the plausibility of a state (Eq. 39)."""

@@ -97,11 +97,19 @@ if HAVE_NUMBA:
         _impl._locator_classes.insert(0, PackageCacheLocator)
 
 
-def njit(*args, **kwargs):
-    """``numba.njit`` with ``cache=True, nogil=True`` (usable bare or with options)."""
+def njit(*args, refcounts=True, **kwargs):
+    """``numba.njit`` with ``cache=True, nogil=True`` (usable bare or with options).
+
+    ``refcounts=False`` compiles the kernel without numba's reference counting of arrays (its ``_nrt``
+    flag): every slice, view or array passed on costs an atomic increment and decrement otherwise, which in
+    the step's small kernels is a good part of their time. Only for kernels that allocate no array (numba
+    refuses to compile that) and return none, nor call a non-inlined kernel that returns one: the arrays
+    they see belong to their caller, which holds them for the call."""
     if not HAVE_NUMBA:
         return args[0] if args and callable(args[0]) and not kwargs else (lambda function: function)
     options = dict(cache=True, nogil=True)
+    if not refcounts:
+        options["_nrt"] = False
     if args and callable(args[0]) and not kwargs:
         return numba.njit(**options)(args[0])
     options.update(kwargs)

@@ -50,14 +50,14 @@ def band_index(i, j, n, kl, w):
     return j - band_first(i, n, kl, w)
 
 
-@njit
+@njit(refcounts=False)
 def band_zero(AB):
     for r in range(AB.shape[0]):
         for c in range(AB.shape[1]):
             AB[r, c] = 0.0
 
 
-@njit
+@njit(refcounts=False)
 def lu_factor(AB, piv, kl, ku):
     """Factor the band matrix AB (n, band_columns(n, kl, ku) or more columns) in place. Returns False if it
     is singular or not finite."""
@@ -107,7 +107,7 @@ def lu_factor(AB, piv, kl, ku):
     return True
 
 
-@njit
+@njit(refcounts=False)
 def lu_solve(AB, piv, b, x, kl, ku):
     """x = A^-1 b from the factors of ``lu_factor`` (b is not changed; x may not alias b)."""
     n = AB.shape[0]

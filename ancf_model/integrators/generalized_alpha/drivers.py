@@ -129,7 +129,7 @@ def next_breakpoint(F, I, t, eps):
     return np.inf
 
 
-@njit
+@njit(refcounts=False)
 def plausible(F, I, V, Wk, z1, scal):
     """OK, or IMPLAUSIBLE if z1 has an axial strain beyond PLAUSIBLE_STRAIN (its size and element into scal)."""
     strain, element = assembly.largest_axial_strain(F, I, V, Wk, z1)

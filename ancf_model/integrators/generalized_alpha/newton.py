@@ -22,7 +22,7 @@ def ga_predict(h, am, bet, gam, z, v, a, abar, a_prev, has_prev, h_prev, z1, v1,
         v1[i] = v[i] + h * (1.0 - gam) * abar[i] + h * gam * ab1[i]
 
 
-@njit
+@njit(refcounts=False)
 def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, piv, pos, damped, constrained, kl,
                         ku):
     """S = [M c_abar + s (K + H) + gh D, G^T; G, 0] (s = beta h^2, gh = gamma h), its rows and columns
