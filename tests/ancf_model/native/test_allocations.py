@@ -1,7 +1,8 @@
 """No entry allocates: numba's runtime counts every array it allocates (NUMBA_NRT_STATS=1, in a subprocess);
 a compiled loop of 1 or of 300 communication steps (inputs that jump at every step, sampled controllers
 inside, a held-speed drive that restarts at every step), init included, allocates the same: only the
-arrays handed in from Python are counted, once."""
+arrays handed in from Python are counted, once; and each of those is released when the call returns
+(no reference is taken and not given back, which a kernel compiled without reference counting could do)."""
 import json
 import os
 import subprocess
@@ -52,9 +53,11 @@ for name, (p, h) in cases.items():
         W, WI = np.zeros(p.sizes["n_W"]), np.zeros(p.sizes["n_WI"], dtype=np.int64)
         u, du = np.zeros(p.sizes["n_inputs"]), np.zeros(p.sizes["n_inputs"])
         y, info = np.zeros(p.sizes["n_outputs"]), np.zeros(N_INFO)
-        before = rtsys.get_allocation_stats().alloc
+        before = rtsys.get_allocation_stats()
         status = run(p.F, p.I, S, SI, W, WI, u, du, y, info, n, h)
-        counts.append([rtsys.get_allocation_stats().alloc - before, int(status)])
+        after = rtsys.get_allocation_stats()
+        counts.append([after.alloc - before.alloc, int(status), (after.mi_alloc - before.mi_alloc)
+                       - (after.mi_free - before.mi_free)])
     out[name] = counts
 print(json.dumps(out))
 """
@@ -64,6 +67,10 @@ def test_no_entry_allocates():
     env = dict(os.environ, NUMBA_NRT_STATS="1", PYTHONPATH=str(ROOT))
     proc = subprocess.run([sys.executable, "-c", _COUNT], capture_output=True, text=True, env=env, timeout=900)
     assert proc.returncode == 0, proc.stderr
-    for name, ((once, status_once), (many, status_many)) in json.loads(proc.stdout.strip().splitlines()[-1]).items():
+    for name, ((once, status_once, held_once), (many, status_many, held_many)) in json.loads(
+            proc.stdout.strip().splitlines()[-1]).items():
         assert status_once == status_many == 0, name
         assert 0 < once == many <= 10, (name, once, many)          # the ten arrays passed in, nothing else
+        # every reference the entries took is given back (kernels compiled without reference counting
+        # included): each array's runtime record is freed when the call returns
+        assert held_once == held_many == 0, (name, held_once, held_many)
