@@ -1,19 +1,21 @@
 """Wall time and instructions of each mechanism's default run in this tree against a baseline commit, side by side.
 
     python benchmarks/wall.py                          # against 645c7d9; under a minute on 2 cores
-    python benchmarks/wall.py --baseline main --pairs 20 --no-page
+    python benchmarks/wall.py --baseline main --rounds 2 --pairs 10 --no-page
     python benchmarks/wall.py --instructions --library  # also the instructions of each run (valgrind)
 
 The default run of a mechanism is ``Simulation(MECHANISMS[name](), h_max=m.h_max).run(m.t_end, m.dt_out)``
 (its paper's first model, its default step, time span and output interval: what ``ancf-model run NAME``
 does). The baseline is checked out into a temporary detached worktree (``git worktree add --detach``, removed
-at the end). Each tree gets one long-lived process of this interpreter with PYTHONPATH on the tree (its
-compiled kernels load from their cache, or compile once before any timing), which runs each mechanism once
-untimed and then times single runs on request. The two processes take turns, run by run, ``--pairs`` times
-per mechanism, the order swapped every pair: a pair's two runs are a fraction of a second apart, so the
-machine's slow drift (on a shared virtual machine the same run's time moves by half between invocations)
-is the same for both and cancels in the pair's ratio. The ratio shown is the median over the pairs, with
-its quartiles; the times shown are each tree's median run. A mechanism that fails in a tree shows the
+at the end). In each of ``--rounds`` rounds each tree gets a fresh long-lived process of this interpreter
+with PYTHONPATH on the tree (its compiled kernels load from their cache, or compile once before any
+timing), which runs each mechanism once untimed and then times single runs on request. The two processes
+take turns, run by run, ``--pairs`` times per mechanism, the order swapped every pair: a pair's two runs
+are a fraction of a second apart, so the machine's slow drift (on a shared virtual machine the same run's
+time moves by tens of percent between invocations) is the same for both and cancels in the pair's ratio;
+a process that happens to run slow throughout (its memory's placement) is one round of several. The ratio
+shown is the median over the pairs of all rounds, with its quartiles; the times shown are each tree's
+median run. A mechanism that fails in a tree shows the
 failure instead of a time.
 Target: the slider-crank and spin-up defaults at most 1.05 times the baseline's wall time.
 
@@ -21,7 +23,7 @@ Target: the slider-crank and spin-up defaults at most 1.05 times the baseline's 
 FMUs' path without numba (the native entries compiled ahead of time, stepped by a plain C host): a measure
 of the work that does not vary with the machine's load (benchmarks/instructions.py says what is counted).
 With ``--library`` it also counts the library's own run on numba's kernels, under callgrind, for
-comparison. ``--pairs 0`` leaves out the wall times.
+comparison. ``--rounds 0`` leaves out the wall times.
 """
 import argparse
 import json
@@ -90,22 +92,41 @@ class TreeProcess:
         self.process.wait()
 
 
-def paired(processes, names, pairs):
-    """Each mechanism's runs in both trees, in turn, and the per-pair ratios (this tree over the baseline)."""
-    result = {}
+def paired_runs(processes, names, pairs, runs):
+    """Append each mechanism's timed runs in both trees, taken in turn, to ``runs[name][key]`` (a failure
+    replaces them)."""
     for name in names:
         first = {key: p.run(name) for key, p in processes.items()}       # untimed: warms caches and kernels
         if any("error" in r for r in first.values()):
-            result[name] = first
+            runs[name] = first
             continue
-        runs = {key: [] for key in processes}
         for k in range(pairs):
             for key in (list(processes) if k % 2 == 0 else list(processes)[::-1]):
-                runs[key].append(processes[key].run(name))
-        result[name] = {key: dict(runs[key][-1], wall=median([r["wall"] for r in runs[key]]),
-                                  cpu=median([r["cpu"] for r in runs[key]])) for key in processes}
+                runs.setdefault(name, {}).setdefault(key, []).append(processes[key].run(name))
+
+
+def paired(trees, names, pairs, rounds):
+    """``rounds`` times a fresh process per tree, ``pairs`` runs each in turn; per mechanism each tree's median
+    run and the median and quartiles of the pairs' ratios (this tree over the baseline), over all rounds."""
+    runs = {}
+    for _ in range(rounds):
+        processes = {key: TreeProcess(t) for key, t in trees.items()}
+        try:
+            paired_runs(processes, [n for n in names if "error" not in runs.get(n, {}).get("this", {})
+                                    and "error" not in runs.get(n, {}).get("baseline", {})], pairs, runs)
+        finally:
+            for p in processes.values():
+                p.close()
+    result = {}
+    for name in names:
+        r = runs[name]
+        if any(isinstance(v, dict) for v in r.values()):          # a failure
+            result[name] = r
+            continue
+        result[name] = {key: dict(r[key][-1], wall=median([x["wall"] for x in r[key]]),
+                                  cpu=median([x["cpu"] for x in r[key]])) for key in trees}
         for clock in ("wall", "cpu"):
-            ratios = [t[clock] / b[clock] for b, t in zip(runs["baseline"], runs["this"])]
+            ratios = [t[clock] / b[clock] for b, t in zip(r["baseline"], r["this"])]
             result[name][f"{clock}_ratio"] = (median(ratios),) + tuple(quantiles(ratios, n=4)[::2])
     return result
 
@@ -118,8 +139,10 @@ def commit_of(ref, cwd=ROOT):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--baseline", default=BASELINE, help="the commit to compare with (default %(default)s)")
-    parser.add_argument("--pairs", type=int, default=40,
-                        help="timed runs per tree and mechanism, the trees in turn (default %(default)s)")
+    parser.add_argument("--pairs", type=int, default=20,
+                        help="timed runs per tree, mechanism and round, the trees in turn (default %(default)s)")
+    parser.add_argument("--rounds", type=int, default=3,
+                        help="fresh processes per tree, one after the other (default %(default)s)")
     parser.add_argument("--mechanisms", default=",".join(NAMES), help="comma-separated (default: all)")
     parser.add_argument("--instructions", action="store_true", help="also count each run's instructions (valgrind)")
     parser.add_argument("--rep-strings", action="store_true",
@@ -138,14 +161,7 @@ def main(argv=None):
                    capture_output=True)
     try:
         trees = {"baseline": tree, "this": ROOT}
-        result = None
-        if args.pairs > 0:
-            processes = {key: TreeProcess(t) for key, t in trees.items()}
-            try:
-                result = paired(processes, names, args.pairs)
-            finally:
-                for p in processes.values():
-                    p.close()
+        result = paired(trees, names, args.pairs, args.rounds) if args.pairs > 0 and args.rounds > 0 else None
         counts = {key: count_tree(t, names, scratch / f"ir-{key}", args.rep_strings) for key, t in trees.items()
                   } if args.instructions else None
         library = {key: count_library(t, names, scratch / f"lib-{key}", args.rep_strings) for key, t in
@@ -165,7 +181,7 @@ def main(argv=None):
 
 
 def print_wall(result, names, args):
-    print(f"\nwall time: {args.pairs} pairs of runs per mechanism, the two trees in turn\n")
+    print(f"\nwall time: {args.rounds} rounds of {args.pairs} pairs of runs per mechanism, the two trees in turn\n")
     head = ("mechanism", "model", "steps", "wall base", "this", "ratio", "quartiles", "cpu ratio", "quartiles",
             "target", "newton base", "this", "factor base", "this")
     rows, failures = [], []
