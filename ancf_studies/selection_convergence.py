@@ -31,7 +31,7 @@ from .selection_gen import ROOT
 PAGE = os.path.join(ROOT, "docs", "selection", "convergence.md")
 CACHE_DIR = os.path.join(ROOT, "results", "reference_cache", "convergence")
 NAME, OUTPUT = "slider-crank", "rod_midpoint_deflection"
-#: the worst training loads of the family's reference table, and the paper's law
+#: the paper's law, the worst training load of the family's reference table and the worst held-out one
 LOADS = ("paper x1", "step-cut x3 at 0.2 s", "kick x3 50 ms")
 TIME_STEPS = tuple(6.25e-5 / 2 ** k for k in range(6))       # 62.5 us .. 1.95 us
 TIME_MESH = (16, 3)                                          # rod, crank elements

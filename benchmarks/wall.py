@@ -1,6 +1,6 @@
 """Wall time and instructions of each mechanism's default run in this tree against a baseline commit, side by side.
 
-    python benchmarks/wall.py                          # against 645c7d9; under a minute on 2 cores
+    python benchmarks/wall.py                          # against 645c7d9
     python benchmarks/wall.py --baseline main --rounds 2 --pairs 10 --no-page
     python benchmarks/wall.py --instructions --library  # also the instructions of each run (valgrind)
 
@@ -12,11 +12,11 @@ with PYTHONPATH on the tree (its compiled kernels load from their cache, or comp
 timing), which runs each mechanism once untimed and then times single runs on request. The two processes
 take turns, run by run, ``--pairs`` times per mechanism, the order swapped every pair: a pair's two runs
 are a fraction of a second apart, so the machine's slow drift (on a shared virtual machine the same run's
-time moves by tens of percent between invocations) is the same for both and cancels in the pair's ratio;
-a process that happens to run slow throughout (its memory's placement) is one round of several. The ratio
-shown is the median over the pairs of all rounds, with its quartiles; the times shown are each tree's
-median run. A mechanism that fails in a tree shows the
-failure instead of a time.
+time moves between invocations by more than the differences to resolve) is the same for both and cancels
+in the pair's ratio; a process that happens to run slow throughout (its memory's placement, say) is one
+round of several. The ratio shown is the median over the pairs of all rounds, with its quartiles; the
+times shown are each tree's median run. A mechanism that fails in a tree shows the failure instead of a
+time.
 Target: the slider-crank and spin-up defaults at most 1.05 times the baseline's wall time.
 
 ``--instructions`` also counts the instructions of each default's run in both trees with valgrind, on the
@@ -74,8 +74,9 @@ class TreeProcess:
     """A long-lived process on one tree that times one default run per request."""
 
     def __init__(self, tree):
+        self.stderr = tempfile.TemporaryFile(mode="w+")            # read on failure only: a pipe could fill
         self.process = subprocess.Popen([sys.executable, "-c", SERVER], stdin=subprocess.PIPE,
-                                        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=str(tree),
+                                        stdout=subprocess.PIPE, stderr=self.stderr, text=True, cwd=str(tree),
                                         env=dict(os.environ, PYTHONPATH=str(tree)))
         self.tree = tree
 
@@ -84,12 +85,15 @@ class TreeProcess:
         self.process.stdin.flush()
         line = self.process.stdout.readline()
         if not line:
-            raise RuntimeError(f"{self.tree}: {self.process.stderr.read().strip()}")
+            self.process.wait()
+            self.stderr.seek(0)
+            raise RuntimeError(f"{self.tree}: {self.stderr.read().strip()}")
         return json.loads(line)
 
     def close(self):
         self.process.stdin.close()
         self.process.wait()
+        self.stderr.close()
 
 
 def paired_runs(processes, names, pairs, runs):
@@ -100,9 +104,13 @@ def paired_runs(processes, names, pairs, runs):
         if any("error" in r for r in first.values()):
             runs[name] = first
             continue
-        for k in range(pairs):
-            for key in (list(processes) if k % 2 == 0 else list(processes)[::-1]):
-                runs.setdefault(name, {}).setdefault(key, []).append(processes[key].run(name))
+        order = [key for k in range(pairs) for key in (list(processes) if k % 2 == 0 else list(processes)[::-1])]
+        for key in order:
+            row = processes[key].run(name)
+            if "error" in row:                                        # failed after a good warm-up
+                runs[name] = {other: row if other == key else {} for other in processes}
+                break
+            runs.setdefault(name, {}).setdefault(key, []).append(row)
 
 
 def paired(trees, names, pairs, rounds):
@@ -151,6 +159,8 @@ def main(argv=None):
                         help="with --instructions: also count the library's run on numba's kernels (callgrind; "
                              "the first run of a library content compiles them under valgrind, for minutes)")
     args = parser.parse_args(argv)
+    if args.rounds > 0 and args.pairs * args.rounds < 2:
+        parser.error("--pairs times --rounds must be at least 2 (the ratios' quartiles), or --rounds 0")
     if args.library and not args.instructions:
         parser.error("--library counts instructions: give it with --instructions")
     names = args.mechanisms.split(",")
@@ -192,9 +202,9 @@ def print_wall(result, names, args):
         if "wall_ratio" not in r:
             row = t if "error" not in t else b
             rows.append([name, row.get("model", "?"), str(row.get("steps", "-"))]
-                        + [f"{x['wall'] * 1e3:.2f}" if "error" not in x else "fails" for x in (b, t)]
+                        + ["fails" if "error" in x else "-" for x in (b, t)]
                         + ["-"] * 4 + [f"{TARGETS[name]:.2f}" if name in TARGETS else ""]
-                        + [f"{x[k]:.2f}" if "error" not in x else "-" for k in ("newton", "factor") for x in (b, t)])
+                        + [f"{x[k]:.2f}" if k in x else "-" for k in ("newton", "factor") for x in (b, t)])
             continue
         (w, w1, w3), (c, c1, c3) = r["wall_ratio"], r["cpu_ratio"]
         rows.append([name, t["model"], str(t["steps"]), f"{b['wall'] * 1e3:.2f}", f"{t['wall'] * 1e3:.2f}",

@@ -143,13 +143,14 @@ def lu_solve(AB, piv, b, x, kl, ku):
 
 @njit
 def band_from_dense(A, pos, kl, ku, AB):
-    """AB = the band storage of A (n, n) with its rows and columns at pos (natural index i at pos[i]);
-    entries outside the band are dropped (the caller knows they are zero)."""
+    """AB = the band storage of a matrix whose leading block is A (k, k), k <= AB.shape[0] (the rest zero),
+    with its rows and columns at pos (natural index i at pos[i]); entries outside the band are dropped (the
+    caller knows they are zero)."""
     band_zero(AB)
-    n = A.shape[0]
+    n = AB.shape[0]
     w = band_columns(n, kl, ku)
-    for i in range(n):
-        for j in range(n):
+    for i in range(A.shape[0]):
+        for j in range(A.shape[0]):
             d = pos[i] - pos[j]
             if -ku <= d <= kl:
                 AB[pos[i], band_index(pos[i], pos[j], n, kl, w)] = A[i, j]
@@ -165,7 +166,7 @@ def band_to_dense(AB, pos, kl, ku, nz):
     inside = (d >= -ku) & (d <= kl)
     out = np.zeros((nz, nz))
     i, j = np.nonzero(inside)
-    first = np.minimum(np.maximum(0, p[i] - kl), n - w)
+    first = np.minimum(np.maximum(0, p[i] - kl), n - w)          # band_first of each row, vectorised
     out[i, j] = AB[p[i], p[j] - first]
     return out
 

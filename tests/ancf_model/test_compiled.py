@@ -97,6 +97,25 @@ def test_banded_lu_solves_like_dense(n, kl, ku):
     assert not lu_factor(np.zeros((n, band_columns(n, kl, ku))), piv, kl, ku)      # singular: a status, not an exception
 
 
+def test_the_band_storage_of_a_leading_block_round_trips():
+    """The Python driver stores the system's nz x nz matrices (K, D, H) in the storage of the iteration
+    matrix, whose n = nz + m rows also hold the constraints: on the spin-up (Model D: 23 coordinates, 2
+    multiplier rows, band narrower than the matrix) with its own ordering, every entry of a random block in
+    the band comes back where it was, and nothing outside the band appears."""
+    from ancf_model.compiled.linalg import band_to_dense
+    model = spin_up("simo", "D").compiled
+    nz, n, (kl, ku) = model.nz, model.nz + model.m, model.band
+    pos = np.asarray(model.positions, dtype=np.int64)
+    assert model.m > 0 and band_columns(n, kl, ku) < n
+    A = np.random.default_rng(3).normal(size=(nz, nz))
+    d = pos[:nz, None] - pos[None, :nz]
+    A[(d > kl) | (-d > ku)] = 0.0
+    AB = np.full((n, band_columns(n, kl, ku)), np.nan)
+    band_from_dense(A, pos, kl, ku, AB)
+    assert np.array_equal(band_to_dense(AB, pos, kl, ku, nz), A)
+    assert np.count_nonzero(AB) == np.count_nonzero(A)
+
+
 def test_iteration_matrix_band_of_the_mechanisms():
     """A chain of beam elements couples only neighbouring coordinates; ordered by reverse Cuthill-McKee, the
     Newton iteration matrix of the slider-crank (Model C: 31 coordinates) has 9 sub- and super-diagonals,

@@ -39,7 +39,7 @@ def ga_iteration_matrix(mptr, mcol, mval, K, D, H, G, gcol, c_abar, s, gh, S, pi
         pi = pos[i]
         if s != 0.0:
             for c in range(w):
-                S[pi, c] = 0.0 + s * K[pi, c]
+                S[pi, c] = 0.0 + s * K[pi, c]               # 0.0 + : the sum's bits as before (-0.0 -> +0.0)
         else:
             for c in range(w):
                 S[pi, c] = 0.0
