@@ -116,11 +116,16 @@ def write_page(path=PAGE, log=None):
              f"The family's reference: {r} rod and {c} crank elements at h = {us(h)}.", "",
              "Undamped, every step of the torque excites modes of both links that nothing damps, and the "
              "deflection carries them over the whole run: a run meets the reference only where it holds their "
-             "amplitude and phase for the whole run, so the order in h stays far below the method's 2 over "
-             "the steps measured and the meshes converge slowly (the crank's too, which the family's "
-             "reference does not refine). With the damping (which changes the response itself: the last row "
-             "of each damped reference table) the same runs converge at second order in h.", ""]
+             "amplitude and phase for the whole run. Damping changes the response itself (the last row of each "
+             "damped reference table).", ""]
     measured = {(beta, label): measure(label, beta, log) for beta in DAMPINGS for label in LOADS}
+    for beta in DAMPINGS:
+        orders = [_order(a[2], b[2]) for (b_, label), m in measured.items() if b_ == beta
+                  for a, b in zip(m["time"], m["time"][1:])]
+        finite = [o for o in orders if math.isfinite(o)]
+        if finite:
+            lines.insert(-1, f"Observed orders in h at damping beta = {beta:g} s, over every load and halving: "
+                             f"{min(finite):.2f} to {max(finite):.2f} (the method's is 2).")
     lines += ["## Summary", "",
               f"| load | damping beta [s] | h {us(TIME_STEPS[0])} vs {us(TIME_STEPS[1])} | time order, last | "
               f"rod {mesh(ROD_MESHES[-2])} vs {mesh(ROD_MESHES[-1])} | crank {mesh(CRANK_MESHES[1])} vs "
