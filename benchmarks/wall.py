@@ -96,19 +96,20 @@ class TreeProcess:
         self.stderr.close()
 
 
-def paired_runs(processes, names, pairs, runs):
-    """Append each mechanism's timed runs in both trees, taken in turn, to ``runs[name][key]`` (a failure
-    replaces them)."""
+def paired_runs(processes, names, pairs, runs, failed):
+    """Append each mechanism's timed runs in both trees, taken in turn, to ``runs[name][key]``; a mechanism
+    that fails in either tree goes to ``failed[name]`` ({tree: its run or {}}) instead."""
     for name in names:
         first = {key: p.run(name) for key, p in processes.items()}       # untimed: warms caches and kernels
         if any("error" in r for r in first.values()):
-            runs[name] = first
+            failed[name] = first
             continue
         order = [key for k in range(pairs) for key in (list(processes) if k % 2 == 0 else list(processes)[::-1])]
         for key in order:
             row = processes[key].run(name)
             if "error" in row:                                        # failed after a good warm-up
-                runs[name] = {other: row if other == key else {} for other in processes}
+                failed[name] = {other: row if other == key else {} for other in processes}
+                runs.pop(name, None)
                 break
             runs.setdefault(name, {}).setdefault(key, []).append(row)
 
@@ -116,21 +117,19 @@ def paired_runs(processes, names, pairs, runs):
 def paired(trees, names, pairs, rounds):
     """``rounds`` times a fresh process per tree, ``pairs`` runs each in turn; per mechanism each tree's median
     run and the median and quartiles of the pairs' ratios (this tree over the baseline), over all rounds."""
-    runs = {}
+    runs, failed = {}, {}
     for _ in range(rounds):
         processes = {key: TreeProcess(t) for key, t in trees.items()}
         try:
-            paired_runs(processes, [n for n in names if "error" not in runs.get(n, {}).get("this", {})
-                                    and "error" not in runs.get(n, {}).get("baseline", {})], pairs, runs)
+            paired_runs(processes, [n for n in names if n not in failed], pairs, runs, failed)
         finally:
             for p in processes.values():
                 p.close()
-    result = {}
+    result = dict(failed)
     for name in names:
-        r = runs[name]
-        if any(isinstance(v, dict) for v in r.values()):          # a failure
-            result[name] = r
+        if name in failed:
             continue
+        r = runs[name]
         result[name] = {key: dict(r[key][-1], wall=median([x["wall"] for x in r[key]]),
                                   cpu=median([x["cpu"] for x in r[key]])) for key in trees}
         for clock in ("wall", "cpu"):
